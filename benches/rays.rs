@@ -1,0 +1,108 @@
+//! Ray throughput on the seed scene: closest-hit primary and reflection rays and any-hit shadow
+//! rays, for both intersectors (single thread; `penumbra render` reports the 2-core figure).
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use penumbra::accel::Accel;
+use penumbra::camera::Camera;
+use penumbra::geometry::{Intersector, Ray, SeedIntersector, WatertightIntersector};
+use penumbra::integrator::ShadingPoint;
+use penumbra::sampling::Rng;
+use penumbra::scene::{LightMode, seed_scene};
+use std::hint::black_box;
+
+struct Rays {
+    primary: Vec<Ray>,
+    shadow: Vec<Ray>,
+    reflection: Vec<Ray>,
+}
+
+/// Real rays of the seed scene: camera rays through every 4th pixel, and from their hits the
+/// mirror rays and shadow rays toward random points of the area light.
+fn rays(accel: &Accel) -> Rays {
+    let scene = seed_scene();
+    let cam = Camera::new(&scene.camera, 640, 480);
+    let mut r = Rng::new(1);
+    let mut out = Rays {
+        primary: vec![],
+        shadow: vec![],
+        reflection: vec![],
+    };
+    let light = accel.lights.area_tris[0].tri;
+    for j in (0..480).step_by(4) {
+        for i in (0..640).step_by(4) {
+            let ray = cam.pixel_center_ray(i, j);
+            out.primary.push(ray);
+            if let Some(h) = accel
+                .bvh
+                .closest::<WatertightIntersector>(&ray, f32::INFINITY)
+            {
+                let tri = accel.bvh.triangle(h.prim);
+                let sp = ShadingPoint::on(tri, h.tri.b1, h.tri.b2, ray.d);
+                let rd = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
+                out.reflection.push(Ray::new(sp.spawn(rd), rd));
+                let y = light.point(r.uniform() * 0.5, r.uniform() * 0.5);
+                if sp.n.dot(y - sp.p) > 0.0 {
+                    let o = sp.spawn(sp.n);
+                    out.shadow.push(Ray::new(o, y - o));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
+    let mut g = c.benchmark_group(format!("seed_scene/{}", I::NAME));
+    g.throughput(Throughput::Elements(rays.primary.len() as u64));
+    g.bench_function("primary_closest", |b| {
+        b.iter(|| {
+            rays.primary
+                .iter()
+                .filter(|r| {
+                    accel
+                        .bvh
+                        .closest::<I>(black_box(r), f32::INFINITY)
+                        .is_some()
+                })
+                .count()
+        })
+    });
+    g.throughput(Throughput::Elements(rays.reflection.len() as u64));
+    g.bench_function("reflection_closest", |b| {
+        b.iter(|| {
+            rays.reflection
+                .iter()
+                .filter(|r| {
+                    accel
+                        .bvh
+                        .closest::<I>(black_box(r), f32::INFINITY)
+                        .is_some()
+                })
+                .count()
+        })
+    });
+    g.throughput(Throughput::Elements(rays.shadow.len() as u64));
+    g.bench_function("shadow_any_hit", |b| {
+        b.iter(|| {
+            rays.shadow
+                .iter()
+                .filter(|r| accel.bvh.any_hit::<I>(black_box(r), 1.0))
+                .count()
+        })
+    });
+    g.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    let accel = Accel::new(&seed_scene(), LightMode::Area);
+    let rays = rays(&accel);
+    bench_kind::<WatertightIntersector>(c, &accel, &rays);
+    bench_kind::<SeedIntersector>(c, &accel, &rays);
+}
+
+criterion_group! {
+    name = rays_group;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = benches
+}
+criterion_main!(rays_group);

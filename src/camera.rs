@@ -1,0 +1,50 @@
+//! The pinhole camera in local coordinates (the eye is the local origin).
+
+use crate::geometry::Ray;
+use crate::scene;
+use glam::Vec3;
+
+/// Camera ray generator.
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    forward: Vec3,
+    right: Vec3,
+    up: Vec3,
+    /// Image width and height in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+impl Camera {
+    /// A camera for `cam` rendering a `width` x `height` image.
+    pub fn new(cam: &scene::Camera, width: u32, height: u32) -> Camera {
+        let f = (cam.look_at - cam.eye).normalize();
+        let r = f.cross(cam.up).normalize();
+        let u = r.cross(f);
+        let th = (cam.vfov_deg.to_radians() * 0.5).tan();
+        let aspect = width as f64 / height as f64;
+        Camera {
+            forward: f.as_vec3(),
+            right: (r * th * aspect).as_vec3(),
+            up: (u * th).as_vec3(),
+            width,
+            height,
+        }
+    }
+
+    /// The ray through image-plane point `(x, y)` in [0, 1]^2, `y` measured from the top.
+    #[inline]
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        let d = self.forward + self.right * (2.0 * x - 1.0) + self.up * (1.0 - 2.0 * y);
+        Ray::new(Vec3::ZERO, d.normalize())
+    }
+
+    /// The ray through the centre of pixel `(i, j)` (column `i`, row `j` from the top).
+    pub fn pixel_center_ray(&self, i: u32, j: u32) -> Ray {
+        self.ray(
+            (i as f32 + 0.5) / self.width as f32,
+            (j as f32 + 0.5) / self.height as f32,
+        )
+    }
+}

@@ -1,0 +1,411 @@
+//! The command line (SPEC §5). Front end only: it parses, calls the library and reports.
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use penumbra::geometry::IntersectorKind;
+use penumbra::image_io;
+use penumbra::render::{Film, PassPlan, RenderContext, RenderEvent, RenderSettings, Renderer};
+use penumbra::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Largest number of pixels an image may have (the film keeps 36 bytes a pixel).
+pub const MAX_PIXELS: u64 = 1 << 25;
+/// Largest sample count per pixel or light triangle accepted.
+pub const MAX_SAMPLES: u32 = 1 << 16;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "penumbra",
+    version,
+    about = "A triangle-only ray tracer with area-light soft shadows.\n\nWith no command, opens the previewer on the embedded seed scene."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene to PNG (and optionally EXR) without a display.
+    Render(RenderArgs),
+    /// Open the previewer on a scene file.
+    View {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LightArg {
+    Point,
+    Area,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SamplerArg {
+    Halton,
+    Random,
+    Stratified,
+    Sobol,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModelArg {
+    Classic,
+    Physical,
+}
+
+#[derive(Clone, Copy, Debug, Default, ValueEnum)]
+pub enum IntersectorArg {
+    Seed,
+    #[default]
+    Watertight,
+}
+
+/// Options that select a scene's look and the render's quality (shared with other commands).
+#[derive(Args, Debug, Clone, Default)]
+pub struct SceneOptions {
+    /// Image width in pixels (default: the scene's).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels (default: the scene's).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Samples per pixel (default: the scene's, or 1 with --pixel-center).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Shoot every pixel sample through the pixel centre.
+    #[arg(long)]
+    pub pixel_center: bool,
+    /// Which lights are on.
+    #[arg(long, value_enum)]
+    pub light: Option<LightArg>,
+    /// Shadow samples per light triangle.
+    #[arg(long)]
+    pub light_samples: Option<u32>,
+    /// Placement of light samples.
+    #[arg(long, value_enum)]
+    pub sampler: Option<SamplerArg>,
+    /// Light-transport model.
+    #[arg(long, value_enum)]
+    pub model: Option<ModelArg>,
+    /// Maximum number of mirror reflections.
+    #[arg(long)]
+    pub max_depth: Option<u32>,
+    /// Ray/triangle intersector.
+    #[arg(long, value_enum, default_value = "watertight")]
+    pub intersector: IntersectorArg,
+    /// Set every material's mirror coefficient.
+    #[arg(long)]
+    pub ks_all: Option<f32>,
+    /// Set one material's mirror coefficient, as MATERIAL=K (repeatable).
+    #[arg(long, value_name = "MATERIAL=K")]
+    pub ks: Vec<String>,
+    /// Ambient term.
+    #[arg(long)]
+    pub ambient: Option<f32>,
+    /// Apply a color scheme from the scene file.
+    #[arg(long)]
+    pub scheme: Option<String>,
+    /// Seed of all random choices.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// Output PNG (8-bit sRGB).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write the linear estimate as EXR.
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// Exposure applied before the sRGB curve (PNG only).
+    #[arg(long, default_value_t = 1.0)]
+    pub exposure: f32,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub opts: SceneOptions,
+}
+
+/// Loads a scene and applies the options: returns the scene with its overrides and the settings.
+pub fn prepare(path: &Path, o: &SceneOptions) -> Result<(Scene, RenderSettings)> {
+    let mut scene = scene::load_scene_file(path).map_err(|e| anyhow!("{e}"))?;
+    apply_options(&mut scene, o).map(|s| (scene, s))
+}
+
+/// Applies the options to `scene` and derives the settings.
+pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettings> {
+    if let Some(name) = &o.scheme
+        && !scene.apply_scheme(name)
+    {
+        let names: Vec<&str> = scene.schemes.iter().map(|s| s.name.as_str()).collect();
+        bail!(
+            "--scheme: no color scheme \"{name}\" in the scene (it has: {})",
+            if names.is_empty() {
+                "none".into()
+            } else {
+                names.join(", ")
+            }
+        );
+    }
+    if let Some(k) = o.ks_all {
+        check_unit("--ks-all", k)?;
+        for m in &mut scene.materials {
+            m.ks = k;
+        }
+    }
+    for spec in &o.ks {
+        let (name, val) = spec
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--ks {spec}: expected MATERIAL=K"))?;
+        let k: f32 = val
+            .trim()
+            .parse()
+            .map_err(|_| anyhow!("--ks {spec}: \"{val}\" is not a number"))?;
+        check_unit("--ks", k)?;
+        let i = scene.material_index(name.trim()).ok_or_else(|| {
+            let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+            anyhow!(
+                "--ks {spec}: no material \"{name}\" (the scene has: {})",
+                names.join(", ")
+            )
+        })?;
+        scene.materials[i].ks = k;
+    }
+    if let Some(a) = o.ambient {
+        if !(a.is_finite() && a >= 0.0) {
+            bail!("--ambient must be a finite number >= 0, got {a}");
+        }
+        scene.ambient = a;
+    }
+    let mut s = RenderSettings::from_scene(scene);
+    if let Some(w) = o.width {
+        s.width = w;
+    }
+    if let Some(h) = o.height {
+        s.height = h;
+    }
+    if s.width == 0 || s.height == 0 {
+        bail!(
+            "image size {}x{} is empty: width and height must be at least 1",
+            s.width,
+            s.height
+        );
+    }
+    if s.width as u64 * s.height as u64 > MAX_PIXELS {
+        bail!(
+            "image size {}x{} is too large: at most {} pixels",
+            s.width,
+            s.height,
+            MAX_PIXELS
+        );
+    }
+    s.pixel_center = o.pixel_center;
+    s.spp = o.spp.unwrap_or(if o.pixel_center { 1 } else { s.spp });
+    check_count("--spp", s.spp)?;
+    if let Some(l) = o.light {
+        s.light = match l {
+            LightArg::Point => LightMode::Point,
+            LightArg::Area => LightMode::Area,
+        };
+    }
+    if !scene.has_lights(s.light) {
+        eprintln!(
+            "penumbra: warning: the scene has no {:?} lights; only ambient light remains",
+            s.light
+        );
+    }
+    if let Some(n) = o.light_samples {
+        s.light_samples = n;
+    }
+    check_count("--light-samples", s.light_samples)?;
+    if let Some(x) = o.sampler {
+        s.sampler = match x {
+            SamplerArg::Halton => SamplerKind::Halton,
+            SamplerArg::Random => SamplerKind::Random,
+            SamplerArg::Stratified => SamplerKind::Stratified,
+            SamplerArg::Sobol => SamplerKind::Sobol,
+        };
+    }
+    if let Some(m) = o.model {
+        s.model = match m {
+            ModelArg::Classic => ShadingModel::Classic,
+            ModelArg::Physical => ShadingModel::Physical,
+        };
+        // The physical model's ambient defaults to 0 (SPEC §3) unless given explicitly.
+        if matches!(m, ModelArg::Physical) && o.ambient.is_none() {
+            scene.ambient = 0.0;
+        }
+    }
+    if let Some(d) = o.max_depth {
+        if d > 64 {
+            bail!("--max-depth must be at most 64, got {d}");
+        }
+        s.max_depth = d;
+    }
+    s.intersector = match o.intersector {
+        IntersectorArg::Seed => IntersectorKind::Seed,
+        IntersectorArg::Watertight => IntersectorKind::Watertight,
+    };
+    s.seed = o.seed;
+    Ok(s)
+}
+
+fn check_unit(what: &str, k: f32) -> Result<()> {
+    if !(k.is_finite() && (0.0..=1.0).contains(&k)) {
+        bail!("{what} must lie in [0, 1], got {k}");
+    }
+    Ok(())
+}
+
+fn check_count(what: &str, n: u32) -> Result<()> {
+    if n == 0 || n > MAX_SAMPLES {
+        bail!("{what} must be between 1 and {MAX_SAMPLES}, got {n}");
+    }
+    Ok(())
+}
+
+/// Refuses an output path that is the input scene (or a folder), before any work is done.
+pub fn check_output(output: &Path, inputs: &[&Path]) -> Result<()> {
+    let resolved = resolve(output);
+    for i in inputs {
+        if let Ok(inp) = i.canonicalize()
+            && resolved.as_deref() == Some(inp.as_path())
+        {
+            bail!(
+                "{}: refusing to write over the input file",
+                output.display()
+            );
+        }
+    }
+    if output.is_dir() {
+        bail!("{}: is a directory", output.display());
+    }
+    let parent = output
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        bail!(
+            "{}: folder {} does not exist",
+            output.display(),
+            parent.display()
+        );
+    }
+    Ok(())
+}
+
+fn resolve(p: &Path) -> Option<PathBuf> {
+    if let Ok(c) = p.canonicalize() {
+        return Some(c);
+    }
+    let parent = p
+        .parent()
+        .filter(|x| !x.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Some(parent.canonicalize().ok()?.join(p.file_name()?))
+}
+
+/// `penumbra render`.
+pub fn render(a: &RenderArgs) -> Result<()> {
+    let (scene, settings) = prepare(&a.scene, &a.opts)?;
+    if !(a.exposure.is_finite() && a.exposure >= 0.0) {
+        bail!(
+            "--exposure must be a finite number >= 0, got {}",
+            a.exposure
+        );
+    }
+    check_output(&a.output, &[&a.scene])?;
+    if let Some(e) = &a.exr {
+        check_output(e, &[&a.scene, &a.output])?;
+    }
+    let t0 = Instant::now();
+    let film = render_with_progress(&scene, &settings, a.threads)?;
+    let elapsed = t0.elapsed();
+    let (film, rays) = film;
+    let mean = film.mean();
+    let text = [
+        (
+            "Software",
+            format!("penumbra {}", env!("CARGO_PKG_VERSION")),
+        ),
+        ("penumbra:scene", a.scene.display().to_string()),
+        (
+            "penumbra:settings",
+            format!("{} exposure={}", settings.describe(), a.exposure),
+        ),
+    ];
+    image_io::write_png(
+        &a.output,
+        settings.width,
+        settings.height,
+        &mean,
+        a.exposure,
+        &text,
+    )?;
+    if let Some(e) = &a.exr {
+        image_io::write_exr(e, settings.width, settings.height, &mean)?;
+    }
+    let secs = elapsed.as_secs_f64();
+    println!(
+        "rays traced: {} (primary {}, shadow {}, reflection {}); {:.1} M rays/s; wall time {:.3} s",
+        rays.total(),
+        rays.primary,
+        rays.shadow,
+        rays.reflection,
+        rays.total() as f64 / secs / 1e6,
+        secs
+    );
+    if film.nonfinite > 0 {
+        eprintln!(
+            "penumbra: warning: {} non-finite samples were dropped",
+            film.nonfinite
+        );
+    }
+    Ok(())
+}
+
+/// Renders in one pass with a progress bar on a terminal.
+pub fn render_with_progress(
+    scene: &Scene,
+    settings: &RenderSettings,
+    threads: usize,
+) -> Result<(Film, penumbra::integrator::RayCounts)> {
+    let ctx = Arc::new(RenderContext::new(scene, settings));
+    let renderer = Renderer::new(threads);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let ntiles = penumbra::render::tiles(settings.width, settings.height).len() as u64;
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(ntiles)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles (eta {eta})",
+        )
+        .context("progress template")?,
+    );
+    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    let mut film = Film::new(settings.width, settings.height);
+    let mut rays = Default::default();
+    for ev in rx {
+        match ev {
+            RenderEvent::Tile(t) => {
+                film.merge(&t);
+                bar.inc(1);
+            }
+            RenderEvent::Finished { rays: r, .. } => rays = r,
+            RenderEvent::PassDone { .. } => {}
+        }
+    }
+    bar.finish_and_clear();
+    Ok((film, rays))
+}

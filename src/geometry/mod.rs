@@ -1,0 +1,100 @@
+//! Rays, triangles, the two ray/triangle intersectors and robust ray offsets.
+
+mod offset;
+mod seed;
+mod triangle;
+mod watertight;
+
+pub use offset::{gamma, next_float_down, next_float_up, offset_ray_origin, point_error};
+pub use seed::SeedIntersector;
+pub use triangle::Triangle;
+pub use watertight::WatertightIntersector;
+
+use glam::Vec3;
+
+/// A ray `o + t d`. `d` need not be normalized (shadow rays use `t` in (0, 1) along a segment).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Origin.
+    pub o: Vec3,
+    /// Direction.
+    pub d: Vec3,
+}
+
+impl Ray {
+    /// A ray from an origin along a direction.
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        Ray { o, d }
+    }
+    /// The point at parameter `t`.
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.o + self.d * t
+    }
+}
+
+/// Where a ray meets a triangle: the parameter and the barycentric weights of `v1` and `v2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriHit {
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Barycentric weight of vertex 1.
+    pub b1: f32,
+    /// Barycentric weight of vertex 2.
+    pub b2: f32,
+}
+
+/// A ray/triangle intersection method. `Prepared` holds per-ray data computed once and reused
+/// for every triangle the ray is tested against.
+pub trait Intersector: Copy + Send + Sync + 'static {
+    /// Per-ray precomputation.
+    type Prepared: Copy;
+    /// Name used on the command line.
+    const NAME: &'static str;
+    /// Precomputes per-ray data.
+    fn prepare(ray: &Ray) -> Self::Prepared;
+    /// Intersects the ray with a triangle for `t` in (0, `t_max`).
+    fn intersect(tri: &Triangle, ray: &Ray, pre: &Self::Prepared, t_max: f32) -> Option<TriHit>;
+}
+
+/// Which intersector to use (selected at run time, dispatched once per tile).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum IntersectorKind {
+    /// The seed's plane + 2D projection test.
+    Seed,
+    /// Woop, Benthin & Wald 2013.
+    #[default]
+    Watertight,
+}
+
+impl IntersectorKind {
+    /// Both kinds.
+    pub const ALL: [IntersectorKind; 2] = [IntersectorKind::Seed, IntersectorKind::Watertight];
+    /// Command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntersectorKind::Seed => SeedIntersector::NAME,
+            IntersectorKind::Watertight => WatertightIntersector::NAME,
+        }
+    }
+    /// Intersects one ray with one triangle (for tests and the stress suite; the BVH uses the
+    /// statically dispatched [`Intersector`] methods).
+    pub fn intersect(self, tri: &Triangle, ray: &Ray, t_max: f32) -> Option<TriHit> {
+        match self {
+            IntersectorKind::Seed => {
+                SeedIntersector::intersect(tri, ray, &SeedIntersector::prepare(ray), t_max)
+            }
+            IntersectorKind::Watertight => WatertightIntersector::intersect(
+                tri,
+                ray,
+                &WatertightIntersector::prepare(ray),
+                t_max,
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

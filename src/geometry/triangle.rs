@@ -1,0 +1,68 @@
+use glam::Vec3;
+
+/// A triangle with the data both intersectors need, computed once at creation (as the seed did).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    /// Vertices.
+    pub v: [Vec3; 3],
+    /// Unit geometric normal `normalize((v1 - v0) x (v2 - v0))`.
+    pub n: Vec3,
+    /// Plane offset `n . v0` (seed intersector).
+    pub plane_d: f32,
+    /// Axes kept by the seed's 2D projection: the dominant normal axis is dropped.
+    pub proj: [u8; 2],
+    /// How far the vertices lie from the stored (rounded) plane `n . x = plane_d`: the seed
+    /// intersector widens its self-hit bound by this.
+    pub plane_err: f32,
+}
+
+impl Triangle {
+    /// Builds a triangle; the caller guarantees a non-degenerate triangle.
+    pub fn new(v0: Vec3, v1: Vec3, v2: Vec3) -> Self {
+        let n = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+        let a = n.abs();
+        let drop = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let proj = match drop {
+            0 => [1, 2],
+            1 => [2, 0],
+            _ => [0, 1],
+        };
+        let plane_d = n.dot(v0);
+        let dev = |v: Vec3| (n.as_dvec3().dot(v.as_dvec3()) - plane_d as f64).abs();
+        let plane_err = (dev(v0).max(dev(v1)).max(dev(v2)) * (1.0 + 1e-6)) as f32;
+        Triangle {
+            v: [v0, v1, v2],
+            n,
+            plane_d,
+            proj,
+            plane_err,
+        }
+    }
+
+    /// Area of the triangle.
+    pub fn area(&self) -> f32 {
+        0.5 * (self.v[1] - self.v[0])
+            .cross(self.v[2] - self.v[0])
+            .length()
+    }
+
+    /// The point with barycentric weights `(1 - b1 - b2, b1, b2)`.
+    pub fn point(&self, b1: f32, b2: f32) -> Vec3 {
+        let b0 = 1.0 - b1 - b2;
+        self.v[0] * b0 + self.v[1] * b1 + self.v[2] * b2
+    }
+
+    /// Axis-aligned bounds.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        (
+            self.v[0].min(self.v[1]).min(self.v[2]),
+            self.v[0].max(self.v[1]).max(self.v[2]),
+        )
+    }
+}

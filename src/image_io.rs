@@ -1,0 +1,205 @@
+//! Image output: 8-bit sRGB PNG with the settings in a text chunk, linear f32 EXR; every file is
+//! written to a temporary file beside the target and renamed over it, so a failed or interrupted
+//! write never leaves a partial image (nor destroys an existing one).
+
+use glam::Vec3;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A failed write.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {message}", path.display())]
+pub struct WriteError {
+    /// The target file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+fn werr(path: &Path, message: impl std::fmt::Display) -> WriteError {
+    WriteError {
+        path: path.to_path_buf(),
+        message: message.to_string(),
+    }
+}
+
+/// The sRGB transfer curve (linear [0, 1] to encoded [0, 1]).
+#[inline]
+pub fn srgb_encode(x: f32) -> f32 {
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Linear RGB to 8-bit sRGB: `value * exposure`, clamped to [0, 1], then the sRGB curve.
+pub fn to_srgb8(pixels: &[Vec3], exposure: f32) -> Vec<u8> {
+    let mut out = Vec::with_capacity(pixels.len() * 3);
+    for p in pixels {
+        for c in p.to_array() {
+            let v = (c * exposure).clamp(0.0, 1.0); // NaN clamps to NaN: map it to 0 below
+            let v = if v.is_nan() { 0.0 } else { v };
+            out.push((srgb_encode(v) * 255.0 + 0.5) as u8);
+        }
+    }
+    out
+}
+
+/// Writes `bytes` to `path` atomically through `write`.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if path.is_dir() {
+        return Err(werr(path, "is a directory"));
+    }
+    if !dir.is_dir() {
+        return Err(werr(
+            path,
+            format!("folder {} does not exist", dir.display()),
+        ));
+    }
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".penumbra-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(|e| {
+            werr(
+                path,
+                format!("cannot create a file in {}: {e}", dir.display()),
+            )
+        })?;
+    write(tmp.as_file_mut()).map_err(|e| werr(path, format!("write failed: {e}")))?;
+    tmp.as_file_mut()
+        .flush()
+        .and_then(|_| tmp.as_file().sync_all())
+        .map_err(|e| werr(path, format!("write failed: {e}")))?;
+    // The temporary file is removed if anything above failed (it is dropped).
+    tmp.persist(path)
+        .map_err(|e| werr(path, format!("cannot replace the file: {}", e.error)))?;
+    Ok(())
+}
+
+/// Encodes an 8-bit RGB PNG with `tEXt` chunks.
+pub fn encode_png(
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+    text: &[(&str, String)],
+) -> Result<Vec<u8>, String> {
+    let mut buf = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut buf, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        for (k, v) in text {
+            enc.add_text_chunk(k.to_string(), v.clone())
+                .map_err(|e| e.to_string())?;
+        }
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(rgb).map_err(|e| e.to_string())?;
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(buf)
+}
+
+/// Writes the image as an 8-bit sRGB PNG with `text` entries (e.g. the render settings).
+pub fn write_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Vec3],
+    exposure: f32,
+    text: &[(&str, String)],
+) -> Result<(), WriteError> {
+    let data =
+        encode_png(width, height, &to_srgb8(pixels, exposure), text).map_err(|e| werr(path, e))?;
+    write_atomically(path, |f| f.write_all(&data))
+}
+
+/// Writes the linear estimate as an f32 RGB OpenEXR file.
+pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Vec3]) -> Result<(), WriteError> {
+    let flat: Vec<f32> = pixels.iter().flat_map(|p| p.to_array()).collect();
+    let img = image::Rgb32FImage::from_raw(width, height, flat)
+        .ok_or_else(|| werr(path, "image size mismatch"))?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::OpenExr)
+        .map_err(|e| werr(path, e))?;
+    let bytes = bytes.into_inner();
+    write_atomically(path, |f| f.write_all(&bytes))
+}
+
+/// Reads an RGB EXR back (linear f32).
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
+    let img = image::open(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .to_rgb32f();
+    let (w, h) = img.dimensions();
+    Ok((
+        w,
+        h,
+        img.pixels().map(|p| Vec3::new(p[0], p[1], p[2])).collect(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_curve_known_values() {
+        assert_eq!(
+            to_srgb8(&[Vec3::new(0.0, 1.0, 2.0)], 1.0),
+            vec![0, 255, 255]
+        );
+        // 0.5 linear is 188 in sRGB (0.7354 * 255 = 187.5 rounded up).
+        assert_eq!(to_srgb8(&[Vec3::splat(0.5)], 1.0)[0], 188);
+        assert_eq!(to_srgb8(&[Vec3::splat(0.25)], 2.0)[0], 188);
+        assert_eq!(to_srgb8(&[Vec3::splat(f32::NAN)], 1.0)[0], 0);
+    }
+
+    #[test]
+    fn png_round_trips_with_text() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        let px = vec![Vec3::new(1.0, 0.0, 0.5); 6];
+        write_png(&p, 3, 2, &px, 1.0, &[("penumbra", "spp=4".into())]).unwrap();
+        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&p).unwrap()));
+        let reader = dec.read_info().unwrap();
+        let info = reader.info();
+        assert_eq!((info.width, info.height), (3, 2));
+        assert!(
+            info.uncompressed_latin1_text
+                .iter()
+                .any(|t| t.keyword == "penumbra" && t.text == "spp=4")
+        );
+    }
+
+    #[test]
+    fn exr_round_trips_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.exr");
+        let px: Vec<Vec3> = (0..12)
+            .map(|i| Vec3::new(i as f32 * 0.37, 1e-6, 12.5))
+            .collect();
+        write_exr(&p, 4, 3, &px).unwrap();
+        let (w, h, back) = read_exr(&p).unwrap();
+        assert_eq!((w, h), (4, 3));
+        assert_eq!(back, px);
+    }
+
+    #[test]
+    fn missing_folder_is_a_clear_error_and_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("no/such/dir/a.png");
+        let e = write_png(&p, 1, 1, &[Vec3::ONE], 1.0, &[]).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}

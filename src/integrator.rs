@@ -1,0 +1,217 @@
+//! Radiance along one camera ray: closest hit, direct light from every light that is on (with
+//! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
+
+use crate::accel::{Accel, Prim};
+use crate::geometry::{Intersector, Ray, Triangle, offset_ray_origin, point_error};
+use crate::sampling::{PointSetKey, light_points, square_to_triangle};
+use crate::scene::SamplerKind;
+use crate::shading::ShadeParams;
+use glam::{Vec2, Vec3};
+
+/// Sampling settings of the integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleSettings {
+    /// Shadow samples per light triangle.
+    pub light_samples: u32,
+    /// Light sample placement.
+    pub sampler: SamplerKind,
+    /// Maximum number of reflections.
+    pub max_depth: u32,
+}
+
+/// Rays traced, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    /// Camera rays.
+    pub primary: u64,
+    /// Shadow (any-hit) rays.
+    pub shadow: u64,
+    /// Mirror reflection rays.
+    pub reflection: u64,
+}
+
+impl RayCounts {
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.primary + self.shadow + self.reflection
+    }
+    /// Adds another count.
+    pub fn add(&mut self, o: &RayCounts) {
+        self.primary += o.primary;
+        self.shadow += o.shadow;
+        self.reflection += o.reflection;
+    }
+}
+
+/// A shading point: position with its rounding-error bound and the normal facing the ray.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingPoint {
+    /// Position.
+    pub p: Vec3,
+    /// Error bound of `p`.
+    pub err: Vec3,
+    /// Unit geometric normal, flipped to face the incoming ray.
+    pub n: Vec3,
+}
+
+impl ShadingPoint {
+    /// The point of `tri` at barycentrics `(b1, b2)`, its normal facing against `d`.
+    pub fn on(tri: &Triangle, b1: f32, b2: f32, d: Vec3) -> ShadingPoint {
+        let b0 = 1.0 - b1 - b2;
+        let n = if tri.n.dot(d) > 0.0 { -tri.n } else { tri.n };
+        ShadingPoint {
+            p: tri.point(b1, b2),
+            err: point_error(&tri.v, b0, b1, b2),
+            n,
+        }
+    }
+    /// Origin for a ray leaving toward `w`.
+    #[inline]
+    pub fn spawn(&self, w: Vec3) -> Vec3 {
+        offset_ray_origin(self.p, self.err, self.n, w)
+    }
+}
+
+/// Traces radiance for one scene, shading parameters and sampling settings.
+pub struct Integrator<'a> {
+    /// Geometry and lights.
+    pub accel: &'a Accel,
+    /// Materials, ambient, model.
+    pub shade: &'a ShadeParams,
+    /// Sample counts and placement.
+    pub settings: SampleSettings,
+}
+
+/// Reusable per-thread buffers.
+#[derive(Default)]
+pub struct Scratch {
+    points: Vec<Vec2>,
+}
+
+impl Integrator<'_> {
+    /// Radiance along `ray` for pixel-sample `sample` of the pixel with hash `pixel`.
+    pub fn radiance<I: Intersector>(
+        &self,
+        mut ray: Ray,
+        pixel: u64,
+        sample: u64,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let bvh = &self.accel.bvh;
+        let mut acc = Vec3::ZERO;
+        let mut weight = 1.0f32;
+        counts.primary += 1;
+        for depth in 0..=self.settings.max_depth {
+            let Some(hit) = bvh.closest::<I>(&ray, f32::INFINITY) else {
+                break;
+            };
+            let tri = *bvh.triangle(hit.prim);
+            match self.accel.prims[hit.prim as usize] {
+                Prim::Emitter(i) => {
+                    let lt = &self.accel.lights.area_tris[i as usize];
+                    if lt.tri.n.dot(ray.d) < 0.0 {
+                        acc += weight
+                            * self
+                                .shade
+                                .emitted(&self.accel.lights.areas[lt.light as usize]);
+                    }
+                    break;
+                }
+                Prim::Surface(m) => {
+                    let mat = &self.shade.materials[m as usize];
+                    let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
+                    let direct = self.direct::<I>(
+                        &sp,
+                        hit.prim,
+                        PointSetKey {
+                            pixel,
+                            sample,
+                            stream: depth as u64,
+                        },
+                        counts,
+                        scratch,
+                    );
+                    acc += weight * self.shade.local(mat, direct);
+                    // Skip reflection rays that cannot contribute.
+                    if mat.ks <= 0.0 || depth == self.settings.max_depth {
+                        break;
+                    }
+                    weight *= mat.ks;
+                    let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
+                    ray = Ray::new(sp.spawn(r), r);
+                    counts.reflection += 1;
+                }
+            }
+        }
+        acc
+    }
+
+    /// The summed light term at a shading point (classic D or physical E, per SPEC §3).
+    pub fn direct<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        _self_prim: u32,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let lights = &self.accel.lights;
+        let bvh = &self.accel.bvh;
+        let mut total = Vec3::ZERO;
+        for l in &lights.points {
+            let w = l.p - sp.p;
+            let cos_raw = sp.n.dot(w);
+            if cos_raw <= 0.0 {
+                continue; // below the horizon: no shadow ray
+            }
+            let dist2 = w.length_squared();
+            let o = sp.spawn(w);
+            counts.shadow += 1;
+            if !bvh.any_hit::<I>(&Ray::new(o, l.p - o), 1.0) {
+                total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
+            }
+        }
+        let n = self.settings.light_samples as usize;
+        if lights.area_tris.is_empty() || n == 0 {
+            return total;
+        }
+        scratch.points.resize(n, Vec2::ZERO);
+        for (li, lt) in lights.area_tris.iter().enumerate() {
+            let tri = &lt.tri;
+            // Behind the emitting side, or the whole light below the horizon: nothing arrives.
+            if tri.n.dot(sp.p - tri.v[0]) <= 0.0 || tri.v.iter().all(|v| sp.n.dot(*v - sp.p) <= 0.0)
+            {
+                continue;
+            }
+            let key = PointSetKey {
+                stream: key.stream * 1024 + li as u64,
+                ..key
+            };
+            light_points(self.settings.sampler, key, &mut scratch.points);
+            // Only samples above the horizon are traced, so every shadow ray leaves on the side
+            // of the normal: one origin serves them all.
+            let o = sp.spawn(sp.n);
+            let mut sum = 0.0f32;
+            for u in &scratch.points {
+                let [b0, b1, b2] = square_to_triangle(u.x, u.y);
+                let y = tri.point(b1, b2);
+                let w = y - sp.p;
+                let dist2 = w.length_squared();
+                let inv_len = dist2.sqrt().recip();
+                let cos_x = sp.n.dot(w) * inv_len;
+                if cos_x <= 0.0 {
+                    continue;
+                }
+                let cos_y = -tri.n.dot(w) * inv_len;
+                let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
+                counts.shadow += 1;
+                if !bvh.any_hit::<I>(&Ray::new(o, yo - o), 1.0) {
+                    sum += self.shade.area_integrand(cos_x, cos_y, dist2);
+                }
+            }
+            total += self.shade.area_scale(lt, &lights.areas[lt.light as usize]) * (sum / n as f32);
+        }
+        total
+    }
+}

@@ -1,0 +1,17 @@
+//! penumbra: a triangle-only ray tracer with area-light soft shadows.
+//!
+//! Data flows one way: [`scene`] (description, loading) → [`accel`] (BVH and lights) →
+//! [`integrator`] (radiance of one ray) → [`render`] (tiles, progressive job, film) →
+//! [`image_io`] or the previewer.
+
+pub mod accel;
+pub mod bvh;
+pub mod camera;
+pub mod geometry;
+pub mod image_io;
+pub mod integrator;
+pub mod lights;
+pub mod render;
+pub mod sampling;
+pub mod scene;
+pub mod shading;

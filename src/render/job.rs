@@ -1,0 +1,210 @@
+//! The progressive render job: passes of tiles rendered in parallel on a dedicated rayon pool,
+//! results sent over a channel, cancellation by a generation counter (MandelbRust's scheme):
+//! starting or cancelling bumps the counter; a worker whose generation is stale stops within one
+//! tile row, and receivers drop results tagged with an old generation.
+
+use super::RenderSettings;
+use super::tile::{RenderContext, TileResult, render_tile, tiles};
+use crate::integrator::RayCounts;
+use crossbeam_channel::Sender;
+use rayon::prelude::*;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// One pass over the image.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PassPlan {
+    /// Pixel sample indices rendered in this pass.
+    pub samples: std::ops::Range<u32>,
+    /// Shadow samples per light triangle in this pass.
+    pub light_samples: u32,
+    /// Whether the pass is a throw-away preview (its samples are not part of the estimate).
+    pub preview: bool,
+}
+
+impl PassPlan {
+    /// All of `settings`' samples in one pass.
+    pub fn full(settings: &RenderSettings) -> PassPlan {
+        PassPlan {
+            samples: 0..settings.spp,
+            light_samples: settings.light_samples,
+            preview: false,
+        }
+    }
+}
+
+/// The progressive schedule: a cheap preview (1 sample, at most 4 light samples) when it is much
+/// cheaper than the first real pass, then passes of 1, 1, 2, 4, ... samples up to `spp`, so that
+/// every pass about doubles the samples done.
+pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
+    let mut out = Vec::new();
+    if settings.light_samples > 8 {
+        out.push(PassPlan {
+            samples: 0..1,
+            light_samples: 4,
+            preview: true,
+        });
+    }
+    let mut done = 0;
+    let mut step = 1;
+    while done < settings.spp {
+        let end = (done + step).min(settings.spp);
+        out.push(PassPlan {
+            samples: done..end,
+            light_samples: settings.light_samples,
+            preview: false,
+        });
+        done = end;
+        if done >= 2 {
+            step = done;
+        }
+    }
+    out
+}
+
+/// What a job reports.
+#[derive(Debug)]
+pub enum RenderEvent {
+    /// A finished tile.
+    Tile(Box<TileResult>),
+    /// Every tile of a pass is done.
+    PassDone {
+        /// Generation.
+        generation: u64,
+        /// Index into the plan.
+        pass: u32,
+    },
+    /// The job ended (all passes done, or cancelled).
+    Finished {
+        /// Generation.
+        generation: u64,
+        /// Whether it ran to the end.
+        completed: bool,
+        /// Rays traced.
+        rays: RayCounts,
+        /// Wall time.
+        elapsed: Duration,
+    },
+}
+
+/// Starts and cancels render jobs on its own thread pool.
+pub struct Renderer {
+    pool: Arc<rayon::ThreadPool>,
+    current: Arc<AtomicU64>,
+}
+
+impl Renderer {
+    /// A renderer with `threads` worker threads (0: one per core).
+    pub fn new(threads: usize) -> Renderer {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("penumbra-trace-{i}"))
+            .build()
+            .expect("creating a thread pool");
+        Renderer {
+            pool: Arc::new(pool),
+            current: Arc::new(AtomicU64::new(0)),
+        }
+    }
+
+    /// The generation of the newest job.
+    pub fn generation(&self) -> u64 {
+        self.current.load(Ordering::Acquire)
+    }
+
+    /// Cancels whatever is running.
+    pub fn cancel(&self) {
+        self.current.fetch_add(1, Ordering::AcqRel);
+    }
+
+    /// Starts a job (cancelling any other) and returns its generation. Events go to `tx`; the
+    /// job ends with [`RenderEvent::Finished`] unless the receiver is gone.
+    pub fn start(
+        &self,
+        ctx: Arc<RenderContext>,
+        plan: Vec<PassPlan>,
+        tx: Sender<RenderEvent>,
+    ) -> u64 {
+        let generation = self.current.fetch_add(1, Ordering::AcqRel) + 1;
+        let current = self.current.clone();
+        let pool = self.pool.clone();
+        std::thread::Builder::new()
+            .name("penumbra-render-driver".into())
+            .spawn(move || run(ctx, plan, tx, pool, current, generation))
+            .expect("spawning the render driver thread");
+        generation
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        self.cancel();
+    }
+}
+
+fn run(
+    ctx: Arc<RenderContext>,
+    plan: Vec<PassPlan>,
+    tx: Sender<RenderEvent>,
+    pool: Arc<rayon::ThreadPool>,
+    current: Arc<AtomicU64>,
+    generation: u64,
+) {
+    let start = Instant::now();
+    let cancelled = || current.load(Ordering::Acquire) != generation;
+    let all = tiles(ctx.settings.width, ctx.settings.height);
+    let mut rays = RayCounts::default();
+    let mut completed = true;
+    for (pi, pass) in plan.iter().enumerate() {
+        let pass_rays = pool.install(|| {
+            all.par_iter()
+                .map(|&tile| {
+                    if cancelled() {
+                        return RayCounts::default();
+                    }
+                    match render_tile(
+                        &ctx,
+                        tile,
+                        pass.samples.clone(),
+                        pass.light_samples,
+                        &cancelled,
+                    ) {
+                        Some(mut r) => {
+                            r.generation = generation;
+                            r.pass = pi as u32;
+                            let counts = r.rays;
+                            let _ = tx.send(RenderEvent::Tile(Box::new(r)));
+                            counts
+                        }
+                        None => RayCounts::default(),
+                    }
+                })
+                .reduce(RayCounts::default, |mut a, b| {
+                    a.add(&b);
+                    a
+                })
+        });
+        rays.add(&pass_rays);
+        if cancelled() {
+            completed = false;
+            break;
+        }
+        if tx
+            .send(RenderEvent::PassDone {
+                generation,
+                pass: pi as u32,
+            })
+            .is_err()
+        {
+            completed = false;
+            break;
+        }
+    }
+    let _ = tx.send(RenderEvent::Finished {
+        generation,
+        completed,
+        rays,
+        elapsed: start.elapsed(),
+    });
+}

@@ -1,0 +1,97 @@
+//! Rendering an image: settings, tiles, the film, and the progressive job that the command line
+//! and the previewer both drive.
+
+mod film;
+mod job;
+mod tile;
+
+pub use film::Film;
+pub use job::{PassPlan, RenderEvent, Renderer, pass_plan};
+pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
+
+use crate::geometry::IntersectorKind;
+use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
+
+/// Everything that determines a rendered image besides the scene (SPEC §5's options).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RenderSettings {
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Shoot every pixel sample through the pixel centre instead of spreading them.
+    pub pixel_center: bool,
+    /// Which lights are on.
+    pub light: LightMode,
+    /// Shadow samples per light triangle.
+    pub light_samples: u32,
+    /// Light sample placement.
+    pub sampler: SamplerKind,
+    /// Shading model.
+    pub model: ShadingModel,
+    /// Maximum reflection depth.
+    pub max_depth: u32,
+    /// Ray/triangle intersector.
+    pub intersector: IntersectorKind,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl RenderSettings {
+    /// The scene's own defaults.
+    pub fn from_scene(scene: &Scene) -> Self {
+        let d = &scene.defaults;
+        RenderSettings {
+            width: scene.camera.width,
+            height: scene.camera.height,
+            spp: d.spp,
+            pixel_center: false,
+            light: d.light,
+            light_samples: d.light_samples,
+            sampler: d.sampler,
+            model: d.model,
+            max_depth: d.max_depth,
+            intersector: IntersectorKind::Watertight,
+            seed: 0,
+        }
+    }
+
+    /// A one-line description, recorded in PNG text chunks.
+    pub fn describe(&self) -> String {
+        format!(
+            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}",
+            self.width,
+            self.height,
+            self.spp,
+            if self.pixel_center { " pixel-center" } else { "" },
+            self.light,
+            self.light_samples,
+            self.sampler,
+            self.model,
+            self.max_depth,
+            self.intersector.name(),
+            self.seed
+        )
+        .to_lowercase()
+    }
+}
+
+/// Renders a whole image synchronously (used by tests and tools); returns the film.
+pub fn render_image(scene: &Scene, settings: &RenderSettings, threads: usize) -> Film {
+    let ctx = std::sync::Arc::new(RenderContext::new(scene, settings));
+    let renderer = Renderer::new(threads);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    let mut film = Film::new(settings.width, settings.height);
+    for ev in rx {
+        if let RenderEvent::Tile(t) = ev {
+            film.merge(&t);
+        }
+    }
+    film
+}
+
+#[cfg(test)]
+mod tests;

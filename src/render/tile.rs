@@ -1,0 +1,195 @@
+use super::RenderSettings;
+use crate::accel::Accel;
+use crate::camera::Camera;
+use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
+use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
+use crate::sampling::{hash, pixel_sample};
+use crate::scene::Scene;
+use crate::shading::ShadeParams;
+use glam::Vec3;
+use std::sync::Arc;
+
+/// Tile side in pixels (Mitsuba's block size).
+pub const TILE_SIZE: u32 = 32;
+
+/// A rectangle of the image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tile {
+    /// Left column.
+    pub x0: u32,
+    /// Top row.
+    pub y0: u32,
+    /// Width.
+    pub w: u32,
+    /// Height.
+    pub h: u32,
+}
+
+/// The tiles of a `width` x `height` image, centre first (the interesting part shows up first).
+pub fn tiles(width: u32, height: u32) -> Vec<Tile> {
+    let mut out = Vec::new();
+    for y0 in (0..height).step_by(TILE_SIZE as usize) {
+        for x0 in (0..width).step_by(TILE_SIZE as usize) {
+            out.push(Tile {
+                x0,
+                y0,
+                w: TILE_SIZE.min(width - x0),
+                h: TILE_SIZE.min(height - y0),
+            });
+        }
+    }
+    let (cx, cy) = (width as f32 / 2.0, height as f32 / 2.0);
+    let d = |t: &Tile| {
+        let (x, y) = (
+            t.x0 as f32 + t.w as f32 / 2.0 - cx,
+            t.y0 as f32 + t.h as f32 / 2.0 - cy,
+        );
+        x * x + y * y
+    };
+    out.sort_by(|a, b| d(a).total_cmp(&d(b)));
+    out
+}
+
+/// What a render needs, shared by every tile.
+pub struct RenderContext {
+    /// Geometry and lights.
+    pub accel: Arc<Accel>,
+    /// Materials and model.
+    pub shade: ShadeParams,
+    /// The settings.
+    pub settings: RenderSettings,
+    /// The camera.
+    pub camera: Camera,
+}
+
+impl RenderContext {
+    /// Builds the acceleration structure and everything else for `scene` and `settings`.
+    pub fn new(scene: &Scene, settings: &RenderSettings) -> Self {
+        Self::with_accel(scene, settings, Arc::new(Accel::new(scene, settings.light)))
+    }
+
+    /// Like [`RenderContext::new`] but reusing an acceleration structure built for this scene's
+    /// geometry and `settings.light`.
+    pub fn with_accel(scene: &Scene, settings: &RenderSettings, accel: Arc<Accel>) -> Self {
+        RenderContext {
+            accel,
+            shade: ShadeParams::from_scene(scene, settings.model),
+            settings: settings.clone(),
+            camera: Camera::new(&scene.camera, settings.width, settings.height),
+        }
+    }
+}
+
+/// The samples one tile received in one pass.
+#[derive(Clone, Debug)]
+pub struct TileResult {
+    /// Render generation this belongs to.
+    pub generation: u64,
+    /// Pass index.
+    pub pass: u32,
+    /// Where.
+    pub tile: Tile,
+    /// Per pixel (row-major in the tile): sum of the samples' RGB.
+    pub sum: Vec<Vec3>,
+    /// Per pixel: sum of the squared luminance of the samples (for the running variance).
+    pub sum_lum2: Vec<f32>,
+    /// Per pixel: number of samples added.
+    pub n: Vec<u32>,
+    /// Rays traced.
+    pub rays: RayCounts,
+    /// Samples dropped because they were not finite (the framebuffer guard).
+    pub nonfinite: u64,
+}
+
+/// Luminance (Rec. 709 weights) of linear RGB.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
+/// triangle. `cancelled` is polled once per row; a cancelled tile returns `None`.
+pub fn render_tile(
+    ctx: &RenderContext,
+    tile: Tile,
+    samples: std::ops::Range<u32>,
+    light_samples: u32,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<TileResult> {
+    match ctx.settings.intersector {
+        IntersectorKind::Seed => {
+            render_tile_with::<SeedIntersector>(ctx, tile, samples, light_samples, cancelled)
+        }
+        IntersectorKind::Watertight => {
+            render_tile_with::<WatertightIntersector>(ctx, tile, samples, light_samples, cancelled)
+        }
+    }
+}
+
+fn render_tile_with<I: Intersector>(
+    ctx: &RenderContext,
+    tile: Tile,
+    samples: std::ops::Range<u32>,
+    light_samples: u32,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<TileResult> {
+    let s = &ctx.settings;
+    let integrator = Integrator {
+        accel: &ctx.accel,
+        shade: &ctx.shade,
+        settings: SampleSettings {
+            light_samples,
+            sampler: s.sampler,
+            max_depth: s.max_depth,
+        },
+    };
+    let npx = (tile.w * tile.h) as usize;
+    let mut out = TileResult {
+        generation: 0,
+        pass: 0,
+        tile,
+        sum: vec![Vec3::ZERO; npx],
+        sum_lum2: vec![0.0; npx],
+        n: vec![0; npx],
+        rays: RayCounts::default(),
+        nonfinite: 0,
+    };
+    let mut scratch = Scratch::default();
+    let (w, h) = (ctx.camera.width as f32, ctx.camera.height as f32);
+    for ty in 0..tile.h {
+        if cancelled() {
+            return None;
+        }
+        for tx in 0..tile.w {
+            let (px, py) = (tile.x0 + tx, tile.y0 + ty);
+            let pixel = hash(&[s.seed, px as u64, py as u64]);
+            let k = (ty * tile.w + tx) as usize;
+            for sample in samples.clone() {
+                let off = if s.pixel_center {
+                    glam::Vec2::splat(0.5)
+                } else {
+                    pixel_sample(pixel, sample as u64)
+                };
+                let ray = ctx
+                    .camera
+                    .ray((px as f32 + off.x) / w, (py as f32 + off.y) / h);
+                let c = integrator.radiance::<I>(
+                    ray,
+                    pixel,
+                    sample as u64,
+                    &mut out.rays,
+                    &mut scratch,
+                );
+                if !c.is_finite() {
+                    out.nonfinite += 1; // never averaged in
+                    continue;
+                }
+                out.sum[k] += c;
+                let l = luminance(c);
+                out.sum_lum2[k] += l * l;
+                out.n[k] += 1;
+            }
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,299 @@
+//! Sample generation: deterministic hashing into per-pixel random streams, the four light-sample
+//! point sets (Halton, random, stratified, Sobol), pixel sample positions, and the square to
+//! triangle map.
+//!
+//! Every point set is randomized so that each point is uniformly distributed on the unit square;
+//! with an area-preserving map to the triangle this makes every estimator unbiased.
+
+mod triangle_map;
+
+pub use triangle_map::square_to_triangle;
+
+use crate::scene::SamplerKind;
+use glam::Vec2;
+use rand_core::{RngCore, SeedableRng};
+use rand_pcg::Pcg32;
+
+/// A strong 64-bit mixer (splitmix64 finalizer) for deriving independent seeds.
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Hashes a few words into one seed.
+#[inline]
+pub fn hash(words: &[u64]) -> u64 {
+    words
+        .iter()
+        .fold(0x243F_6A88_85A3_08D3, |h, &w| mix64(h ^ w))
+}
+
+/// A small, fast, seedable random stream (PCG32).
+pub struct Rng(Pcg32);
+
+impl Rng {
+    /// A stream determined by `seed`.
+    pub fn new(seed: u64) -> Self {
+        Rng(Pcg32::seed_from_u64(seed))
+    }
+    /// Uniform in [0, 1).
+    #[inline]
+    pub fn uniform(&mut self) -> f32 {
+        (self.0.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+    }
+    /// Uniform point in [0, 1)^2.
+    #[inline]
+    pub fn uniform2(&mut self) -> Vec2 {
+        Vec2::new(self.uniform(), self.uniform())
+    }
+}
+
+/// Van der Corput radical inverse of `i` in `base`, in [0, 1).
+#[inline]
+pub fn radical_inverse(base: u64, mut i: u64) -> f32 {
+    let inv_base = 1.0 / base as f64;
+    let mut inv = 1.0f64;
+    let mut r = 0u64;
+    while i > 0 {
+        let next = i / base;
+        r = r * base + (i - next * base);
+        inv *= inv_base;
+        i = next;
+    }
+    // Round down so the result stays below 1.
+    let v = (r as f64 * inv) as f32;
+    if v >= 1.0 { 1.0f32.next_down() } else { v }
+}
+
+/// Identifies one set of light sample points: the pixel (already hashed with the user seed),
+/// the pixel sample index and the stream (light triangle and bounce).
+#[derive(Clone, Copy, Debug)]
+pub struct PointSetKey {
+    /// Hash of the render seed and the pixel.
+    pub pixel: u64,
+    /// Index of the pixel sample.
+    pub sample: u64,
+    /// Which light triangle at which bounce.
+    pub stream: u64,
+}
+
+#[inline]
+fn wrap(x: f32) -> f32 {
+    if x >= 1.0 { x - 1.0 } else { x }
+}
+
+/// Fills `out` with `out.len()` points in [0, 1)^2 for the given key.
+///
+/// Halton and Sobol points of successive pixel samples continue one sequence (indices
+/// `sample * n ..`), so all the light samples a pixel receives over all passes stay stratified
+/// together; Halton is randomized by a per-pixel Cranley-Patterson shift (the seed's "jittered
+/// Halton"), Sobol by Owen scrambling with a per-pixel seed.
+pub fn light_points(kind: SamplerKind, key: PointSetKey, out: &mut [Vec2]) {
+    let n = out.len() as u64;
+    match kind {
+        SamplerKind::Halton => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, 0x4841]));
+            let shift = r.uniform2();
+            let base = key.sample.wrapping_mul(n);
+            for (i, p) in out.iter_mut().enumerate() {
+                let idx = base.wrapping_add(i as u64);
+                *p = Vec2::new(
+                    wrap(radical_inverse(2, idx) + shift.x),
+                    wrap(radical_inverse(3, idx) + shift.y),
+                );
+            }
+        }
+        SamplerKind::Sobol => {
+            let base = key.sample.wrapping_mul(n);
+            for (i, p) in out.iter_mut().enumerate() {
+                *p = sobol2(
+                    base.wrapping_add(i as u64),
+                    hash(&[key.pixel, key.stream, 0x5342]),
+                );
+            }
+        }
+        SamplerKind::Random => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x524E]));
+            for p in out.iter_mut() {
+                *p = r.uniform2();
+            }
+        }
+        SamplerKind::Stratified => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x5354]));
+            stratified(&mut r, out);
+        }
+    }
+}
+
+/// Owen-scrambled Sobol point `index` of dimensions 0 and 1. `sobol_burley` supports 2^16 points
+/// per seed, so longer sequences continue in independently scrambled blocks.
+#[inline]
+pub fn sobol2(index: u64, seed: u64) -> Vec2 {
+    let block = index >> 16;
+    let s = (if block == 0 {
+        seed
+    } else {
+        hash(&[seed, block])
+    }) as u32;
+    let i = (index & 0xFFFF) as u32;
+    let x = sobol_burley::sample(i, 0, s);
+    let y = sobol_burley::sample(i, 1, s);
+    Vec2::new(x.min(1.0f32.next_down()), y.min(1.0f32.next_down()))
+}
+
+/// A jittered grid of `out.len()` points: `nx * ny` cells as close to square as the count allows;
+/// when the count does not factor well, a random subset of a slightly larger grid's cells (each
+/// point is still uniform on the square).
+fn stratified(r: &mut Rng, out: &mut [Vec2]) {
+    let n = out.len();
+    if n == 0 {
+        return;
+    }
+    let mut nx = (n as f64).sqrt() as usize;
+    while nx > 1 && n % nx != 0 {
+        nx -= 1;
+    }
+    let exact = nx * nx * 4 >= n; // factors into a grid no worse than 1:4
+    let (nx, ny) = if exact {
+        (nx, n / nx)
+    } else {
+        let nx = (n as f64).sqrt().ceil() as usize;
+        (nx, n.div_ceil(nx))
+    };
+    let cells = nx * ny;
+    // Pick `n` distinct cells (all of them when the grid is exact) by a partial shuffle.
+    let mut chosen: Vec<usize> = (0..cells).collect();
+    if cells > n {
+        for i in 0..n {
+            let j = i + ((r.uniform() * (cells - i) as f32) as usize).min(cells - i - 1);
+            chosen.swap(i, j);
+        }
+    }
+    for (p, &c) in out.iter_mut().zip(&chosen) {
+        let (cx, cy) = (c % nx, c / nx);
+        let j = r.uniform2();
+        *p = Vec2::new(
+            ((cx as f32 + j.x) / nx as f32).min(1.0f32.next_down()),
+            ((cy as f32 + j.y) / ny as f32).min(1.0f32.next_down()),
+        );
+    }
+}
+
+/// Position of pixel sample `sample` inside its pixel, in [0, 1)^2: Owen-scrambled Sobol, so any
+/// prefix of a pixel's samples (one pass, or several) is well spread over the pixel.
+#[inline]
+pub fn pixel_sample(pixel: u64, sample: u64) -> Vec2 {
+    sobol2(sample, hash(&[pixel, 0x5058]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_and_cells(kind: SamplerKind, n: usize) -> (Vec2, Vec<usize>) {
+        let mut pts = vec![Vec2::ZERO; n];
+        let mut sum = Vec2::ZERO;
+        let mut cells = vec![0usize; 16];
+        let sets = 20_000;
+        for p in 0..sets {
+            light_points(
+                kind,
+                PointSetKey {
+                    pixel: hash(&[p]),
+                    sample: 0,
+                    stream: 0,
+                },
+                &mut pts,
+            );
+            for q in &pts {
+                assert!(
+                    (0.0..1.0).contains(&q.x) && (0.0..1.0).contains(&q.y),
+                    "{kind:?} {q}"
+                );
+                sum += *q;
+                cells[(q.x * 4.0) as usize + 4 * (q.y * 4.0) as usize] += 1;
+            }
+        }
+        (sum / (sets as usize * n) as f32, cells)
+    }
+
+    #[test]
+    fn every_sampler_is_uniform_on_the_square() {
+        for kind in [
+            SamplerKind::Halton,
+            SamplerKind::Random,
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+        ] {
+            for n in [1usize, 7, 40] {
+                let (mean, cells) = mean_and_cells(kind, n);
+                // Five standard errors, treating each set's mean as one sample (points within a
+                // set are negatively correlated, so this is conservative).
+                let sets = 20_000f32;
+                let tol_mean = 5.0 * (1.0f32 / 12.0).sqrt() / sets.sqrt();
+                assert!(
+                    (mean - Vec2::splat(0.5)).abs().max_element() < tol_mean,
+                    "{kind:?} n={n} mean {mean}"
+                );
+                let total: usize = cells.iter().sum();
+                for c in cells {
+                    let f = c as f64 / total as f64;
+                    let tol = 5.0 * (1.0 / 16.0 * 15.0 / 16.0f64).sqrt() / 20_000f64.sqrt();
+                    assert!(
+                        (f - 1.0 / 16.0).abs() < tol,
+                        "{kind:?} n={n} cell fraction {f}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stratified_fills_every_cell_once() {
+        let mut r = Rng::new(1);
+        let mut pts = vec![Vec2::ZERO; 40];
+        stratified(&mut r, &mut pts);
+        let mut seen = [[false; 8]; 5];
+        for p in &pts {
+            let (x, y) = ((p.x * 5.0) as usize, (p.y * 8.0) as usize);
+            assert!(!seen[x][y]);
+            seen[x][y] = true;
+        }
+    }
+
+    #[test]
+    fn radical_inverse_matches_hand_values() {
+        assert_eq!(radical_inverse(2, 0), 0.0);
+        assert_eq!(radical_inverse(2, 1), 0.5);
+        assert_eq!(radical_inverse(2, 6), 0.375);
+        assert!((radical_inverse(3, 1) - 1.0 / 3.0).abs() < 1e-7);
+        // 5 = 12 in base 3, mirrored: 0.21 in base 3 = 2/3 + 1/9.
+        assert!((radical_inverse(3, 5) - 7.0 / 9.0).abs() < 1e-7);
+        assert!(radical_inverse(2, u64::MAX) < 1.0);
+        assert!(radical_inverse(3, u64::MAX) < 1.0);
+    }
+
+    #[test]
+    fn sampling_is_deterministic() {
+        let key = PointSetKey {
+            pixel: 42,
+            sample: 3,
+            stream: 1,
+        };
+        for kind in [
+            SamplerKind::Halton,
+            SamplerKind::Random,
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+        ] {
+            let mut a = vec![Vec2::ZERO; 10];
+            let mut b = vec![Vec2::ZERO; 10];
+            light_points(kind, key, &mut a);
+            light_points(kind, key, &mut b);
+            assert_eq!(a, b);
+        }
+    }
+}

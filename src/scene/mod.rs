@@ -1,0 +1,237 @@
+//! Scene description: camera, materials, triangles, lights and color schemes.
+//!
+//! Positions are kept in `f64` world coordinates so that a scene far from the origin loses no
+//! precision before the acceleration structure re-centres it on the camera (see [`crate::accel`]).
+
+mod load;
+
+pub use load::{SceneError, load_scene_file, parse_scene};
+
+use glam::{DVec3, Vec3};
+
+/// The embedded default scene (`scenes/seed.toml`).
+pub const SEED_SCENE_TOML: &str = include_str!("../../scenes/seed.toml");
+
+/// Loads the embedded seed scene.
+pub fn seed_scene() -> Scene {
+    parse_scene(SEED_SCENE_TOML, "seed.toml").expect("the embedded seed scene is valid")
+}
+
+/// A pinhole camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Position of the eye, world coordinates.
+    pub eye: DVec3,
+    /// Point the camera looks at.
+    pub look_at: DVec3,
+    /// Up hint (need not be orthogonal to the view direction).
+    pub up: DVec3,
+    /// Vertical field of view in degrees.
+    pub vfov_deg: f64,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+/// A material: Lambertian albedo plus a mirror coefficient.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Name used by triangles and schemes.
+    pub name: String,
+    /// Linear RGB albedo in [0, 1].
+    pub albedo: Vec3,
+    /// Specular (mirror) coefficient in [0, 1].
+    pub ks: f32,
+}
+
+/// A triangle of the scene's geometry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneTriangle {
+    /// Vertices; the geometric normal is `(v1 - v0) x (v2 - v0)`.
+    pub v: [DVec3; 3],
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// A point light.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointLight {
+    /// Position, world coordinates.
+    pub position: DVec3,
+    /// Classic-model color.
+    pub color: Vec3,
+    /// Physical-model intensity in W/sr (multiplied by `color`).
+    pub intensity: f32,
+}
+
+/// A one-sided polygonal area light made of triangles; it emits on the side of their normals.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AreaLight {
+    /// The emitting triangles.
+    pub triangles: Vec<[DVec3; 3]>,
+    /// Classic-model color.
+    pub color: Vec3,
+    /// Physical-model radiance (multiplied by `color`).
+    pub radiance: f32,
+}
+
+/// One entry of a color scheme.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SchemeEntry {
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+    /// Albedo to use.
+    pub albedo: Vec3,
+    /// Mirror coefficient to use.
+    pub ks: f32,
+}
+
+/// A named set of material albedos and mirror coefficients.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColorScheme {
+    /// Scheme name.
+    pub name: String,
+    /// Material overrides.
+    pub entries: Vec<SchemeEntry>,
+}
+
+/// Which set of lights is switched on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightMode {
+    /// Only the point lights (hard shadows).
+    Point,
+    /// Only the area lights (soft shadows).
+    Area,
+}
+
+/// Which light-transport model shades hits (SPEC §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShadingModel {
+    /// The seed's model: Lambert + ambient, no distance falloff.
+    Classic,
+    /// Radiometric direct illumination.
+    Physical,
+}
+
+/// Placement of light samples on a light triangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplerKind {
+    /// 2D Halton points, randomly shifted per pixel (the seed's jittered Halton).
+    Halton,
+    /// Independent uniform points.
+    Random,
+    /// Jittered grid.
+    Stratified,
+    /// Owen-scrambled Sobol points.
+    Sobol,
+}
+
+/// Render defaults stored in the scene file (`[render]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderDefaults {
+    /// Light set switched on.
+    pub light: LightMode,
+    /// Shadow samples per light triangle.
+    pub light_samples: u32,
+    /// Rays per pixel.
+    pub spp: u32,
+    /// Maximum number of mirror reflections.
+    pub max_depth: u32,
+    /// Shading model.
+    pub model: ShadingModel,
+    /// Light sampler.
+    pub sampler: SamplerKind,
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Display name.
+    pub name: String,
+    /// The camera.
+    pub camera: Camera,
+    /// Materials, referenced by index.
+    pub materials: Vec<Material>,
+    /// Ambient term (classic model; physical model adds `albedo * ambient`).
+    pub ambient: f32,
+    /// Geometry.
+    pub triangles: Vec<SceneTriangle>,
+    /// Point lights.
+    pub point_lights: Vec<PointLight>,
+    /// Area lights.
+    pub area_lights: Vec<AreaLight>,
+    /// Named color schemes.
+    pub schemes: Vec<ColorScheme>,
+    /// Defaults for the render settings.
+    pub defaults: RenderDefaults,
+}
+
+impl Scene {
+    /// Index of the material with this name.
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        self.materials.iter().position(|m| m.name == name)
+    }
+
+    /// Applies the named color scheme; returns false if there is no such scheme.
+    pub fn apply_scheme(&mut self, name: &str) -> bool {
+        let Some(scheme) = self.schemes.iter().find(|s| s.name == name).cloned() else {
+            return false;
+        };
+        for e in &scheme.entries {
+            let m = &mut self.materials[e.material as usize];
+            m.albedo = e.albedo;
+            m.ks = e.ks;
+        }
+        true
+    }
+
+    /// The current materials as a new color scheme named `name`.
+    pub fn current_scheme(&self, name: &str) -> ColorScheme {
+        ColorScheme {
+            name: name.to_string(),
+            entries: self
+                .materials
+                .iter()
+                .enumerate()
+                .map(|(i, m)| SchemeEntry {
+                    material: i as u32,
+                    albedo: m.albedo,
+                    ks: m.ks,
+                })
+                .collect(),
+        }
+    }
+
+    /// Whether the scene has any light of this kind.
+    pub fn has_lights(&self, mode: LightMode) -> bool {
+        match mode {
+            LightMode::Point => !self.point_lights.is_empty(),
+            LightMode::Area => !self.area_lights.is_empty(),
+        }
+    }
+
+    /// Applies an affine change of coordinates `p -> p * scale + offset` to every position
+    /// (used by the stability tests). Radiometric quantities are left unchanged.
+    pub fn transformed(&self, scale: f64, offset: DVec3) -> Scene {
+        let f = |p: DVec3| p * scale + offset;
+        let mut s = self.clone();
+        s.camera.eye = f(s.camera.eye);
+        s.camera.look_at = f(s.camera.look_at);
+        for t in &mut s.triangles {
+            t.v = t.v.map(f);
+        }
+        for l in &mut s.point_lights {
+            l.position = f(l.position);
+        }
+        for l in &mut s.area_lights {
+            for t in &mut l.triangles {
+                *t = t.map(f);
+            }
+        }
+        s
+    }
+}

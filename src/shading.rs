@@ -1,0 +1,96 @@
+//! The two light-transport models of SPEC §3: how a hit's local terms combine.
+
+use crate::lights::{AreaLight, LightTriangle, PointLight};
+use crate::scene::{Scene, ShadingModel};
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+
+/// A material as the integrator uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialParams {
+    /// Albedo.
+    pub albedo: Vec3,
+    /// Mirror coefficient.
+    pub ks: f32,
+}
+
+/// Everything about shading that can change without rebuilding the acceleration structure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShadeParams {
+    /// Shading model.
+    pub model: ShadingModel,
+    /// Ambient term.
+    pub ambient: f32,
+    /// Materials by index.
+    pub materials: Vec<MaterialParams>,
+}
+
+impl ShadeParams {
+    /// The scene's materials and ambient under `model`.
+    pub fn from_scene(scene: &Scene, model: ShadingModel) -> Self {
+        ShadeParams {
+            model,
+            ambient: scene.ambient,
+            materials: scene
+                .materials
+                .iter()
+                .map(|m| MaterialParams {
+                    albedo: m.albedo,
+                    ks: m.ks,
+                })
+                .collect(),
+        }
+    }
+}
+
+impl ShadeParams {
+    /// The local (non-reflected) radiance of a hit, given the summed light term `direct`
+    /// (classic: sum of D_l; physical: sum of irradiances E_l).
+    #[inline]
+    pub fn local(&self, m: &MaterialParams, direct: Vec3) -> Vec3 {
+        match self.model {
+            ShadingModel::Classic => m.albedo * (Vec3::splat(self.ambient) + direct),
+            ShadingModel::Physical => {
+                (1.0 - m.ks) * FRAC_1_PI * m.albedo * direct + m.albedo * self.ambient
+            }
+        }
+    }
+
+    /// What a ray that hits an area light's emitting side returns.
+    #[inline]
+    pub fn emitted(&self, light: &AreaLight) -> Vec3 {
+        match self.model {
+            ShadingModel::Classic => light.color,
+            ShadingModel::Physical => light.radiance,
+        }
+    }
+
+    /// The light term of an unoccluded point light at distance^2 `dist2` and cosine `cos`.
+    #[inline]
+    pub fn point_term(&self, l: &PointLight, cos: f32, dist2: f32) -> Vec3 {
+        match self.model {
+            ShadingModel::Classic => l.color * cos,
+            ShadingModel::Physical => l.intensity * (cos / dist2),
+        }
+    }
+
+    /// The scalar integrand of one area-light sample (before the light's scale).
+    #[inline]
+    pub fn area_integrand(&self, cos_x: f32, cos_y: f32, dist2: f32) -> f32 {
+        match self.model {
+            ShadingModel::Classic => cos_x,
+            ShadingModel::Physical => cos_x * cos_y / dist2,
+        }
+    }
+
+    /// What the mean of [`Self::area_integrand`] over a light triangle is multiplied by: the
+    /// triangle's share of its light's area times the color (classic: an area average), or its
+    /// area times the radiance (physical: an integral over the area).
+    #[inline]
+    pub fn area_scale(&self, lt: &LightTriangle, light: &AreaLight) -> Vec3 {
+        match self.model {
+            ShadingModel::Classic => light.color * lt.weight,
+            ShadingModel::Physical => light.radiance * lt.area,
+        }
+    }
+}
