@@ -2,7 +2,7 @@
 //! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
 
 use crate::accel::{Accel, Prim};
-use crate::geometry::{Intersector, Ray, Triangle, offset_ray_origin, point_error};
+use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
 use crate::scene::SamplerKind;
 use crate::shading::ShadeParams;
@@ -168,7 +168,7 @@ impl Integrator<'_> {
             let dist2 = w.length_squared();
             let o = sp.spawn(w);
             counts.shadow += 1;
-            if !bvh.any_hit::<I>(&Ray::new(o, l.p - o), 1.0) {
+            if !bvh.any_hit::<I>(&Ray::new(o, l.p - o), SHADOW_T_MAX) {
                 total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
             }
         }
@@ -206,7 +206,7 @@ impl Integrator<'_> {
                 let cos_y = -tri.n.dot(w) * inv_len;
                 let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
                 counts.shadow += 1;
-                if !bvh.any_hit::<I>(&Ray::new(o, yo - o), 1.0) {
+                if !bvh.any_hit::<I>(&Ray::new(o, yo - o), SHADOW_T_MAX) {
                     sum += self.shade.area_integrand(cos_x, cos_y, dist2);
                 }
             }

@@ -23,14 +23,22 @@ pub enum ShadowClass {
 /// Collects into `out` (cleared first) the input indices of the triangles that may block some
 /// segment from `sp` to a point of `light`, skipping `self_prim` (the triangle `sp` lies on).
 /// Conservative: a triangle that blocks any such segment is always listed.
-pub fn occluder_candidates(accel: &Accel, sp: &ShadingPoint, self_prim: u32, light: &Triangle, out: &mut Vec<u32>) {
+pub fn occluder_candidates(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    out: &mut Vec<u32>,
+) {
     out.clear();
     let p = sp.p.as_dvec3();
     let lv = light.v.map(|v| v.as_dvec3());
     let n = sp.n.as_dvec3();
     let ln = light.n.as_dvec3();
     // Scale of the coordinates involved, for margins that follow f32 rounding.
-    let mag = lv.iter().fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
+    let mag = lv
+        .iter()
+        .fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
     // The shadow rays start on the far side of p's error bound and end just in front of the light;
     // triangles within these distances of the two planes cannot be hit.
     let tangent_tol = sp.n.abs().dot(sp.err) as f64;
@@ -54,7 +62,9 @@ pub fn occluder_candidates(accel: &Accel, sp: &ShadingPoint, self_prim: u32, lig
         *side = (m, m.dot(p));
     }
     let side_tol = 1e-5 * mag;
-    let (min, max) = lv.iter().fold((sp.p, sp.p), |(lo, hi), v| (lo.min(v.as_vec3()), hi.max(v.as_vec3())));
+    let (min, max) = lv.iter().fold((sp.p, sp.p), |(lo, hi), v| {
+        (lo.min(v.as_vec3()), hi.max(v.as_vec3()))
+    });
     let pad = Vec3::splat((1e-6 * mag) as f32);
     let light_d = ln.dot(lv[0]);
     accel.bvh.query_box(
@@ -114,12 +124,21 @@ pub fn covers(p: Vec3, light: &Triangle, occluder: &Triangle) -> bool {
 }
 
 /// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
-pub fn classify(accel: &Accel, sp: &ShadingPoint, self_prim: u32, light: &Triangle, candidates: &mut Vec<u32>) -> ShadowClass {
+pub fn classify(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    candidates: &mut Vec<u32>,
+) -> ShadowClass {
     occluder_candidates(accel, sp, self_prim, light, candidates);
     if candidates.is_empty() {
         return ShadowClass::Lit;
     }
-    if candidates.iter().any(|&c| covers(sp.p, light, accel.bvh.triangle(c))) {
+    if candidates
+        .iter()
+        .any(|&c| covers(sp.p, light, accel.bvh.triangle(c)))
+    {
         return ShadowClass::Umbra;
     }
     ShadowClass::Penumbra
@@ -177,12 +196,18 @@ pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{IntersectorKind, Ray, offset_ray_origin, point_error};
+    use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, offset_ray_origin, point_error};
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
 
     /// Brute force: does any of `n` shadow rays from `sp` to `light` hit any triangle?
-    fn brute_blocked(accel: &Accel, sp: &ShadingPoint, light: &Triangle, r: &mut Rng, n: usize) -> bool {
+    fn brute_blocked(
+        accel: &Accel,
+        sp: &ShadingPoint,
+        light: &Triangle,
+        r: &mut Rng,
+        n: usize,
+    ) -> bool {
         let o = sp.spawn(sp.n);
         (0..n).any(|_| {
             let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
@@ -192,8 +217,11 @@ mod tests {
             }
             let yo = offset_ray_origin(y, point_error(&light.v, b0, b1, b2), light.n, sp.p - y);
             let ray = Ray::new(o, yo - o);
-            (0..accel.prims.len() as u32)
-                .any(|i| IntersectorKind::Watertight.intersect(accel.bvh.triangle(i), &ray, 1.0).is_some())
+            (0..accel.prims.len() as u32).any(|i| {
+                IntersectorKind::Watertight
+                    .intersect(accel.bvh.triangle(i), &ray, SHADOW_T_MAX)
+                    .is_some()
+            })
         })
     }
 
@@ -207,7 +235,8 @@ mod tests {
         for _ in 0..4000 {
             // Random points on random surfaces, including grazing spots near walls and the
             // hexahedron's faces.
-            let prim = (r.uniform() * scene.triangles.len() as f32) as u32 % scene.triangles.len() as u32;
+            let prim =
+                (r.uniform() * scene.triangles.len() as f32) as u32 % scene.triangles.len() as u32;
             let tri = *accel.bvh.triangle(prim);
             let [_, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
             let sp = ShadingPoint::on(&tri, b1, b2, -tri.n);
@@ -219,7 +248,11 @@ mod tests {
                 let blocked = brute_blocked(&accel, &sp, &lt.tri, &mut r, 64);
                 if class == ShadowClass::Lit {
                     lit += 1;
-                    assert!(!blocked, "classified lit but a shadow ray is blocked at {:?}", sp.p);
+                    assert!(
+                        !blocked,
+                        "classified lit but a shadow ray is blocked at {:?}",
+                        sp.p
+                    );
                 }
                 if blocked {
                     shadowed += 1;
@@ -231,17 +264,29 @@ mod tests {
                         let [_, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
                         let y = lt.tri.point(b1, b2);
                         let ray = Ray::new(o, y - o);
-                        assert!(accel.bvh.any_hit::<crate::geometry::WatertightIntersector>(&ray, 1.0));
+                        assert!(
+                            accel.bvh.any_hit::<crate::geometry::WatertightIntersector>(
+                                &ray,
+                                SHADOW_T_MAX
+                            )
+                        );
                     }
                 }
             }
         }
-        assert!(lit > 1000 && shadowed > 50, "lit {lit} shadowed {shadowed}: the test must exercise both");
+        assert!(
+            lit > 1000 && shadowed > 50,
+            "lit {lit} shadowed {shadowed}: the test must exercise both"
+        );
     }
 
     #[test]
     fn lambert_matches_a_fine_quadrature() {
-        let light = Triangle::new(Vec3::new(-0.3, 1.0, -0.2), Vec3::new(0.5, 1.3, 0.1), Vec3::new(0.1, 0.9, 0.7));
+        let light = Triangle::new(
+            Vec3::new(-0.3, 1.0, -0.2),
+            Vec3::new(0.5, 1.3, 0.1),
+            Vec3::new(0.1, 0.9, 0.7),
+        );
         // Two normals: fully above, and tilted so the light straddles the horizon.
         for n in [Vec3::Y, Vec3::new(1.0, 0.35, 0.0).normalize()] {
             let p = Vec3::ZERO;
@@ -255,11 +300,15 @@ mod tests {
             let mut count = 0usize;
             for i in 0..m {
                 for j in 0..m - i {
-                    for (a, b) in [(i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0), (i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0)] {
+                    for (a, b) in [
+                        (i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0),
+                        (i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0),
+                    ] {
                         if a + b > m as f64 {
                             continue;
                         }
-                        let y = v[0] + (v[1] - v[0]) * (a / m as f64) + (v[2] - v[0]) * (b / m as f64);
+                        let y =
+                            v[0] + (v[1] - v[0]) * (a / m as f64) + (v[2] - v[0]) * (b / m as f64);
                         let w = y;
                         let d2 = w.length_squared();
                         let cx = (n.as_dvec3().dot(w) / d2.sqrt()).max(0.0);
@@ -270,7 +319,10 @@ mod tests {
                 }
             }
             let quad = s * area / count as f64;
-            assert!((exact - quad).abs() / quad < 1e-4, "n={n}: lambert {exact} quadrature {quad}");
+            assert!(
+                (exact - quad).abs() / quad < 1e-4,
+                "n={n}: lambert {exact} quadrature {quad}"
+            );
         }
     }
 }

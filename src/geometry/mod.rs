@@ -12,6 +12,12 @@ pub use watertight::WatertightIntersector;
 
 use glam::Vec3;
 
+/// Parametric end of a shadow segment `o + t (target - o)`. The target is already pushed off the
+/// light past its error bound; this relative margin (a few ulps of `t`, so it scales with the
+/// scene) covers the rounding of the direction `target - o` and of the intersector's `t`, so a
+/// shadow ray never hits the light it is aimed at.
+pub const SHADOW_T_MAX: f32 = 1.0 - 16.0 * f32::EPSILON;
+
 /// A ray `o + t d`. `d` need not be normalized (shadow rays use `t` in (0, 1) along a segment).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
