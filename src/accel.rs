@@ -31,6 +31,68 @@ pub struct Accel {
     pub lights: Lights,
     /// Which lights are on.
     pub mode: LightMode,
+    /// Per area light (same order as `lights.areas`): the triangles that can ever block it.
+    pub area_occluders: Vec<Occluders>,
+    /// Per point light: the triangles that can ever block it.
+    pub point_occluders: Vec<Occluders>,
+    /// Per area light: the bounds of its triangles, slightly padded.
+    pub area_light_bounds: Vec<(Vec3, Vec3)>,
+}
+
+/// The triangles that may block one light from some point of the scene, with their own small
+/// BVH. A triangle is left out when its plane has the light strictly on one side and the whole
+/// scene's bounding box on that same (closed) side: a wall of a room, say, can never stand
+/// between a point of the room and a light inside it.
+#[derive(Debug)]
+pub struct Occluders {
+    /// BVH over the occluders; its input index `k` is scene primitive `prims[k]`.
+    pub bvh: Bvh,
+    /// Scene primitive index of each occluder.
+    pub prims: Vec<u32>,
+}
+
+impl Occluders {
+    fn new(tris: &[Triangle], scene_box: (DVec3, DVec3), light_points: &[Vec3]) -> Occluders {
+        let (lo, hi) = scene_box;
+        let corners: Vec<DVec3> = (0..8)
+            .map(|i| {
+                DVec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let mag = corners
+            .iter()
+            .fold(0.0f64, |m, c| m.max(c.abs().max_element()));
+        let tol = 1e-9 * mag.max(1e-30);
+        let mut keep_tris = Vec::new();
+        let mut prims = Vec::new();
+        for (i, t) in tris.iter().enumerate() {
+            let v = t.v.map(|v| v.as_dvec3());
+            let n = (v[1] - v[0]).cross(v[2] - v[0]);
+            let n = n / n.length();
+            let d = n.dot(v[0]);
+            let side = |p: DVec3| n.dot(p) - d;
+            let l: Vec<f64> = light_points.iter().map(|p| side(p.as_dvec3())).collect();
+            let boundary = if l.iter().all(|&x| x > tol) {
+                corners.iter().all(|c| side(*c) >= -tol)
+            } else if l.iter().all(|&x| x < -tol) {
+                corners.iter().all(|c| side(*c) <= tol)
+            } else {
+                false
+            };
+            if !boundary {
+                keep_tris.push(*t);
+                prims.push(i as u32);
+            }
+        }
+        Occluders {
+            bvh: Bvh::new(keep_tris),
+            prims,
+        }
+    }
 }
 
 impl Accel {
@@ -49,12 +111,52 @@ impl Accel {
             tris.push(lt.tri);
             prims.push(Prim::Emitter(i as u32));
         }
+        let scene_box = tris.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), t| {
+                let (a, b) = t.bounds();
+                (lo.min(a.as_dvec3()), hi.max(b.as_dvec3()))
+            },
+        );
+        let area_occluders = (0..lights.areas.len())
+            .map(|li| {
+                let pts: Vec<Vec3> = lights
+                    .area_tris
+                    .iter()
+                    .filter(|t| t.light == li as u32)
+                    .flat_map(|t| t.tri.v)
+                    .collect();
+                Occluders::new(&tris, scene_box, &pts)
+            })
+            .collect();
+        let point_occluders = lights
+            .points
+            .iter()
+            .map(|l| Occluders::new(&tris, scene_box, &[l.p]))
+            .collect();
+        let area_light_bounds = (0..lights.areas.len())
+            .map(|li| {
+                let (lo, hi) = lights
+                    .area_tris
+                    .iter()
+                    .filter(|t| t.light == li as u32)
+                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), t| {
+                        let (a, b) = t.tri.bounds();
+                        (lo.min(a), hi.max(b))
+                    });
+                let pad = (lo.abs().max(hi.abs()).max_element() * 1e-6).max(f32::MIN_POSITIVE);
+                (lo - pad, hi + pad)
+            })
+            .collect();
         Accel {
             origin,
+            area_light_bounds,
             bvh: Bvh::new(tris),
             prims,
             lights,
             mode,
+            area_occluders,
+            point_occluders,
         }
     }
 

@@ -112,6 +112,9 @@ pub struct SceneOptions {
     /// Seed of all random choices.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Trace every shadow ray through the BVH (no lit/penumbra/umbra classification).
+    #[arg(long)]
+    pub naive: bool,
 }
 
 #[derive(Args, Debug)]
@@ -255,6 +258,7 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         IntersectorArg::Watertight => IntersectorKind::Watertight,
     };
     s.seed = o.seed;
+    s.classify_shadows = !o.naive;
     Ok(s)
 }
 

@@ -4,8 +4,9 @@
 use crate::accel::{Accel, Prim};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
-use crate::scene::SamplerKind;
+use crate::scene::{SamplerKind, ShadingModel};
 use crate::shading::ShadeParams;
+use crate::shadow::{self, ShadowClass};
 use glam::{Vec2, Vec3};
 
 /// Sampling settings of the integrator.
@@ -17,6 +18,9 @@ pub struct SampleSettings {
     pub sampler: SamplerKind,
     /// Maximum number of reflections.
     pub max_depth: u32,
+    /// Classify each light triangle per shading point (lit / penumbra / umbra) and trace shadow
+    /// rays only in the penumbra, against the possible occluders only.
+    pub classify_shadows: bool,
 }
 
 /// Rays traced, by kind.
@@ -28,6 +32,8 @@ pub struct RayCounts {
     pub shadow: u64,
     /// Mirror reflection rays.
     pub reflection: u64,
+    /// Shadow rays not traced because the point was classified fully lit or in umbra.
+    pub shadow_skipped: u64,
 }
 
 impl RayCounts {
@@ -40,6 +46,7 @@ impl RayCounts {
         self.primary += o.primary;
         self.shadow += o.shadow;
         self.reflection += o.reflection;
+        self.shadow_skipped += o.shadow_skipped;
     }
 }
 
@@ -86,6 +93,8 @@ pub struct Integrator<'a> {
 #[derive(Default)]
 pub struct Scratch {
     points: Vec<Vec2>,
+    candidates: Vec<u32>,
+    pool: Vec<u32>,
 }
 
 impl Integrator<'_> {
@@ -151,7 +160,7 @@ impl Integrator<'_> {
     pub fn direct<I: Intersector>(
         &self,
         sp: &ShadingPoint,
-        _self_prim: u32,
+        self_prim: u32,
         key: PointSetKey,
         counts: &mut RayCounts,
         scratch: &mut Scratch,
@@ -159,7 +168,7 @@ impl Integrator<'_> {
         let lights = &self.accel.lights;
         let bvh = &self.accel.bvh;
         let mut total = Vec3::ZERO;
-        for l in &lights.points {
+        for (li, l) in lights.points.iter().enumerate() {
             let w = l.p - sp.p;
             let cos_raw = sp.n.dot(w);
             if cos_raw <= 0.0 {
@@ -168,7 +177,16 @@ impl Integrator<'_> {
             let dist2 = w.length_squared();
             let o = sp.spawn(w);
             counts.shadow += 1;
-            if !bvh.any_hit::<I>(&Ray::new(o, l.p - o), SHADOW_T_MAX) {
+            let ray = Ray::new(o, l.p - o);
+            let blocked = if self.settings.classify_shadows {
+                // Only the triangles that can ever block this light need testing.
+                self.accel.point_occluders[li]
+                    .bvh
+                    .any_hit::<I>(&ray, SHADOW_T_MAX)
+            } else {
+                bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+            };
+            if !blocked {
                 total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
             }
         }
@@ -177,6 +195,8 @@ impl Integrator<'_> {
             return total;
         }
         scratch.points.resize(n, Vec2::ZERO);
+        let light_bounds = &self.accel.area_light_bounds;
+        let mut pool_light = None;
         for (li, lt) in lights.area_tris.iter().enumerate() {
             let tri = &lt.tri;
             // Behind the emitting side, or the whole light below the horizon: nothing arrives.
@@ -184,14 +204,53 @@ impl Integrator<'_> {
             {
                 continue;
             }
+            // Only samples above the horizon are traced, so every shadow ray leaves on the side
+            // of the normal: one origin serves them all.
+            let o = sp.spawn(sp.n);
+            let light = &lights.areas[lt.light as usize];
+            let class = if self.settings.classify_shadows {
+                // One box query per light and shading point, shared by the light's triangles.
+                if pool_light != Some(lt.light) {
+                    pool_light = Some(lt.light);
+                    let occ = &self.accel.area_occluders[lt.light as usize];
+                    let (lo, hi) = light_bounds[lt.light as usize];
+                    scratch.pool.clear();
+                    occ.bvh
+                        .query_box(sp.p.min(lo), sp.p.max(hi), |_, _| true, &mut scratch.pool);
+                    for c in scratch.pool.iter_mut() {
+                        *c = occ.prims[*c as usize];
+                    }
+                }
+                shadow::classify_among(
+                    self.accel,
+                    &scratch.pool,
+                    sp,
+                    self_prim,
+                    tri,
+                    &mut scratch.candidates,
+                )
+            } else {
+                ShadowClass::Penumbra
+            };
+            match class {
+                ShadowClass::Umbra => {
+                    counts.shadow_skipped += n as u64;
+                    continue;
+                }
+                ShadowClass::Lit if self.shade.model == ShadingModel::Physical => {
+                    // Exact, noise-free: Lambert's formula for the (horizon-clipped) triangle.
+                    counts.shadow_skipped += n as u64;
+                    total += light.radiance * shadow::unoccluded_irradiance_f32(sp.p, sp.n, tri);
+                    continue;
+                }
+                _ => {}
+            }
             let key = PointSetKey {
                 stream: key.stream * 1024 + li as u64,
                 ..key
             };
             light_points(self.settings.sampler, key, &mut scratch.points);
-            // Only samples above the horizon are traced, so every shadow ray leaves on the side
-            // of the normal: one origin serves them all.
-            let o = sp.spawn(sp.n);
+            let candidates = &scratch.candidates;
             let mut sum = 0.0f32;
             for u in &scratch.points {
                 let [b0, b1, b2] = square_to_triangle(u.x, u.y);
@@ -204,13 +263,31 @@ impl Integrator<'_> {
                     continue;
                 }
                 let cos_y = -tri.n.dot(w) * inv_len;
-                let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
-                counts.shadow += 1;
-                if !bvh.any_hit::<I>(&Ray::new(o, yo - o), SHADOW_T_MAX) {
+                let visible = match class {
+                    ShadowClass::Lit => {
+                        counts.shadow_skipped += 1;
+                        true
+                    }
+                    _ => {
+                        let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
+                        let ray = Ray::new(o, yo - o);
+                        counts.shadow += 1;
+                        if self.settings.classify_shadows {
+                            // Only the possible occluders can block this segment.
+                            let pre = I::prepare(&ray);
+                            !candidates.iter().any(|&c| {
+                                I::intersect(bvh.triangle(c), &ray, &pre, SHADOW_T_MAX).is_some()
+                            })
+                        } else {
+                            !bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+                        }
+                    }
+                };
+                if visible {
                     sum += self.shade.area_integrand(cos_x, cos_y, dist2);
                 }
             }
-            total += self.shade.area_scale(lt, &lights.areas[lt.light as usize]) * (sum / n as f32);
+            total += self.shade.area_scale(lt, light) * (sum / n as f32);
         }
         total
     }

@@ -4,7 +4,7 @@
 //! segment from the point to the light. No candidate left means the point is fully lit (no shadow
 //! ray is needed); one candidate covering the whole light from the point means umbra.
 
-use crate::accel::Accel;
+use crate::accel::{Accel, Occluders};
 use crate::geometry::{Triangle, gamma};
 use crate::integrator::ShadingPoint;
 use glam::{DVec3, Vec3};
@@ -20,81 +20,133 @@ pub enum ShadowClass {
     Umbra,
 }
 
-/// Collects into `out` (cleared first) the input indices of the triangles that may block some
+/// The shadow volume of a shading point and a light triangle: their convex hull (a tetrahedron),
+/// tested in f64 with margins that follow f32 rounding, so that it is conservative.
+#[derive(Clone, Debug)]
+pub struct ShadowVolume {
+    p: DVec3,
+    n: DVec3,
+    tangent_tol: f64,
+    ln: DVec3,
+    light_d: f64,
+    light_tol: f64,
+    sides: [(DVec3, f64); 3],
+    side_tol: f64,
+    self_prim: u32,
+    min: Vec3,
+    max: Vec3,
+}
+
+impl ShadowVolume {
+    /// The volume between `sp` (on scene triangle `self_prim`) and `light`.
+    pub fn new(sp: &ShadingPoint, self_prim: u32, light: &Triangle) -> ShadowVolume {
+        let p = sp.p.as_dvec3();
+        let lv = light.v.map(|v| v.as_dvec3());
+        let ln = light.n.as_dvec3();
+        // Scale of the coordinates involved, for margins that follow f32 rounding.
+        let mag = lv
+            .iter()
+            .fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
+        // Side faces of the tetrahedron (p, v0, v1, v2), with outward normals.
+        let centroid = (p + lv[0] + lv[1] + lv[2]) * 0.25;
+        let mut sides = [(DVec3::ZERO, 0.0f64); 3];
+        for (k, side) in sides.iter_mut().enumerate() {
+            let (a, b) = (lv[k], lv[(k + 1) % 3]);
+            let m = (a - p).cross(b - p);
+            let len = m.length();
+            if len == 0.0 {
+                continue;
+            }
+            let m = if m.dot(centroid - p) > 0.0 {
+                -m / len
+            } else {
+                m / len
+            };
+            *side = (m, m.dot(p));
+        }
+        let (min, max) = lv.iter().fold((sp.p, sp.p), |(lo, hi), v| {
+            (lo.min(v.as_vec3()), hi.max(v.as_vec3()))
+        });
+        let pad = Vec3::splat((1e-6 * mag) as f32);
+        ShadowVolume {
+            p,
+            n: sp.n.as_dvec3(),
+            // The shadow rays start beyond p's error bound and end just in front of the light:
+            // triangles within these distances of the two planes cannot be hit.
+            tangent_tol: sp.n.abs().dot(sp.err) as f64,
+            ln,
+            light_d: ln.dot(lv[0]),
+            light_tol: gamma(8) as f64 * mag,
+            sides,
+            // The side faces only cull; a generous margin keeps them conservative.
+            side_tol: 1e-5 * mag,
+            self_prim,
+            min: min - pad,
+            max: max + pad,
+        }
+    }
+
+    /// A box around the volume.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        (self.min, self.max)
+    }
+
+    /// Whether scene triangle `prim` may block some segment from the point to the light.
+    #[inline]
+    pub fn may_block(&self, prim: u32, tri: &Triangle) -> bool {
+        // Other emitters do block light; the light's own (coplanar) triangles fall to the
+        // light-plane test.
+        if prim == self.self_prim {
+            return false;
+        }
+        let (lo, hi) = tri.bounds();
+        if lo.cmpgt(self.max).any() || hi.cmplt(self.min).any() {
+            return false;
+        }
+        let v = tri.v.map(|v| v.as_dvec3());
+        // Wholly on or below the tangent plane at p.
+        if v.iter()
+            .all(|v| self.n.dot(*v - self.p) <= self.tangent_tol)
+        {
+            return false;
+        }
+        // Wholly on or behind the light's plane (the side the shadow segments never reach).
+        if v.iter()
+            .all(|v| self.ln.dot(*v) - self.light_d <= self.light_tol)
+        {
+            return false;
+        }
+        // Wholly outside one side face of the tetrahedron.
+        !self
+            .sides
+            .iter()
+            .any(|(m, d)| *m != DVec3::ZERO && v.iter().all(|v| m.dot(*v) - d > self.side_tol))
+    }
+}
+
+/// Collects into `out` (cleared first) the scene indices of the triangles that may block some
 /// segment from `sp` to a point of `light`, skipping `self_prim` (the triangle `sp` lies on).
 /// Conservative: a triangle that blocks any such segment is always listed.
 pub fn occluder_candidates(
-    accel: &Accel,
+    occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    let p = sp.p.as_dvec3();
-    let lv = light.v.map(|v| v.as_dvec3());
-    let n = sp.n.as_dvec3();
-    let ln = light.n.as_dvec3();
-    // Scale of the coordinates involved, for margins that follow f32 rounding.
-    let mag = lv
-        .iter()
-        .fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
-    // The shadow rays start on the far side of p's error bound and end just in front of the light;
-    // triangles within these distances of the two planes cannot be hit.
-    let tangent_tol = sp.n.abs().dot(sp.err) as f64;
-    let light_tol = gamma(8) as f64 * mag;
-    // Side faces of the tetrahedron (p, v0, v1, v2), with outward normals, and a generous margin
-    // (they only cull; the two planes above decide the fine cases).
-    let centroid = (p + lv[0] + lv[1] + lv[2]) * 0.25;
-    let mut sides = [(DVec3::ZERO, 0.0f64); 3];
-    for (k, side) in sides.iter_mut().enumerate() {
-        let (a, b) = (lv[k], lv[(k + 1) % 3]);
-        let mut m = (a - p).cross(b - p);
-        let len = m.length();
-        if len == 0.0 {
-            *side = (DVec3::ZERO, 0.0);
-            continue;
-        }
-        m /= len;
-        if m.dot(centroid - p) > 0.0 {
-            m = -m;
-        }
-        *side = (m, m.dot(p));
-    }
-    let side_tol = 1e-5 * mag;
-    let (min, max) = lv.iter().fold((sp.p, sp.p), |(lo, hi), v| {
-        (lo.min(v.as_vec3()), hi.max(v.as_vec3()))
-    });
-    let pad = Vec3::splat((1e-6 * mag) as f32);
-    let light_d = ln.dot(lv[0]);
-    accel.bvh.query_box(
-        min - pad,
-        max + pad,
-        |prim, tri| {
-            // Other emitters do block light; the light's own (coplanar) triangles fall to the
-            // light-plane test below.
-            if prim == self_prim {
-                return false;
-            }
-            let v = tri.v.map(|v| v.as_dvec3());
-            // Wholly on or below the tangent plane at p.
-            if v.iter().all(|v| n.dot(*v - p) <= tangent_tol) {
-                return false;
-            }
-            // Wholly on or behind the light's plane (the side the shadow segments never reach).
-            if v.iter().all(|v| ln.dot(*v) - light_d <= light_tol) {
-                return false;
-            }
-            // Wholly outside one side face of the tetrahedron.
-            for (m, d) in &sides {
-                if *m != DVec3::ZERO && v.iter().all(|v| m.dot(*v) - d > side_tol) {
-                    return false;
-                }
-            }
-            true
-        },
+    let sv = ShadowVolume::new(sp, self_prim, light);
+    let (min, max) = sv.bounds();
+    occ.bvh.query_box(
+        min,
+        max,
+        |k, tri| sv.may_block(occ.prims[k as usize], tri),
         out,
     );
+    // Local occluder indices to scene primitives.
+    for c in out.iter_mut() {
+        *c = occ.prims[*c as usize];
+    }
 }
 
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
@@ -123,15 +175,48 @@ pub fn covers(p: Vec3, light: &Triangle, occluder: &Triangle) -> bool {
     })
 }
 
-/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
-pub fn classify(
+/// Classifies `light` as seen from `sp` against `pool` (scene triangles that may block the
+/// light, e.g. from a box query shared by all the light's triangles), filling `candidates` with
+/// the possible occluders.
+pub fn classify_among(
     accel: &Accel,
+    pool: &[u32],
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
-    occluder_candidates(accel, sp, self_prim, light, candidates);
+    candidates.clear();
+    if !pool.is_empty() {
+        let sv = ShadowVolume::new(sp, self_prim, light);
+        candidates.extend(
+            pool.iter()
+                .copied()
+                .filter(|&c| sv.may_block(c, accel.bvh.triangle(c))),
+        );
+    }
+    if candidates.is_empty() {
+        return ShadowClass::Lit;
+    }
+    if candidates
+        .iter()
+        .any(|&c| covers(sp.p, light, accel.bvh.triangle(c)))
+    {
+        return ShadowClass::Umbra;
+    }
+    ShadowClass::Penumbra
+}
+
+/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
+pub fn classify(
+    accel: &Accel,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    candidates: &mut Vec<u32>,
+) -> ShadowClass {
+    occluder_candidates(occ, sp, self_prim, light, candidates);
     if candidates.is_empty() {
         return ShadowClass::Lit;
     }
@@ -152,6 +237,33 @@ pub fn unoccluded_irradiance(p: Vec3, n: Vec3, light: &Triangle) -> f64 {
     let n = n.as_dvec3();
     let poly = clip_to_half_space(&light.v.map(|v| v.as_dvec3() - p), n);
     lambert(&poly, n)
+}
+
+/// [`unoccluded_irradiance`] in f32, for the renderer's hot path (relative error ~1e-6).
+#[inline]
+pub fn unoccluded_irradiance_f32(p: Vec3, n: Vec3, light: &Triangle) -> f32 {
+    let r = light.v.map(|v| v - p);
+    let h = r.map(|v| n.dot(v));
+    if h.iter().all(|&x| x >= 0.0) {
+        return lambert_f32(&r, n);
+    }
+    let poly = clip_to_half_space(&r.map(|v| v.as_dvec3()), n.as_dvec3());
+    lambert(&poly, n.as_dvec3()) as f32
+}
+
+#[inline]
+fn lambert_f32(poly: &[Vec3; 3], n: Vec3) -> f32 {
+    let u = poly.map(|v| v.normalize());
+    let mut s = 0.0;
+    for i in 0..3 {
+        let (a, b) = (u[i], u[(i + 1) % 3]);
+        let c = a.cross(b);
+        let len = c.length();
+        if len > 0.0 {
+            s += len.atan2(a.dot(b)) * n.dot(c) / len;
+        }
+    }
+    (0.5 * s).abs()
 }
 
 /// Lambert's formula for a polygon given relative to the shading point.
@@ -244,7 +356,8 @@ mod tests {
                 if lt.tri.n.dot(sp.p - lt.tri.v[0]) <= 0.0 {
                     continue;
                 }
-                let class = classify(&accel, &sp, prim, &lt.tri, &mut cand);
+                let occ = &accel.area_occluders[lt.light as usize];
+                let class = classify(&accel, occ, &sp, prim, &lt.tri, &mut cand);
                 let blocked = brute_blocked(&accel, &sp, &lt.tri, &mut r, 64);
                 if class == ShadowClass::Lit {
                     lit += 1;

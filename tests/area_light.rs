@@ -78,6 +78,8 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             light_samples: n,
             sampler,
             max_depth: 0,
+            // Trace every sample: this tests the samplers, not the skipping.
+            classify_shadows: false,
         },
     };
     let floor = Triangle::new(

@@ -37,6 +37,14 @@ pub struct RenderSettings {
     pub intersector: IntersectorKind,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Skip shadow rays a point does not need (fully lit or umbra), and test penumbra shadow rays
+    /// against the possible occluders only. Off: every shadow ray traverses the BVH.
+    #[serde(default = "yes")]
+    pub classify_shadows: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl RenderSettings {
@@ -55,13 +63,14 @@ impl RenderSettings {
             max_depth: d.max_depth,
             intersector: IntersectorKind::Watertight,
             seed: 0,
+            classify_shadows: true,
         }
     }
 
     /// A one-line description, recorded in PNG text chunks.
     pub fn describe(&self) -> String {
         format!(
-            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}",
+            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}",
             self.width,
             self.height,
             self.spp,
@@ -72,7 +81,8 @@ impl RenderSettings {
             self.model,
             self.max_depth,
             self.intersector.name(),
-            self.seed
+            self.seed,
+            if self.classify_shadows { "" } else { " naive" }
         )
         .to_lowercase()
     }

@@ -71,6 +71,7 @@ fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
             light_samples: 256,
             sampler: SamplerKind::Sobol,
             max_depth: 0,
+            classify_shadows: true,
         },
     };
     let o = accel.to_local(glam::DVec3::new(x as f64, 1.0, z as f64));
@@ -235,4 +236,55 @@ fn pass_plan_covers_every_sample_once() {
         }
         assert_eq!(next, spp);
     }
+}
+
+#[test]
+fn shadow_classification_keeps_the_answer() {
+    // Skipping shadow rays (lit: closed form; umbra: zero; penumbra: candidates only) must give
+    // the same expected image as tracing every shadow ray through the BVH.
+    let mut scene = seed_scene();
+    scene.ambient = 0.0;
+    let mut s = RenderSettings::from_scene(&scene);
+    s.width = 40;
+    s.height = 30;
+    s.pixel_center = true;
+    s.model = ShadingModel::Physical;
+    s.light_samples = 16;
+    s.spp = 64;
+    s.sampler = SamplerKind::Sobol;
+    s.classify_shadows = true;
+    let fast = render_image(&scene, &s, 2);
+    s.classify_shadows = false;
+    let naive = render_image(&scene, &s, 2);
+    let (a, b) = (fast.mean(), naive.mean());
+    let mean_b: f32 = b.iter().map(|p| p.element_sum()).sum::<f32>() / b.len() as f32;
+    let mse: f32 = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (*x - *y).length_squared())
+        .sum::<f32>()
+        / a.len() as f32;
+    let rel_rmse = mse.sqrt() / mean_b;
+    assert!(
+        rel_rmse < 0.01,
+        "classified vs naive: relative RMSE {rel_rmse}"
+    );
+    let mean_a: f32 = a.iter().map(|p| p.element_sum()).sum::<f32>() / a.len() as f32;
+    assert!(
+        (mean_a - mean_b).abs() / mean_b < 2e-3,
+        "image means {mean_a} vs {mean_b}"
+    );
+}
+
+#[test]
+fn point_light_occluder_sets_keep_hard_shadows() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.light = LightMode::Point;
+    s.classify_shadows = true;
+    let a = render_image(&scene, &s, 2).mean();
+    s.classify_shadows = false;
+    let b = render_image(&scene, &s, 2).mean();
+    // Same shadow rays, fewer triangles tested: the images are identical.
+    assert_eq!(a, b);
 }

@@ -53,7 +53,27 @@ impl Rng {
 
 /// Van der Corput radical inverse of `i` in `base`, in [0, 1).
 #[inline]
-pub fn radical_inverse(base: u64, mut i: u64) -> f32 {
+pub fn radical_inverse(base: u64, i: u64) -> f32 {
+    // Constant bases let the compiler turn the divisions into multiplications.
+    match base {
+        2 => {
+            // Base 2 is a bit reversal, exact.
+            let v = (i.reverse_bits() >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
+            v.min(1.0f32.next_down())
+        }
+        3 => radical_inverse_generic::<3>(i),
+        5 => radical_inverse_generic::<5>(i),
+        _ => radical_inverse_dyn(base, i),
+    }
+}
+
+#[inline]
+fn radical_inverse_generic<const B: u64>(i: u64) -> f32 {
+    radical_inverse_dyn(B, i)
+}
+
+#[inline(always)]
+fn radical_inverse_dyn(base: u64, mut i: u64) -> f32 {
     let inv_base = 1.0 / base as f64;
     let mut inv = 1.0f64;
     let mut r = 0u64;
