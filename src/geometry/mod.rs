@@ -1,11 +1,14 @@
 //! Rays, triangles, the two ray/triangle intersectors and robust ray offsets.
 
 mod offset;
+mod packet;
 mod seed;
+pub mod simd;
 mod triangle;
 mod watertight;
 
 pub use offset::{gamma, next_float_down, next_float_up, offset_ray_origin, point_error};
+pub use packet::{Hit4, Tri4};
 pub use seed::SeedIntersector;
 pub use triangle::Triangle;
 pub use watertight::WatertightIntersector;
@@ -54,6 +57,61 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     fn prepare(ray: &Ray) -> Self::Prepared;
     /// Intersects the ray with a triangle for `t` in (0, `t_max`).
     fn intersect(tri: &Triangle, ray: &Ray, pre: &Self::Prepared, t_max: f32) -> Option<TriHit>;
+    /// Intersects the ray with the four triangles `tris`, packed as `packet`, for `t` in
+    /// (0, `t_max`): lane `i` is bit-for-bit what [`Intersector::intersect`] returns for
+    /// `tris[i]`. The default tests them one at a time; the built-in intersectors use SIMD.
+    #[inline(always)]
+    fn intersect4(
+        tris: &[Triangle; 4],
+        packet: &Tri4,
+        ray: &Ray,
+        pre: &Self::Prepared,
+        t_max: f32,
+    ) -> Hit4 {
+        let _ = packet;
+        let none = Hit4 {
+            mask: 0,
+            t: simd::F4::splat(0.0),
+            b1: simd::F4::splat(0.0),
+            b2: simd::F4::splat(0.0),
+        };
+        scalar_lanes::<Self>(tris, ray, pre, t_max, 0b1111, none)
+    }
+}
+
+/// Replaces the lanes `lanes` of `hits` by the scalar results for those triangles (the default
+/// packet test, and the packet kernels' exact fallback for rare lanes).
+#[inline(never)]
+#[cold]
+pub fn scalar_lanes<I: Intersector + ?Sized>(
+    tris: &[Triangle; 4],
+    ray: &Ray,
+    pre: &I::Prepared,
+    t_max: f32,
+    lanes: u32,
+    hits: Hit4,
+) -> Hit4 {
+    let mut t = hits.t.to_array();
+    let mut b1 = hits.b1.to_array();
+    let mut b2 = hits.b2.to_array();
+    let mut mask = hits.mask & !lanes;
+    for i in 0..4 {
+        if lanes >> i & 1 == 0 {
+            continue;
+        }
+        if let Some(h) = I::intersect(&tris[i], ray, pre, t_max) {
+            mask |= 1 << i;
+            t[i] = h.t;
+            b1[i] = h.b1;
+            b2[i] = h.b2;
+        }
+    }
+    Hit4 {
+        mask,
+        t: simd::F4::from_array(t),
+        b1: simd::F4::from_array(b1),
+        b2: simd::F4::from_array(b2),
+    }
 }
 
 /// Which intersector to use (selected at run time, dispatched once per tile).

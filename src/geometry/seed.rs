@@ -1,4 +1,5 @@
-use super::{Intersector, Ray, TriHit, Triangle, gamma};
+use super::simd::F4;
+use super::{Hit4, Intersector, Ray, Tri4, TriHit, Triangle, gamma};
 
 /// The seed's intersector: intersect the triangle's plane, then drop the dominant axis of the
 /// normal and test the projected point against each edge with 2D cross products (same sign on all
@@ -57,5 +58,45 @@ impl Intersector for SeedIntersector {
             b1: c2 / sum,
             b2: c0 / sum,
         })
+    }
+
+    /// The scalar method on four lanes at once, operation for operation (same order, no fused
+    /// multiply-add), so every lane equals [`Self::intersect`].
+    #[inline(always)]
+    fn intersect4(_tris: &[Triangle; 4], p: &Tri4, ray: &Ray, _pre: &(), t_max: f32) -> Hit4 {
+        let zero = F4::splat(0.0);
+        let o = ray.o.to_array().map(F4::splat);
+        let d = ray.d.to_array().map(F4::splat);
+        let oa = ray.o.abs().to_array().map(F4::splat);
+        let dot = |a: &[F4; 3], b: &[F4; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let denom = dot(&p.n, &d);
+        let mut ok = !(denom.eq(zero) | !denom.abs().lt(F4::splat(f32::INFINITY)));
+        let no = dot(&p.n, &o);
+        let t = (p.plane_d - no) / denom;
+        let t_err = (F4::splat(gamma(5)) * (p.plane_d.abs() + dot(&p.n_abs, &oa) + no.abs())
+            + p.plane_err)
+            / denom.abs();
+        ok = ok & t.gt(t_err) & t.lt(F4::splat(t_max));
+        let hit_pt = [0, 1, 2].map(|a| o[a] + d[a] * t);
+        let [px, py, pz] = hit_pt;
+        // Per lane, the two coordinates the triangle's projection keeps.
+        let pa = p.drop_x.select(py, p.drop_y.select(pz, px));
+        let pb = p.drop_x.select(pz, p.drop_y.select(px, py));
+        let c = [0, 1, 2].map(|j| {
+            let [ea, eb] = p.pe[j];
+            let [va, vb] = p.pv[j];
+            ea * (pb - vb) - eb * (pa - va)
+        });
+        let [c0, c1, c2] = c;
+        let inside = (c0.ge(zero) & c1.ge(zero) & c2.ge(zero))
+            | (c0.le(zero) & c1.le(zero) & c2.le(zero));
+        let sum = c0 + c1 + c2;
+        ok = ok & inside & !sum.eq(zero);
+        Hit4 {
+            mask: ok.bits(),
+            t,
+            b1: c2 / sum,
+            b2: c0 / sum,
+        }
     }
 }
