@@ -1,5 +1,6 @@
 //! Ray throughput on the seed scene: closest-hit primary and reflection rays and any-hit shadow
-//! rays, for both intersectors (single thread; `penumbra render` reports the 2-core figure).
+//! rays, for both intersectors, on one thread (`seed_scene/*`) and on a 2-thread rayon pool
+//! (`seed_scene_2threads/*`, the 2-core figure the performance targets are stated for).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use penumbra::accel::Accel;
@@ -8,6 +9,7 @@ use penumbra::geometry::{Intersector, Ray, SeedIntersector, WatertightIntersecto
 use penumbra::integrator::ShadingPoint;
 use penumbra::sampling::Rng;
 use penumbra::scene::{LightMode, seed_scene};
+use rayon::prelude::*;
 use std::hint::black_box;
 
 struct Rays {
@@ -93,11 +95,56 @@ fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
     g.finish();
 }
 
+/// The same rays split over a 2-thread pool, in chunks large enough that scheduling is noise.
+fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("thread pool");
+    let mut g = c.benchmark_group(format!("seed_scene_2threads/{}", I::NAME));
+    let closest = |rs: &[Ray]| {
+        pool.install(|| {
+            rs.par_chunks(1024)
+                .map(|ch| {
+                    ch.iter()
+                        .filter(|r| {
+                            accel
+                                .bvh
+                                .closest::<I>(black_box(r), f32::INFINITY)
+                                .is_some()
+                        })
+                        .count()
+                })
+                .sum::<usize>()
+        })
+    };
+    g.throughput(Throughput::Elements(rays.primary.len() as u64));
+    g.bench_function("primary_closest", |b| b.iter(|| closest(&rays.primary)));
+    g.throughput(Throughput::Elements(rays.shadow.len() as u64));
+    g.bench_function("shadow_any_hit", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                rays.shadow
+                    .par_chunks(1024)
+                    .map(|ch| {
+                        ch.iter()
+                            .filter(|r| accel.bvh.any_hit::<I>(black_box(r), 1.0))
+                            .count()
+                    })
+                    .sum::<usize>()
+            })
+        })
+    });
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
     let accel = Accel::new(&seed_scene(), LightMode::Area);
     let rays = rays(&accel);
     bench_kind::<WatertightIntersector>(c, &accel, &rays);
     bench_kind::<SeedIntersector>(c, &accel, &rays);
+    bench_kind_2threads::<WatertightIntersector>(c, &accel, &rays);
+    bench_kind_2threads::<SeedIntersector>(c, &accel, &rays);
 }
 
 criterion_group! {

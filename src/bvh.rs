@@ -12,7 +12,7 @@ const MAX_LEAF: usize = 4;
 /// per level.
 const STACK: usize = 192;
 
-/// A node of the binary SAH tree the builder makes first (then collapsed into [`Node4`]s):
+/// A node of the binary SAH tree the builder makes first (then collapsed into [`WideNode`]s):
 /// bounds plus either the right child (interior) or a triangle range (leaf).
 #[derive(Clone, Copy, Debug)]
 struct Node {
@@ -25,23 +25,32 @@ struct Node {
     axis: u16,
 }
 
-/// A 4-wide node: the boxes of up to four children in structure-of-arrays form, so one ray is
-/// slab-tested against all four with SIMD (independent tests, no branch per child).
+/// 4-lane halves per node.
+const HALVES: usize = 2;
+/// Children per node.
+const WIDTH: usize = 4 * HALVES;
+
+/// A wide node: the boxes of up to [`WIDTH`] children in structure-of-arrays form, so one ray is
+/// slab-tested against all of them with SIMD, as independent 4-wide halves (instruction-level
+/// parallelism, no branch per child). Eight children let a room's six walls, its light and its
+/// contents all sit under the root, so most rays take a single node test.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct Node4 {
-    /// `b[a]` = the children's minimum on axis `a`, `b[3 + a]` their maximum; lane = child.
+struct WideNode {
+    /// `b[h][a]` = the minimum on axis `a` of children `4h..4h + 4`, `b[h][3 + a]` their maximum.
     /// An unused slot has an empty box (+inf, -inf), which no ray meets.
-    b: [F4; 6],
-    /// Per lane a [`ChildRef`].
-    child: [u32; 4],
+    b: [[F4; 6]; HALVES],
+    /// Per child a child reference (see [`LEAF`]).
+    child: [u32; WIDTH],
 }
 
-/// A child reference: a [`Node4`] index, or (top bit set) a leaf of `1..=16` consecutive
+/// A child reference: a [`WideNode`] index, or (top bit set) a leaf of `1..=16` consecutive
 /// triangle packets: bits 4..31 the first packet, bits 0..4 the count minus one.
 const LEAF: u32 = 1 << 31;
 const EMPTY: u32 = u32::MAX;
 const MAX_PACKETS: usize = 16;
+/// Whether any-hit visits hit children nearest first (closest-hit always does).
+const ANY_SORT: bool = false;
 
 #[inline(always)]
 fn leaf_ref(first: usize, count: usize) -> u32 {
@@ -49,11 +58,11 @@ fn leaf_ref(first: usize, count: usize) -> u32 {
     LEAF | (first as u32) << 4 | (count as u32 - 1)
 }
 
-/// A BVH over triangles: a binned-SAH binary tree collapsed into a 4-wide tree whose leaves hold
+/// A BVH over triangles: a binned-SAH binary tree collapsed into an 8-wide tree whose leaves hold
 /// packets of four triangles. It owns the triangles, reordered for locality.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node4>,
+    nodes: Vec<WideNode>,
     packets: Vec<Tri4>,
     /// The scalar triangles of each packet (unused lanes repeat lane 0), for the exact fallback
     /// of the packet kernels and for [`Bvh::triangle`].
@@ -159,7 +168,7 @@ impl Bvh {
         self.slots.is_empty()
     }
 
-    /// Number of (4-wide) nodes.
+    /// Number of (8-wide) nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
@@ -188,15 +197,16 @@ impl Bvh {
             return;
         }
         let n = &self.nodes[r as usize];
-        let b = n.b.map(F4::to_array);
-        for i in 0..4 {
+        let b = n.b.map(|h| h.map(F4::to_array));
+        for i in 0..WIDTH {
             if n.child[i] == EMPTY {
                 continue;
             }
+            let (h, l) = (&b[i / 4], i % 4);
             let _ = writeln!(
                 s,
                 "{pad}child {i}: [{:.2} {:.2} {:.2}]..[{:.2} {:.2} {:.2}]",
-                b[0][i], b[1][i], b[2][i], b[3][i], b[4][i], b[5][i]
+                h[0][l], h[1][l], h[2][l], h[3][l], h[4][l], h[5][l]
             );
             self.outline_node(n.child[i], depth + 1, s);
         }
@@ -213,7 +223,7 @@ impl Bvh {
     #[inline]
     pub fn closest<I: Intersector>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let mut best: Option<(u32, TriHit)> = None;
-        self.traverse::<I, false>(ray, t_max, |p, h, t_max| {
+        self.traverse::<I, false, true>(ray, t_max, |p, h, t_max| {
             // The nearest hit lane; on a tie the first, as a triangle-by-triangle loop would.
             let ts = h.t.to_array();
             let mut m = h.mask;
@@ -244,7 +254,7 @@ impl Bvh {
     #[inline]
     pub fn any_hit<I: Intersector>(&self, ray: &Ray, t_max: f32) -> bool {
         let mut found = false;
-        self.traverse::<I, true>(ray, t_max, |_, _, _| {
+        self.traverse::<I, true, ANY_SORT>(ray, t_max, |_, _, _| {
             found = true;
             true
         });
@@ -261,7 +271,7 @@ impl Bvh {
         skip: impl Fn(u32) -> bool,
     ) -> bool {
         let mut found = false;
-        self.traverse::<I, true>(ray, t_max, |p, h, _| {
+        self.traverse::<I, true, ANY_SORT>(ray, t_max, |p, h, _| {
             let ids = &self.prim_ids[p];
             let mut m = h.mask;
             while m != 0 {
@@ -272,6 +282,18 @@ impl Bvh {
                 m &= m - 1;
             }
             false
+        });
+        found
+    }
+
+    /// [`Bvh::any_hit`] with the other child order (nearest first if `any_hit` is unordered and
+    /// vice versa), for measuring which is faster.
+    #[doc(hidden)]
+    pub fn any_hit_alt<I: Intersector>(&self, ray: &Ray, t_max: f32) -> bool {
+        let mut found = false;
+        self.traverse::<I, true, { !ANY_SORT }>(ray, t_max, |_, _, _| {
+            found = true;
+            true
         });
         found
     }
@@ -308,9 +330,10 @@ impl Bvh {
                 continue;
             }
             let n = &self.nodes[cur as usize];
-            let b = n.b.map(F4::to_array);
-            for i in 0..4 {
-                let overlap = (0..3).all(|a| b[a][i] <= max[a] && b[3 + a][i] >= min[a]);
+            let b = n.b.map(|h| h.map(F4::to_array));
+            for i in 0..WIDTH {
+                let (h, l) = (&b[i / 4], i % 4);
+                let overlap = (0..3).all(|a| h[a][l] <= max[a] && h[3 + a][l] >= min[a]);
                 if n.child[i] != EMPTY && overlap {
                     stack.push(n.child[i]);
                 }
@@ -322,7 +345,7 @@ impl Bvh {
     /// packet with a hit lane and returns true to stop. `ANY` (any-hit) skips the re-check of
     /// postponed children against a shrunk `t_max`, since any-hit never shrinks it.
     #[inline(always)]
-    fn traverse<I: Intersector, const ANY: bool>(
+    fn traverse<I: Intersector, const ANY: bool, const SORT: bool>(
         &self,
         ray: &Ray,
         t_max: f32,
@@ -336,7 +359,7 @@ impl Bvh {
         let inv = (Vec3::ONE / ray.d).to_array();
         let o = ray.o.to_array();
         // Per axis, which of a box's two planes the ray meets first: near[a] is the index of
-        // that plane in `Node4::b`, far[a] of the other.
+        // that plane in `WideNode::b`, far[a] of the other.
         let near: [usize; 3] = [0, 1, 2].map(|a| a + 3 * (inv[a] < 0.0) as usize);
         let far: [usize; 3] = [0, 1, 2].map(|a| a + 3 * (inv[a] >= 0.0) as usize);
         let o4 = o.map(F4::splat);
@@ -355,17 +378,26 @@ impl Bvh {
                 let n = &self.nodes[cur as usize];
                 // Slab values come first in max/min so that the NaN of 0 * inf (a ray in a slab's
                 // plane) leaves the accumulator as it was instead of rejecting the box.
-                let tx0 = (n.b[near[0]] - o4[0]) * inv4[0];
-                let ty0 = (n.b[near[1]] - o4[1]) * inv4[1];
-                let tz0 = (n.b[near[2]] - o4[2]) * inv4[2];
-                let tx1 = (n.b[far[0]] - o4[0]) * inv4[0];
-                let ty1 = (n.b[far[1]] - o4[1]) * inv4[1];
-                let tz1 = (n.b[far[2]] - o4[2]) * inv4[2];
-                let t0 = tz0.max(ty0.max(tx0.max(zero)));
-                let t1 = (tz1 * widen).min((ty1 * widen).min((tx1 * widen).min(F4::splat(t_max))));
-                let mut mask = t0.le(t1).bits();
+                let mut mask = 0u32;
+                let mut tn = [0.0f32; WIDTH];
+                for (h, b) in n.b.iter().enumerate() {
+                    let tx0 = (b[near[0]] - o4[0]) * inv4[0];
+                    let ty0 = (b[near[1]] - o4[1]) * inv4[1];
+                    let tz0 = (b[near[2]] - o4[2]) * inv4[2];
+                    let tx1 = (b[far[0]] - o4[0]) * inv4[0];
+                    let ty1 = (b[far[1]] - o4[1]) * inv4[1];
+                    let tz1 = (b[far[2]] - o4[2]) * inv4[2];
+                    // Reduced as a tree for a shorter dependency chain. An inner max/min whose
+                    // second operand is NaN returns NaN, which the outer one then ignores: that
+                    // drops a slab constraint, which can only let more boxes through.
+                    let t0 = ty0.max(tz0).max(tx0.max(zero));
+                    let t1 = (ty1 * widen)
+                        .min(tz1 * widen)
+                        .min((tx1 * widen).min(F4::splat(t_max)));
+                    mask |= t0.le(t1).bits() << (4 * h);
+                    tn[4 * h..4 * h + 4].copy_from_slice(&t0.to_array());
+                }
                 if mask != 0 {
-                    let tn = t0.to_array();
                     let c = &n.child;
                     let first = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -375,6 +407,19 @@ impl Bvh {
                     }
                     let second = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
+                    if !SORT {
+                        // Any-hit: every hit child must be visited anyway; skip the ordering.
+                        stack[sp] = MaybeUninit::new((c[second], 0.0));
+                        sp += 1;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            stack[sp] = MaybeUninit::new((c[i], 0.0));
+                            sp += 1;
+                        }
+                        cur = c[first];
+                        continue;
+                    }
                     if mask == 0 {
                         // Two hits: go to the nearer, keep the other.
                         let (a, b) = if tn[second] < tn[first] {
@@ -387,7 +432,7 @@ impl Bvh {
                         cur = c[a];
                         continue;
                     }
-                    // Three or four hits: push them all, sort the pushed entries so the nearest
+                    // Three or more hits: push them all, sort the pushed entries so the nearest
                     // is on top, and pop it.
                     let base = sp;
                     stack[sp] = MaybeUninit::new((c[first], tn[first]));
@@ -404,7 +449,7 @@ impl Bvh {
                         &mut *(&mut stack[base..sp] as *mut [MaybeUninit<(u32, f32)>]
                             as *mut [(u32, f32)])
                     };
-                    // Descending by distance: insertion sort of 3 or 4 entries.
+                    // Descending by distance: insertion sort of 3 to 8 entries.
                     for i in 1..top.len() {
                         let mut j = i;
                         while j > 0 && top[j - 1].1 < top[j].1 {
@@ -442,35 +487,30 @@ impl Bvh {
     }
 }
 
-fn empty_node() -> Node4 {
-    Node4 {
-        b: [
-            F4::splat(f32::INFINITY),
-            F4::splat(f32::INFINITY),
-            F4::splat(f32::INFINITY),
-            F4::splat(f32::NEG_INFINITY),
-            F4::splat(f32::NEG_INFINITY),
-            F4::splat(f32::NEG_INFINITY),
-        ],
-        child: [EMPTY; 4],
+fn empty_node() -> WideNode {
+    let (lo, hi) = (F4::splat(f32::INFINITY), F4::splat(f32::NEG_INFINITY));
+    WideNode {
+        b: [[lo, lo, lo, hi, hi, hi]; HALVES],
+        child: [EMPTY; WIDTH],
     }
 }
 
 /// Puts the box of binary node `bn` and the reference `r` into lane `lane` of `n`.
-fn set_child(n: &mut Node4, lane: usize, bn: &Node, r: u32) {
+fn set_child(n: &mut WideNode, lane: usize, bn: &Node, r: u32) {
+    let (b, l) = (&mut n.b[lane / 4], lane % 4);
     for a in 0..3 {
-        let mut lo = n.b[a].to_array();
-        let mut hi = n.b[3 + a].to_array();
-        lo[lane] = bn.bounds[0][a];
-        hi[lane] = bn.bounds[1][a];
-        n.b[a] = F4::from_array(lo);
-        n.b[3 + a] = F4::from_array(hi);
+        let mut lo = b[a].to_array();
+        let mut hi = b[3 + a].to_array();
+        lo[l] = bn.bounds[0][a];
+        hi[l] = bn.bounds[1][a];
+        b[a] = F4::from_array(lo);
+        b[3 + a] = F4::from_array(hi);
     }
     n.child[lane] = r;
 }
 
-/// Collapses the binary tree into 4-wide nodes (each takes its node's children, then repeatedly
-/// opens the child of largest surface area until it has four), emitting nodes and packets in
+/// Collapses the binary tree into wide nodes (each takes its node's children, then repeatedly
+/// opens the child of largest surface area until it has [`WIDTH`]), emitting nodes and packets in
 /// depth-first order.
 struct Collapse<'a> {
     bin: &'a [Node],
@@ -489,7 +529,8 @@ impl Collapse<'_> {
                 out.slots[i as usize] = slot + lane as u32;
             }
             out.packets.push(Tri4::new(&tris));
-            out.tris.push([0, 1, 2, 3].map(|l| tris[if l < tris.len() { l } else { 0 }]));
+            out.tris
+                .push([0, 1, 2, 3].map(|l| tris[if l < tris.len() { l } else { 0 }]));
             out.prim_ids
                 .push([0, 1, 2, 3].map(|l| chunk[if l < chunk.len() { l } else { 0 }]));
         }
@@ -506,7 +547,7 @@ impl Collapse<'_> {
             .area()
         };
         let mut kids = vec![bi + 1, self.bin[bi].offset as usize];
-        while kids.len() < 4 {
+        while kids.len() < WIDTH {
             let open = kids
                 .iter()
                 .enumerate()
@@ -680,6 +721,130 @@ mod tests {
                     .any(|t| I::intersect(t, &ray, &I::prepare(&ray), tmax).is_some());
                 assert_eq!(brute_any, bvh.any_hit::<I>(&ray, tmax));
             }
+        }
+    }
+
+    /// An axis-aligned closed box (two triangles per face) plus random triangles inside.
+    fn room_scene(r: &mut Pcg32) -> Vec<Triangle> {
+        let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        let (lo, hi) = (c(-2.0, 0.0, -3.0), c(2.0, 3.0, 3.0));
+        let mut tris = Vec::new();
+        for a in 0..3 {
+            let (b, d) = ((a + 1) % 3, (a + 2) % 3);
+            for side in [lo[a], hi[a]] {
+                let p = |u: f32, v: f32| {
+                    let mut q = Vec3::ZERO;
+                    q[a] = side;
+                    q[b] = u;
+                    q[d] = v;
+                    q
+                };
+                tris.push(Triangle::new(
+                    p(lo[b], lo[d]),
+                    p(hi[b], lo[d]),
+                    p(hi[b], hi[d]),
+                ));
+                tris.push(Triangle::new(
+                    p(lo[b], lo[d]),
+                    p(hi[b], hi[d]),
+                    p(lo[b], hi[d]),
+                ));
+            }
+        }
+        tris.extend(random_scene(r, 30).into_iter().map(|t| {
+            let m = |v: Vec3| lo + (v / 10.0) * (hi - lo);
+            Triangle::new(m(t.v[0]), m(t.v[1]), m(t.v[2]))
+        }));
+        tris.retain(|t| t.area() > 1e-4);
+        tris
+    }
+
+    /// Rays with zero direction components (either sign), origins exactly on box planes (a
+    /// vertex coordinate) and inside boxes: the slab test's 0 * inf cases.
+    fn check_axis_parallel<I: Intersector>(seed: u64) {
+        let mut r = Pcg32::seed_from_u64(seed);
+        for scene in 0..4 {
+            let tris = if scene % 2 == 0 {
+                room_scene(&mut r)
+            } else {
+                random_scene(&mut r, 200)
+            };
+            let bvh = Bvh::new(tris.clone());
+            let coords: Vec<Vec3> = tris.iter().flat_map(|t| t.v).collect();
+            for k in 0..4000 {
+                let mut o = Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) * 12.0
+                    - Vec3::new(4.0, 1.0, 5.0);
+                let v = coords[(r.next_u32() as usize) % coords.len()];
+                // Put one or two origin coordinates exactly on a vertex's (so a box's) plane.
+                for a in 0..3 {
+                    if r.next_u32() % 2 == 0 {
+                        o[a] = v[a];
+                    }
+                }
+                let mut d = (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
+                    .normalize();
+                let zeros = 1 + k % 2;
+                for _ in 0..zeros {
+                    let a = (r.next_u32() % 3) as usize;
+                    d[a] = if r.next_u32() % 2 == 0 { 0.0 } else { -0.0 };
+                }
+                if d.length_squared() == 0.0 {
+                    continue;
+                }
+                let ray = Ray::new(o, d);
+                let brute = brute_closest::<I>(&tris, &ray);
+                let got = bvh.closest::<I>(&ray, f32::INFINITY);
+                match (brute, got) {
+                    (None, None) => {}
+                    (Some((_, tb)), Some(h)) => assert_eq!(tb, h.tri.t, "ray {ray:?}"),
+                    _ => panic!("bvh {got:?} vs brute {brute:?}, ray {ray:?}"),
+                }
+                if let Some(h) = got {
+                    // The reported triangle is one the ray really hits at that t.
+                    let t = bvh.triangle(h.prim);
+                    assert_eq!(
+                        I::intersect(t, &ray, &I::prepare(&ray), f32::INFINITY).map(|x| x.t),
+                        Some(h.tri.t)
+                    );
+                }
+                let tmax = 2.0;
+                let brute_any = tris
+                    .iter()
+                    .any(|t| I::intersect(t, &ray, &I::prepare(&ray), tmax).is_some());
+                assert_eq!(brute_any, bvh.any_hit::<I>(&ray, tmax), "ray {ray:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn bvh_equals_brute_force_axis_parallel_rays() {
+        check_axis_parallel::<WatertightIntersector>(4);
+        check_axis_parallel::<SeedIntersector>(5);
+    }
+
+    #[test]
+    fn any_hit_filtered_equals_brute_force() {
+        let mut r = Pcg32::seed_from_u64(6);
+        let tris = room_scene(&mut r);
+        let bvh = Bvh::new(tris.clone());
+        for _ in 0..2000 {
+            let o = Vec3::new(
+                uniform(&mut r) * 4.0 - 2.0,
+                uniform(&mut r) * 3.0,
+                uniform(&mut r) * 6.0 - 3.0,
+            );
+            let d =
+                (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5).normalize();
+            let ray = Ray::new(o, d);
+            let skip = |i: u32| i % 3 == 0;
+            let pre = WatertightIntersector::prepare(&ray);
+            let want = tris.iter().enumerate().any(|(i, t)| {
+                !skip(i as u32) && WatertightIntersector::intersect(t, &ray, &pre, 4.0).is_some()
+            });
+            assert_eq!(
+                want,
+                bvh.any_hit_filtered::<WatertightIntersector>(&ray, 4.0, skip)
+            );
         }
     }
 

@@ -33,7 +33,10 @@ pub struct Tri4 {
 impl Tri4 {
     /// Packs one to four triangles.
     pub fn new(tris: &[Triangle]) -> Tri4 {
-        assert!(!tris.is_empty() && tris.len() <= 4, "a packet holds 1 to 4 triangles");
+        assert!(
+            !tris.is_empty() && tris.len() <= 4,
+            "a packet holds 1 to 4 triangles"
+        );
         let lane = |i: usize| &tris[if i < tris.len() { i } else { 0 }];
         let f = |g: &dyn Fn(&Triangle) -> f32| F4::from_array([0, 1, 2, 3].map(|i| g(lane(i))));
         let m = |g: &dyn Fn(&Triangle) -> bool| {
@@ -50,9 +53,7 @@ impl Tri4 {
             drop_x: m(&|t| t.proj[0] == 1),
             drop_y: m(&|t| t.proj[0] == 2),
             pv: [0, 1, 2].map(|j| [0, 1].map(|k| f(&|t| proj(t, j, k)))),
-            pe: [0, 1, 2].map(|j| {
-                [0, 1].map(|k| f(&|t| proj(t, (j + 1) % 3, k) - proj(t, j, k)))
-            }),
+            pe: [0, 1, 2].map(|j| [0, 1].map(|k| f(&|t| proj(t, (j + 1) % 3, k) - proj(t, j, k)))),
         }
     }
 }

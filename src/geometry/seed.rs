@@ -88,8 +88,8 @@ impl Intersector for SeedIntersector {
             ea * (pb - vb) - eb * (pa - va)
         });
         let [c0, c1, c2] = c;
-        let inside = (c0.ge(zero) & c1.ge(zero) & c2.ge(zero))
-            | (c0.le(zero) & c1.le(zero) & c2.le(zero));
+        let inside =
+            (c0.ge(zero) & c1.ge(zero) & c2.ge(zero)) | (c0.le(zero) & c1.le(zero) & c2.le(zero));
         let sum = c0 + c1 + c2;
         ok = ok & inside & !sum.eq(zero);
         Hit4 {

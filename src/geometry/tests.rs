@@ -245,3 +245,122 @@ fn offset_origin_escapes_its_surface() {
     }
     let _ = DVec3::ZERO;
 }
+
+/// Lane `i` of the packet test must be bit-for-bit the scalar result for triangle `i`.
+fn check_packet<I: Intersector>(tris: &[Triangle; 4], ray: &Ray, t_max: f32) {
+    let pre = I::prepare(ray);
+    let h = I::intersect4(tris, &Tri4::new(tris), ray, &pre, t_max);
+    let (t, b1, b2) = (h.t.to_array(), h.b1.to_array(), h.b2.to_array());
+    for (i, tri) in tris.iter().enumerate() {
+        let want = I::intersect(tri, ray, &pre, t_max);
+        match want {
+            None => assert_eq!(h.mask >> i & 1, 0, "{} lane {i} hit; ray {ray:?}", I::NAME),
+            Some(w) => {
+                assert_eq!(
+                    h.mask >> i & 1,
+                    1,
+                    "{} lane {i} missed; ray {ray:?}",
+                    I::NAME
+                );
+                assert_eq!(
+                    [w.t, w.b1, w.b2].map(f32::to_bits),
+                    [t[i], b1[i], b2[i]].map(f32::to_bits),
+                    "{} lane {i} differs; ray {ray:?}",
+                    I::NAME
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn packet_kernels_equal_scalar_bit_for_bit() {
+    let mut r = Rng::new(21);
+    // Integer grid coordinates make exact zero edge functions (the double fallback) common.
+    let grid =
+        |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform()).map(|x| (x * 4.0).floor());
+    for case in 0..40_000 {
+        let on_grid = case % 2 == 0;
+        let mut tris = [Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y); 4];
+        for t in &mut tris {
+            loop {
+                let c = if on_grid {
+                    Triangle::new(grid(&mut r), grid(&mut r), grid(&mut r))
+                } else {
+                    Triangle::new(rand_vec(&mut r), rand_vec(&mut r), rand_vec(&mut r))
+                };
+                if c.area() > 1e-4 {
+                    *t = c;
+                    break;
+                }
+            }
+        }
+        let o = if on_grid {
+            grid(&mut r) - Vec3::splat(0.5)
+        } else {
+            rand_vec(&mut r) * 3.0
+        };
+        let target = tris[case % 4].point(r.uniform(), r.uniform() * 0.5);
+        let mut d = match case % 3 {
+            0 => target - o,
+            1 => tris[case % 4].v[case % 3] - o,
+            _ => rand_vec(&mut r),
+        };
+        // Zero direction components (axis-parallel rays).
+        if case % 5 == 0 {
+            d.x = 0.0;
+        }
+        if case % 7 == 0 {
+            d.y = -0.0;
+        }
+        if d == Vec3::ZERO {
+            continue;
+        }
+        let ray = Ray::new(o, d);
+        let t_max = if case % 4 == 0 { 1.0 } else { f32::INFINITY };
+        check_packet::<WatertightIntersector>(&tris, &ray, t_max);
+        check_packet::<SeedIntersector>(&tris, &ray, t_max);
+    }
+    // A packet of fewer triangles repeats the first.
+    let one = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);
+    let p = Tri4::new(&[one]);
+    let ray = Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z);
+    let h = WatertightIntersector::intersect4(
+        &[one; 4],
+        &p,
+        &ray,
+        &WatertightIntersector::prepare(&ray),
+        f32::INFINITY,
+    );
+    assert_eq!(h.mask, 0b1111);
+}
+
+#[test]
+fn watertight_bvh_never_misses_shared_edges_or_vertices() {
+    // The same closed meshes through the BVH: its widened box test and the packet kernel must
+    // not open a leak either.
+    let mut r = Rng::new(6);
+    for _ in 0..10 {
+        let center = rand_vec(&mut r) * 10.0;
+        let scale = 0.5 + 4.0 * r.uniform();
+        let tris = perturbed_sphere(&mut r, 12, 17, scale, center);
+        let bvh = crate::bvh::Bvh::new(tris.clone());
+        for _ in 0..1000 {
+            let o = center + rand_vec(&mut r) * scale * 0.3;
+            let t = &tris[(r.uniform() * tris.len() as f32) as usize % tris.len()];
+            let target = if r.uniform() < 0.5 {
+                t.v[(r.uniform() * 3.0) as usize % 3]
+            } else {
+                let a = r.uniform();
+                t.v[0] * a + t.v[1] * (1.0 - a)
+            };
+            let ray = Ray::new(o, target - o);
+            assert!(
+                bvh.closest::<WatertightIntersector>(&ray, f32::INFINITY)
+                    .is_some(),
+                "BVH leak: ray {ray:?}"
+            );
+            assert!(bvh.any_hit::<WatertightIntersector>(&ray, f32::INFINITY));
+        }
+    }
+}

@@ -51,13 +51,7 @@ impl Intersector for WatertightIntersector {
     /// multiply-add), so every lane equals [`Self::intersect`]; lanes with an edge function of
     /// exactly zero take the scalar path and its double-precision re-evaluation.
     #[inline(always)]
-    fn intersect4(
-        tris: &[Triangle; 4],
-        p: &Tri4,
-        ray: &Ray,
-        sh: &Shear,
-        t_max: f32,
-    ) -> Hit4 {
+    fn intersect4(tris: &[Triangle; 4], p: &Tri4, ray: &Ray, sh: &Shear, t_max: f32) -> Hit4 {
         let [kx, ky, kz] = sh.k;
         let [ox, oy, oz] = sh.o4;
         let [sx, sy, sz] = sh.s4;
@@ -73,8 +67,8 @@ impl Intersector for WatertightIntersector {
         let e1 = p2x * p0y - p2y * p0x;
         let e2 = p0x * p1y - p0y * p1x;
         let on_edge = (e0.eq(zero) | e1.eq(zero) | e2.eq(zero)).bits();
-        let outside = (e0.lt(zero) | e1.lt(zero) | e2.lt(zero))
-            & (e0.gt(zero) | e1.gt(zero) | e2.gt(zero));
+        let outside =
+            (e0.lt(zero) | e1.lt(zero) | e2.lt(zero)) & (e0.gt(zero) | e1.gt(zero) | e2.gt(zero));
         let det = e0 + e1 + e2;
         let inf = F4::splat(f32::INFINITY);
         let mut ok = !(outside | det.eq(zero) | !det.abs().lt(inf));
