@@ -1,16 +1,20 @@
 //! Bounding volume hierarchy over triangles: binned SAH build (pbrt-v4 `BVHAggregate` style,
 //! flattened depth-first so the left child follows its parent), closest-hit and any-hit queries.
 
-use crate::geometry::{Intersector, Ray, TriHit, Triangle, gamma};
+use crate::geometry::simd::F4;
+use crate::geometry::{Hit4, Intersector, Ray, Tri4, TriHit, Triangle, gamma};
 use glam::Vec3;
+use std::mem::MaybeUninit;
 
 const BINS: usize = 12;
 const MAX_LEAF: usize = 4;
-const STACK: usize = 64;
+/// Traversal stack entries (a child and its entry distance); 4-wide nodes push at most three
+/// per level.
+const STACK: usize = 192;
 
-/// A flattened BVH node: bounds plus either the right child (interior) or a triangle range (leaf).
+/// A node of the binary SAH tree the builder makes first (then collapsed into [`WideNode`]s):
+/// bounds plus either the right child (interior) or a triangle range (leaf).
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
 struct Node {
     bounds: [[f32; 3]; 2],
     /// Interior: index of the second child. Leaf: first triangle.
@@ -21,14 +25,51 @@ struct Node {
     axis: u16,
 }
 
-/// A BVH. It owns the triangles, reordered for locality; `prim_ids[i]` is the index the
-/// `i`-th stored triangle had in the input.
+/// 4-lane halves per node.
+const HALVES: usize = 2;
+/// Children per node.
+const WIDTH: usize = 4 * HALVES;
+
+/// A wide node: the boxes of up to [`WIDTH`] children in structure-of-arrays form, so one ray is
+/// slab-tested against all of them with SIMD, as independent 4-wide halves (instruction-level
+/// parallelism, no branch per child). Eight children let a room's six walls, its light and its
+/// contents all sit under the root, so most rays take a single node test.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct WideNode {
+    /// `b[h][a]` = the minimum on axis `a` of children `4h..4h + 4`, `b[h][3 + a]` their maximum.
+    /// An unused slot has an empty box (+inf, -inf), which no ray meets.
+    b: [[F4; 6]; HALVES],
+    /// Per child a child reference (see [`LEAF`]).
+    child: [u32; WIDTH],
+}
+
+/// A child reference: a [`WideNode`] index, or (top bit set) a leaf of `1..=16` consecutive
+/// triangle packets: bits 4..31 the first packet, bits 0..4 the count minus one.
+const LEAF: u32 = 1 << 31;
+const EMPTY: u32 = u32::MAX;
+const MAX_PACKETS: usize = 16;
+/// Whether any-hit visits hit children nearest first (closest-hit always does).
+const ANY_SORT: bool = false;
+
+#[inline(always)]
+fn leaf_ref(first: usize, count: usize) -> u32 {
+    debug_assert!((1..=MAX_PACKETS).contains(&count) && first < 1 << 27);
+    LEAF | (first as u32) << 4 | (count as u32 - 1)
+}
+
+/// A BVH over triangles: a binned-SAH binary tree collapsed into an 8-wide tree whose leaves hold
+/// packets of four triangles. It owns the triangles, reordered for locality.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
-    tris: Vec<Triangle>,
-    prim_ids: Vec<u32>,
-    /// Inverse of `prim_ids`: where input triangle `i` is stored.
+    nodes: Vec<WideNode>,
+    packets: Vec<Tri4>,
+    /// The scalar triangles of each packet (unused lanes repeat lane 0), for the exact fallback
+    /// of the packet kernels and for [`Bvh::triangle`].
+    tris: Vec<[Triangle; 4]>,
+    /// Input index of each lane of each packet.
+    prim_ids: Vec<[u32; 4]>,
+    /// Where input triangle `i` is stored: packet * 4 + lane.
     slots: Vec<u32>,
 }
 
@@ -87,67 +128,133 @@ impl Bvh {
                 }
             })
             .collect();
-        let mut nodes = Vec::with_capacity(2 * tris.len().max(1));
+        let mut bin = Vec::with_capacity(2 * tris.len().max(1));
         if !prims.is_empty() {
-            build(&mut prims, 0, &mut nodes);
+            build(&mut prims, 0, &mut bin);
         }
-        let prim_ids: Vec<u32> = prims.iter().map(|p| p.index).collect();
-        let mut slots = vec![0u32; prim_ids.len()];
-        for (slot, &p) in prim_ids.iter().enumerate() {
-            slots[p as usize] = slot as u32;
+        let order: Vec<u32> = prims.iter().map(|p| p.index).collect();
+        let mut out = Bvh {
+            nodes: Vec::new(),
+            packets: Vec::new(),
+            tris: Vec::new(),
+            prim_ids: Vec::new(),
+            slots: vec![0; tris.len()],
+        };
+        if !bin.is_empty() {
+            let c = Collapse {
+                bin: &bin,
+                order: &order,
+                tris: &tris,
+            };
+            if bin[0].count > 0 {
+                // A single leaf: give it a root so traversal always starts at a node.
+                out.nodes.push(empty_node());
+                let r = c.leaf(&bin[0], &mut out);
+                set_child(&mut out.nodes[0], 0, &bin[0], r);
+            } else {
+                c.node(0, &mut out);
+            }
         }
-        let tris = prim_ids.iter().map(|&i| tris[i as usize]).collect();
-        Bvh {
-            nodes,
-            tris,
-            prim_ids,
-            slots,
-        }
+        out
     }
 
     /// Number of triangles.
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.slots.len()
     }
 
     /// Whether the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.slots.is_empty()
     }
 
-    /// Number of nodes.
+    /// Number of (8-wide) nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
+    }
+
+    /// Number of triangle packets in the leaves.
+    pub fn packet_count(&self) -> usize {
+        self.packets.len()
+    }
+
+    /// A human-readable outline of the tree (boxes, children, packets), for tuning the build.
+    #[doc(hidden)]
+    pub fn outline(&self) -> String {
+        let mut s = String::new();
+        self.outline_node(0, 0, &mut s);
+        s
+    }
+
+    fn outline_node(&self, r: u32, depth: usize, s: &mut String) {
+        use std::fmt::Write;
+        let pad = "  ".repeat(depth);
+        if r & LEAF != 0 {
+            let first = ((r & !LEAF) >> 4) as usize;
+            for p in first..=first + (r & 15) as usize {
+                let _ = writeln!(s, "{pad}packet {p}: prims {:?}", self.prim_ids[p]);
+            }
+            return;
+        }
+        let n = &self.nodes[r as usize];
+        let b = n.b.map(|h| h.map(F4::to_array));
+        for i in 0..WIDTH {
+            if n.child[i] == EMPTY {
+                continue;
+            }
+            let (h, l) = (&b[i / 4], i % 4);
+            let _ = writeln!(
+                s,
+                "{pad}child {i}: [{:.2} {:.2} {:.2}]..[{:.2} {:.2} {:.2}]",
+                h[0][l], h[1][l], h[2][l], h[3][l], h[4][l], h[5][l]
+            );
+            self.outline_node(n.child[i], depth + 1, s);
+        }
     }
 
     /// The triangle with this input index.
     #[inline]
     pub fn triangle(&self, prim: u32) -> &Triangle {
-        &self.tris[self.slots[prim as usize] as usize]
+        let s = self.slots[prim as usize] as usize;
+        &self.tris[s / 4][s % 4]
     }
 
     /// Closest hit with `t` in (0, `t_max`).
     #[inline]
     pub fn closest<I: Intersector>(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let mut best: Option<(u32, TriHit)> = None;
-        let mut t_max = t_max;
-        self.traverse::<I, _>(ray, &mut t_max, |i, h, t_max| {
-            *t_max = h.t;
-            best = Some((i, h));
+        self.traverse::<I, false, true>(ray, t_max, |p, h, t_max| {
+            // The nearest hit lane; on a tie the first, as a triangle-by-triangle loop would.
+            let ts = h.t.to_array();
+            let mut m = h.mask;
+            let mut lane = m.trailing_zeros() as usize;
+            m &= m - 1;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                if ts[l] < ts[lane] {
+                    lane = l;
+                }
+                m &= m - 1;
+            }
+            *t_max = ts[lane];
+            best = Some((
+                self.prim_ids[p][lane],
+                TriHit {
+                    t: ts[lane],
+                    b1: h.b1.to_array()[lane],
+                    b2: h.b2.to_array()[lane],
+                },
+            ));
             false
         });
-        best.map(|(i, tri)| Hit {
-            prim: self.prim_ids[i as usize],
-            tri,
-        })
+        best.map(|(prim, tri)| Hit { prim, tri })
     }
 
     /// Whether anything is hit with `t` in (0, `t_max`); stops at the first hit.
     #[inline]
     pub fn any_hit<I: Intersector>(&self, ray: &Ray, t_max: f32) -> bool {
         let mut found = false;
-        let mut t_max = t_max;
-        self.traverse::<I, _>(ray, &mut t_max, |_, _, _| {
+        self.traverse::<I, true, ANY_SORT>(ray, t_max, |_, _, _| {
             found = true;
             true
         });
@@ -164,17 +271,30 @@ impl Bvh {
         skip: impl Fn(u32) -> bool,
     ) -> bool {
         let mut found = false;
-        let mut t_max = t_max;
-        let ids = &self.prim_ids;
-        self.traverse_filtered::<I, _>(
-            ray,
-            &mut t_max,
-            |i| skip(ids[i as usize]),
-            |_, _, _| {
-                found = true;
-                true
-            },
-        );
+        self.traverse::<I, true, ANY_SORT>(ray, t_max, |p, h, _| {
+            let ids = &self.prim_ids[p];
+            let mut m = h.mask;
+            while m != 0 {
+                if !skip(ids[m.trailing_zeros() as usize]) {
+                    found = true;
+                    return true;
+                }
+                m &= m - 1;
+            }
+            false
+        });
+        found
+    }
+
+    /// [`Bvh::any_hit`] with the other child order (nearest first if `any_hit` is unordered and
+    /// vice versa), for measuring which is faster.
+    #[doc(hidden)]
+    pub fn any_hit_alt<I: Intersector>(&self, ray: &Ray, t_max: f32) -> bool {
+        let mut found = false;
+        self.traverse::<I, true, { !ANY_SORT }>(ray, t_max, |_, _, _| {
+            found = true;
+            true
+        });
         found
     }
 
@@ -189,143 +309,267 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = [0u32; STACK];
-        let mut sp = 0;
-        let mut cur = 0u32;
-        loop {
-            let n = &self.nodes[cur as usize];
-            let overlap = (0..3).all(|a| n.bounds[0][a] <= max[a] && n.bounds[1][a] >= min[a]);
-            if overlap {
-                if n.count > 0 {
-                    for i in n.offset..n.offset + n.count as u32 {
-                        let t = &self.tris[i as usize];
+        let mut stack = vec![0u32];
+        while let Some(cur) = stack.pop() {
+            if cur & LEAF != 0 {
+                let first = ((cur & !LEAF) >> 4) as usize;
+                for p in first..=first + (cur & 15) as usize {
+                    let ids = &self.prim_ids[p];
+                    for lane in 0..4 {
+                        // Unused lanes repeat lane 0.
+                        if lane > 0 && ids[lane] == ids[0] {
+                            break;
+                        }
+                        let t = &self.tris[p][lane];
                         let (tmin, tmax) = t.bounds();
-                        if tmin.cmple(max).all()
-                            && tmax.cmpge(min).all()
-                            && keep(self.prim_ids[i as usize], t)
-                        {
-                            out.push(self.prim_ids[i as usize]);
+                        if tmin.cmple(max).all() && tmax.cmpge(min).all() && keep(ids[lane], t) {
+                            out.push(ids[lane]);
                         }
                     }
-                } else {
-                    stack[sp] = n.offset;
-                    sp += 1;
-                    cur += 1;
-                    continue;
+                }
+                continue;
+            }
+            let n = &self.nodes[cur as usize];
+            let b = n.b.map(|h| h.map(F4::to_array));
+            for i in 0..WIDTH {
+                let (h, l) = (&b[i / 4], i % 4);
+                let overlap = (0..3).all(|a| h[a][l] <= max[a] && h[3 + a][l] >= min[a]);
+                if n.child[i] != EMPTY && overlap {
+                    stack.push(n.child[i]);
                 }
             }
-            if sp == 0 {
-                break;
-            }
-            sp -= 1;
-            cur = stack[sp];
         }
     }
 
+    /// Traversal, nearest child first; `on_leaf_hit(packet, hits, t_max)` is called for every
+    /// packet with a hit lane and returns true to stop. `ANY` (any-hit) skips the re-check of
+    /// postponed children against a shrunk `t_max`, since any-hit never shrinks it.
     #[inline(always)]
-    fn traverse<I: Intersector, F: FnMut(u32, TriHit, &mut f32) -> bool>(
+    fn traverse<I: Intersector, const ANY: bool, const SORT: bool>(
         &self,
         ray: &Ray,
-        t_max: &mut f32,
-        on_hit: F,
-    ) {
-        self.traverse_filtered::<I, F>(ray, t_max, |_| false, on_hit)
-    }
-
-    /// Front-to-back traversal; `on_hit` returns true to stop.
-    #[inline(always)]
-    fn traverse_filtered<I: Intersector, F: FnMut(u32, TriHit, &mut f32) -> bool>(
-        &self,
-        ray: &Ray,
-        t_max: &mut f32,
-        skip: impl Fn(u32) -> bool,
-        mut on_hit: F,
+        t_max: f32,
+        mut on_leaf_hit: impl FnMut(usize, Hit4, &mut f32) -> bool,
     ) {
         if self.nodes.is_empty() {
             return;
         }
+        let mut t_max = t_max;
         let pre = I::prepare(ray);
         let inv = (Vec3::ONE / ray.d).to_array();
         let o = ray.o.to_array();
-        // Per axis, which of the node's two bounds the ray meets first.
-        let near = [
-            (inv[0] < 0.0) as usize,
-            (inv[1] < 0.0) as usize,
-            (inv[2] < 0.0) as usize,
-        ];
-        // Box slabs are widened by 2 gamma(3) so that rounding never culls a box the exact ray
-        // meets (pbrt-v4 Bounds3::IntersectP); this keeps the watertight test watertight.
-        let widen = 1.0 + 2.0 * gamma(3);
-        let mut stack = [0u32; STACK];
+        // Per axis, which of a box's two planes the ray meets first: near[a] is the index of
+        // that plane in `WideNode::b`, far[a] of the other.
+        let near: [usize; 3] = [0, 1, 2].map(|a| a + 3 * (inv[a] < 0.0) as usize);
+        let far: [usize; 3] = [0, 1, 2].map(|a| a + 3 * (inv[a] >= 0.0) as usize);
+        let o4 = o.map(F4::splat);
+        let inv4 = inv.map(F4::splat);
+        // The far distances are widened by 1 + 2 gamma(3) so that rounding never culls a box
+        // the exact ray meets (pbrt-v4 Bounds3::IntersectP); this keeps the watertight test
+        // watertight.
+        let widen = F4::splat(1.0 + 2.0 * gamma(3));
+        let zero = F4::splat(0.0);
+
+        let mut stack: [MaybeUninit<(u32, f32)>; STACK] = [MaybeUninit::uninit(); STACK];
         let mut sp = 0usize;
         let mut cur = 0u32;
         loop {
-            let n = unsafe_get(&self.nodes, cur as usize);
-            let b = &n.bounds;
-            // Branch-free slab test. `fmax`/`fmin` compile to single maxss/minss and return the
-            // accumulator when the slab value is the NaN of 0 * inf, so NaNs never narrow it.
-            let tx0 = (b[near[0]][0] - o[0]) * inv[0];
-            let ty0 = (b[near[1]][1] - o[1]) * inv[1];
-            let tz0 = (b[near[2]][2] - o[2]) * inv[2];
-            let tx1 = (b[1 - near[0]][0] - o[0]) * inv[0];
-            let ty1 = (b[1 - near[1]][1] - o[1]) * inv[1];
-            let tz1 = (b[1 - near[2]][2] - o[2]) * inv[2];
-            let t0 = fmax(fmax(tx0, 0.0), fmax(ty0, tz0));
-            let t1 = fmin(fmin(tx1 * widen, *t_max), fmin(ty1, tz1) * widen);
-            let hit = t0 <= t1;
-            if hit {
-                if n.count > 0 {
-                    for i in n.offset..n.offset + n.count as u32 {
-                        if skip(i) {
-                            continue;
+            if cur & LEAF == 0 {
+                let n = &self.nodes[cur as usize];
+                // Slab values come first in max/min so that the NaN of 0 * inf (a ray in a slab's
+                // plane) leaves the accumulator as it was instead of rejecting the box.
+                let mut mask = 0u32;
+                let mut tn = [0.0f32; WIDTH];
+                for (h, b) in n.b.iter().enumerate() {
+                    let tx0 = (b[near[0]] - o4[0]) * inv4[0];
+                    let ty0 = (b[near[1]] - o4[1]) * inv4[1];
+                    let tz0 = (b[near[2]] - o4[2]) * inv4[2];
+                    let tx1 = (b[far[0]] - o4[0]) * inv4[0];
+                    let ty1 = (b[far[1]] - o4[1]) * inv4[1];
+                    let tz1 = (b[far[2]] - o4[2]) * inv4[2];
+                    // Reduced as a tree for a shorter dependency chain. An inner max/min whose
+                    // second operand is NaN returns NaN, which the outer one then ignores: that
+                    // drops a slab constraint, which can only let more boxes through.
+                    let t0 = ty0.max(tz0).max(tx0.max(zero));
+                    let t1 = (ty1 * widen)
+                        .min(tz1 * widen)
+                        .min((tx1 * widen).min(F4::splat(t_max)));
+                    mask |= t0.le(t1).bits() << (4 * h);
+                    tn[4 * h..4 * h + 4].copy_from_slice(&t0.to_array());
+                }
+                if mask != 0 {
+                    let c = &n.child;
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        cur = c[first];
+                        continue;
+                    }
+                    let second = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if !SORT {
+                        // Any-hit: every hit child must be visited anyway; skip the ordering.
+                        stack[sp] = MaybeUninit::new((c[second], 0.0));
+                        sp += 1;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            stack[sp] = MaybeUninit::new((c[i], 0.0));
+                            sp += 1;
                         }
-                        let tri = unsafe_get(&self.tris, i as usize);
-                        if let Some(h) = I::intersect(tri, ray, &pre, *t_max)
-                            && on_hit(i, h, t_max)
-                        {
-                            return;
+                        cur = c[first];
+                        continue;
+                    }
+                    if mask == 0 {
+                        // Two hits: go to the nearer, keep the other.
+                        let (a, b) = if tn[second] < tn[first] {
+                            (second, first)
+                        } else {
+                            (first, second)
+                        };
+                        stack[sp] = MaybeUninit::new((c[b], tn[b]));
+                        sp += 1;
+                        cur = c[a];
+                        continue;
+                    }
+                    // Three or more hits: push them all, sort the pushed entries so the nearest
+                    // is on top, and pop it.
+                    let base = sp;
+                    stack[sp] = MaybeUninit::new((c[first], tn[first]));
+                    stack[sp + 1] = MaybeUninit::new((c[second], tn[second]));
+                    sp += 2;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        stack[sp] = MaybeUninit::new((c[i], tn[i]));
+                        sp += 1;
+                    }
+                    // SAFETY: entries base..sp were just written.
+                    let top = unsafe {
+                        &mut *(&mut stack[base..sp] as *mut [MaybeUninit<(u32, f32)>]
+                            as *mut [(u32, f32)])
+                    };
+                    // Descending by distance: insertion sort of 3 to 8 entries.
+                    for i in 1..top.len() {
+                        let mut j = i;
+                        while j > 0 && top[j - 1].1 < top[j].1 {
+                            top.swap(j - 1, j);
+                            j -= 1;
                         }
                     }
-                } else {
-                    // Visit the child nearer along the split axis first.
-                    if near[n.axis as usize] == 1 {
-                        stack[sp] = cur + 1;
-                        cur = n.offset;
-                    } else {
-                        stack[sp] = n.offset;
-                        cur += 1;
-                    }
-                    sp += 1;
+                    sp -= 1;
+                    cur = top[top.len() - 1].0;
                     continue;
                 }
+            } else {
+                let first = ((cur & !LEAF) >> 4) as usize;
+                for p in first..=first + (cur & 15) as usize {
+                    let h = I::intersect4(&self.tris[p], &self.packets[p], ray, &pre, t_max);
+                    if h.mask != 0 && on_leaf_hit(p, h, &mut t_max) {
+                        return;
+                    }
+                }
             }
-            if sp == 0 {
-                return;
+            // Pop the next child still in front of the nearest hit.
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                // SAFETY: entries below sp were written before sp passed them.
+                let (r, tn) = unsafe { stack[sp].assume_init() };
+                if ANY || tn <= t_max {
+                    cur = r;
+                    break;
+                }
             }
-            sp -= 1;
-            cur = stack[sp];
         }
     }
 }
 
-/// `max(a, b)` that returns `b` when `a` is NaN (maxss semantics).
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b { a } else { b }
+fn empty_node() -> WideNode {
+    let (lo, hi) = (F4::splat(f32::INFINITY), F4::splat(f32::NEG_INFINITY));
+    WideNode {
+        b: [[lo, lo, lo, hi, hi, hi]; HALVES],
+        child: [EMPTY; WIDTH],
+    }
 }
 
-/// `min(a, b)` that returns `b` when `a` is NaN (minss semantics).
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
+/// Puts the box of binary node `bn` and the reference `r` into lane `lane` of `n`.
+fn set_child(n: &mut WideNode, lane: usize, bn: &Node, r: u32) {
+    let (b, l) = (&mut n.b[lane / 4], lane % 4);
+    for a in 0..3 {
+        let mut lo = b[a].to_array();
+        let mut hi = b[3 + a].to_array();
+        lo[l] = bn.bounds[0][a];
+        hi[l] = bn.bounds[1][a];
+        b[a] = F4::from_array(lo);
+        b[3 + a] = F4::from_array(hi);
+    }
+    n.child[lane] = r;
 }
 
-#[inline(always)]
-fn unsafe_get<T>(v: &[T], i: usize) -> &T {
-    // Indices come from the builder, which only writes valid ones; keep the bounds check in
-    // debug builds.
-    debug_assert!(i < v.len());
-    &v[i]
+/// Collapses the binary tree into wide nodes (each takes its node's children, then repeatedly
+/// opens the child of largest surface area until it has [`WIDTH`]), emitting nodes and packets in
+/// depth-first order.
+struct Collapse<'a> {
+    bin: &'a [Node],
+    order: &'a [u32],
+    tris: &'a [Triangle],
+}
+
+impl Collapse<'_> {
+    fn leaf(&self, n: &Node, out: &mut Bvh) -> u32 {
+        let first = out.packets.len();
+        let ids = &self.order[n.offset as usize..n.offset as usize + n.count as usize];
+        for chunk in ids.chunks(4) {
+            let tris: Vec<Triangle> = chunk.iter().map(|&i| self.tris[i as usize]).collect();
+            let slot = out.packets.len() as u32 * 4;
+            for (lane, &i) in chunk.iter().enumerate() {
+                out.slots[i as usize] = slot + lane as u32;
+            }
+            out.packets.push(Tri4::new(&tris));
+            out.tris
+                .push([0, 1, 2, 3].map(|l| tris[if l < tris.len() { l } else { 0 }]));
+            out.prim_ids
+                .push([0, 1, 2, 3].map(|l| chunk[if l < chunk.len() { l } else { 0 }]));
+        }
+        leaf_ref(first, out.packets.len() - first)
+    }
+
+    fn node(&self, bi: usize, out: &mut Bvh) -> u32 {
+        let area = |i: usize| {
+            let b = &self.bin[i].bounds;
+            Aabb {
+                min: Vec3::from(b[0]),
+                max: Vec3::from(b[1]),
+            }
+            .area()
+        };
+        let mut kids = vec![bi + 1, self.bin[bi].offset as usize];
+        while kids.len() < WIDTH {
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|(_, k)| self.bin[**k].count == 0)
+                .max_by(|a, b| area(*a.1).total_cmp(&area(*b.1)));
+            let Some((i, &k)) = open else { break };
+            kids[i] = k + 1;
+            kids.insert(i + 1, self.bin[k].offset as usize);
+        }
+        let index = out.nodes.len();
+        out.nodes.push(empty_node());
+        for (lane, &k) in kids.iter().enumerate() {
+            let bn = &self.bin[k];
+            let r = if bn.count > 0 {
+                self.leaf(bn, out)
+            } else {
+                self.node(k, out)
+            };
+            set_child(&mut out.nodes[index], lane, bn, r);
+        }
+        index as u32
+    }
 }
 
 /// Builds the subtree over `prims` (which it reorders) and returns its node index.
@@ -477,6 +721,130 @@ mod tests {
                     .any(|t| I::intersect(t, &ray, &I::prepare(&ray), tmax).is_some());
                 assert_eq!(brute_any, bvh.any_hit::<I>(&ray, tmax));
             }
+        }
+    }
+
+    /// An axis-aligned closed box (two triangles per face) plus random triangles inside.
+    fn room_scene(r: &mut Pcg32) -> Vec<Triangle> {
+        let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        let (lo, hi) = (c(-2.0, 0.0, -3.0), c(2.0, 3.0, 3.0));
+        let mut tris = Vec::new();
+        for a in 0..3 {
+            let (b, d) = ((a + 1) % 3, (a + 2) % 3);
+            for side in [lo[a], hi[a]] {
+                let p = |u: f32, v: f32| {
+                    let mut q = Vec3::ZERO;
+                    q[a] = side;
+                    q[b] = u;
+                    q[d] = v;
+                    q
+                };
+                tris.push(Triangle::new(
+                    p(lo[b], lo[d]),
+                    p(hi[b], lo[d]),
+                    p(hi[b], hi[d]),
+                ));
+                tris.push(Triangle::new(
+                    p(lo[b], lo[d]),
+                    p(hi[b], hi[d]),
+                    p(lo[b], hi[d]),
+                ));
+            }
+        }
+        tris.extend(random_scene(r, 30).into_iter().map(|t| {
+            let m = |v: Vec3| lo + (v / 10.0) * (hi - lo);
+            Triangle::new(m(t.v[0]), m(t.v[1]), m(t.v[2]))
+        }));
+        tris.retain(|t| t.area() > 1e-4);
+        tris
+    }
+
+    /// Rays with zero direction components (either sign), origins exactly on box planes (a
+    /// vertex coordinate) and inside boxes: the slab test's 0 * inf cases.
+    fn check_axis_parallel<I: Intersector>(seed: u64) {
+        let mut r = Pcg32::seed_from_u64(seed);
+        for scene in 0..4 {
+            let tris = if scene % 2 == 0 {
+                room_scene(&mut r)
+            } else {
+                random_scene(&mut r, 200)
+            };
+            let bvh = Bvh::new(tris.clone());
+            let coords: Vec<Vec3> = tris.iter().flat_map(|t| t.v).collect();
+            for k in 0..4000 {
+                let mut o = Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) * 12.0
+                    - Vec3::new(4.0, 1.0, 5.0);
+                let v = coords[(r.next_u32() as usize) % coords.len()];
+                // Put one or two origin coordinates exactly on a vertex's (so a box's) plane.
+                for a in 0..3 {
+                    if r.next_u32() % 2 == 0 {
+                        o[a] = v[a];
+                    }
+                }
+                let mut d = (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
+                    .normalize();
+                let zeros = 1 + k % 2;
+                for _ in 0..zeros {
+                    let a = (r.next_u32() % 3) as usize;
+                    d[a] = if r.next_u32() % 2 == 0 { 0.0 } else { -0.0 };
+                }
+                if d.length_squared() == 0.0 {
+                    continue;
+                }
+                let ray = Ray::new(o, d);
+                let brute = brute_closest::<I>(&tris, &ray);
+                let got = bvh.closest::<I>(&ray, f32::INFINITY);
+                match (brute, got) {
+                    (None, None) => {}
+                    (Some((_, tb)), Some(h)) => assert_eq!(tb, h.tri.t, "ray {ray:?}"),
+                    _ => panic!("bvh {got:?} vs brute {brute:?}, ray {ray:?}"),
+                }
+                if let Some(h) = got {
+                    // The reported triangle is one the ray really hits at that t.
+                    let t = bvh.triangle(h.prim);
+                    assert_eq!(
+                        I::intersect(t, &ray, &I::prepare(&ray), f32::INFINITY).map(|x| x.t),
+                        Some(h.tri.t)
+                    );
+                }
+                let tmax = 2.0;
+                let brute_any = tris
+                    .iter()
+                    .any(|t| I::intersect(t, &ray, &I::prepare(&ray), tmax).is_some());
+                assert_eq!(brute_any, bvh.any_hit::<I>(&ray, tmax), "ray {ray:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn bvh_equals_brute_force_axis_parallel_rays() {
+        check_axis_parallel::<WatertightIntersector>(4);
+        check_axis_parallel::<SeedIntersector>(5);
+    }
+
+    #[test]
+    fn any_hit_filtered_equals_brute_force() {
+        let mut r = Pcg32::seed_from_u64(6);
+        let tris = room_scene(&mut r);
+        let bvh = Bvh::new(tris.clone());
+        for _ in 0..2000 {
+            let o = Vec3::new(
+                uniform(&mut r) * 4.0 - 2.0,
+                uniform(&mut r) * 3.0,
+                uniform(&mut r) * 6.0 - 3.0,
+            );
+            let d =
+                (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5).normalize();
+            let ray = Ray::new(o, d);
+            let skip = |i: u32| i % 3 == 0;
+            let pre = WatertightIntersector::prepare(&ray);
+            let want = tris.iter().enumerate().any(|(i, t)| {
+                !skip(i as u32) && WatertightIntersector::intersect(t, &ray, &pre, 4.0).is_some()
+            });
+            assert_eq!(
+                want,
+                bvh.any_hit_filtered::<WatertightIntersector>(&ray, 4.0, skip)
+            );
         }
     }
 
