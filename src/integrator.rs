@@ -2,6 +2,7 @@
 //! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
 
 use crate::accel::{Accel, Prim};
+use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
 use crate::scene::SamplerKind;
@@ -17,6 +18,8 @@ pub struct SampleSettings {
     pub sampler: SamplerKind,
     /// Maximum number of reflections.
     pub max_depth: u32,
+    /// Area lights by shadow rays or exactly ([`crate::exact`]).
+    pub light_integrator: LightIntegrator,
 }
 
 /// Rays traced, by kind.
@@ -86,6 +89,7 @@ pub struct Integrator<'a> {
 #[derive(Default)]
 pub struct Scratch {
     points: Vec<Vec2>,
+    exact: ExactScratch,
 }
 
 impl Integrator<'_> {
@@ -151,7 +155,7 @@ impl Integrator<'_> {
     pub fn direct<I: Intersector>(
         &self,
         sp: &ShadingPoint,
-        _self_prim: u32,
+        self_prim: u32,
         key: PointSetKey,
         counts: &mut RayCounts,
         scratch: &mut Scratch,
@@ -182,6 +186,19 @@ impl Integrator<'_> {
             // Behind the emitting side, or the whole light below the horizon: nothing arrives.
             if tri.n.dot(sp.p - tri.v[0]) <= 0.0 || tri.v.iter().all(|v| sp.n.dot(*v - sp.p) <= 0.0)
             {
+                continue;
+            }
+            // Exact hook: the visible polygons replace the shadow rays (SPEC §3's integral itself).
+            if self.settings.light_integrator == LightIntegrator::Exact {
+                let m = crate::exact::light_mean(
+                    self.accel,
+                    sp,
+                    self_prim,
+                    tri,
+                    self.shade.model,
+                    &mut scratch.exact,
+                );
+                total += self.shade.area_scale(lt, &lights.areas[lt.light as usize]) * m as f32;
                 continue;
             }
             let key = PointSetKey {

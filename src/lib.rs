@@ -5,12 +5,15 @@
 //! [`image_io`] or the previewer.
 
 pub mod accel;
+pub mod bench;
 pub mod bvh;
 pub mod camera;
+pub mod exact;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
 pub mod lights;
+pub mod metrics;
 pub mod render;
 pub mod sampling;
 pub mod scene;

@@ -78,6 +78,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             light_samples: n,
             sampler,
             max_depth: 0,
+            light_integrator: Default::default(),
         },
     };
     let floor = Triangle::new(

@@ -9,6 +9,7 @@ pub use film::Film;
 pub use job::{PassPlan, RenderEvent, Renderer, pass_plan};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
+use crate::exact::LightIntegrator;
 use crate::geometry::IntersectorKind;
 use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
 
@@ -37,6 +38,9 @@ pub struct RenderSettings {
     pub intersector: IntersectorKind,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Area lights by shadow rays (sampled) or exactly; absent in older settings files.
+    #[serde(default)]
+    pub light_integrator: LightIntegrator,
 }
 
 impl RenderSettings {
@@ -55,13 +59,14 @@ impl RenderSettings {
             max_depth: d.max_depth,
             intersector: IntersectorKind::Watertight,
             seed: 0,
+            light_integrator: LightIntegrator::Sampled,
         }
     }
 
     /// A one-line description, recorded in PNG text chunks.
     pub fn describe(&self) -> String {
         format!(
-            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}",
+            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}",
             self.width,
             self.height,
             self.spp,
@@ -72,7 +77,12 @@ impl RenderSettings {
             self.model,
             self.max_depth,
             self.intersector.name(),
-            self.seed
+            self.seed,
+            if self.light_integrator == LightIntegrator::Exact {
+                " light-integrator=exact"
+            } else {
+                ""
+            }
         )
         .to_lowercase()
     }

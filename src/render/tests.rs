@@ -71,6 +71,7 @@ fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
             light_samples: 256,
             sampler: SamplerKind::Sobol,
             max_depth: 0,
+            light_integrator: Default::default(),
         },
     };
     let o = accel.to_local(glam::DVec3::new(x as f64, 1.0, z as f64));

@@ -141,6 +141,7 @@ fn render_tile_with<I: Intersector>(
             light_samples,
             sampler: s.sampler,
             max_depth: s.max_depth,
+            light_integrator: s.light_integrator,
         },
     };
     let npx = (tile.w * tile.h) as usize;

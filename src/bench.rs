@@ -1,0 +1,533 @@
+//! `penumbra bench`: run time against error. Every sampler and intersector climbs a ladder of
+//! light-sample counts; each image is compared with the exact image ([`crate::exact`]) rendered
+//! with the same pixel sample positions, so only the light-sampling error is measured.
+//!
+//! Pixel positions are kept identical by rendering every image through the pixel centres
+//! (`pixel_center`), one camera ray per pixel: the exact image is then the exact value of the very
+//! same primary (and mirror) rays.
+
+use crate::accel::Accel;
+use crate::exact::{ExactScratch, LightIntegrator, light_mean};
+use crate::geometry::{IntersectorKind, WatertightIntersector};
+use crate::integrator::{RayCounts, ShadingPoint};
+use crate::metrics::{Metrics, compare_masked};
+use crate::render::{Film, PassPlan, RenderContext, RenderEvent, RenderSettings, Renderer, tiles};
+use crate::scene::{SamplerKind, Scene};
+use crate::shadow::unoccluded_irradiance;
+use glam::Vec3;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The font of the plot's text, shipped in the crate tree (Hack, MIT/Bitstream Vera licence,
+/// `assets/Hack-LICENSE.txt`) so no system font is needed.
+pub const FONT: &[u8] = include_bytes!("../assets/Hack-Regular.ttf");
+
+/// One measured image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchRow {
+    /// Scene name.
+    pub scene: String,
+    /// `classic` or `physical`.
+    pub model: String,
+    /// Light sampler.
+    pub sampler: SamplerKind,
+    /// Ray/triangle intersector.
+    pub intersector: IntersectorKind,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Shadow samples per light triangle.
+    pub light_samples: u32,
+    /// Render wall time (the acceleration structure is built once, outside the timing).
+    pub seconds: f64,
+    /// Rays traced.
+    pub rays: u64,
+    /// Relative RMSE of the whole image against exact.
+    pub rel_rmse: f64,
+    /// Relative RMSE over the penumbra pixels (NaN when the image has none).
+    pub penumbra_rel_rmse: f64,
+}
+
+/// What the bench does.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Samplers to measure.
+    pub samplers: Vec<SamplerKind>,
+    /// Intersectors to measure.
+    pub intersectors: Vec<IntersectorKind>,
+    /// `(spp, light_samples)` rungs, cheapest first.
+    pub ladder: Vec<(u32, u32)>,
+    /// Wall-time budget of the sampled renders, in seconds, shared evenly by the lines; a line
+    /// stops climbing once it has used its share (after at least two rungs, for a slope).
+    pub budget: f64,
+    /// Worker threads (0: one per core).
+    pub threads: usize,
+}
+
+impl BenchConfig {
+    /// All samplers and intersectors, light samples 1, 2, 4, ... 256 at 1 spp.
+    pub fn default_ladder() -> Vec<(u32, u32)> {
+        (0..=8).map(|k| (1, 1u32 << k)).collect()
+    }
+}
+
+/// Progress of a bench run.
+#[derive(Clone, Debug)]
+pub enum BenchEvent {
+    /// A render starts: a label and its number of tiles.
+    Start(String, u64),
+    /// One tile done.
+    Tile,
+    /// A render finished.
+    Done(BenchRow),
+}
+
+/// Result of a bench run.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    /// Wall time of the exact image.
+    pub exact_seconds: f64,
+    /// Pixels in the penumbra mask.
+    pub penumbra_pixels: usize,
+    /// The measured rows.
+    pub rows: Vec<BenchRow>,
+    /// The exact image (linear RGB, row-major from the top).
+    pub exact: Vec<Vec3>,
+}
+
+/// Renders `settings` with a prepared acceleration structure; returns the film, rays, seconds.
+pub fn render_timed(
+    scene: &Scene,
+    settings: &RenderSettings,
+    accel: &Arc<Accel>,
+    threads: usize,
+    progress: &mut dyn FnMut(BenchEvent),
+) -> (Film, RayCounts, f64) {
+    let ctx = Arc::new(RenderContext::with_accel(scene, settings, accel.clone()));
+    let renderer = Renderer::new(threads);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let t0 = Instant::now();
+    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    let mut film = Film::new(settings.width, settings.height);
+    let mut rays = RayCounts::default();
+    for ev in rx {
+        match ev {
+            RenderEvent::Tile(t) => {
+                film.merge(&t);
+                progress(BenchEvent::Tile);
+            }
+            RenderEvent::Finished { rays: r, .. } => rays = r,
+            RenderEvent::PassDone { .. } => {}
+        }
+    }
+    (film, rays, t0.elapsed().as_secs_f64())
+}
+
+/// The pixels whose camera ray (through the pixel centre) hits a surface point in penumbra:
+/// between 2 % and 98 % of the area lights' unoccluded irradiance reaches it.
+pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) -> Vec<bool> {
+    let cam = crate::camera::Camera::new(&scene.camera, settings.width, settings.height);
+    let mut scratch = ExactScratch::default();
+    let mut out = Vec::with_capacity((settings.width * settings.height) as usize);
+    for j in 0..settings.height {
+        for i in 0..settings.width {
+            let ray = cam.pixel_center_ray(i, j);
+            let mut pen = false;
+            if let Some(hit) = accel
+                .bvh
+                .closest::<WatertightIntersector>(&ray, f32::INFINITY)
+                && matches!(accel.prims[hit.prim as usize], crate::accel::Prim::Surface(_))
+            {
+                let tri = accel.bvh.triangle(hit.prim);
+                let sp = ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, ray.d);
+                let (mut e, mut open) = (0.0, 0.0);
+                for lt in &accel.lights.area_tris {
+                    let m = light_mean(
+                        accel,
+                        &sp,
+                        hit.prim,
+                        &lt.tri,
+                        crate::scene::ShadingModel::Physical,
+                        &mut scratch,
+                    );
+                    e += m * lt.area as f64;
+                    open += unoccluded_irradiance(sp.p, sp.n, &lt.tri);
+                }
+                pen = open > 0.0 && e > 0.02 * open && e < 0.98 * open;
+            }
+            out.push(pen);
+        }
+    }
+    out
+}
+
+/// Runs the bench on `scene` with `base` settings (size, model, light; `pixel_center` is forced).
+pub fn run(
+    scene: &Scene,
+    base: &RenderSettings,
+    cfg: &BenchConfig,
+    progress: &mut dyn FnMut(BenchEvent),
+) -> BenchResult {
+    let mut base = base.clone();
+    base.pixel_center = true;
+    let accel = Arc::new(Accel::new(scene, base.light));
+    let ntiles = tiles(base.width, base.height).len() as u64;
+    let mut exact_s = base.clone();
+    exact_s.light_integrator = LightIntegrator::Exact;
+    exact_s.spp = 1;
+    progress(BenchEvent::Start("exact".into(), ntiles));
+    let (film, _, exact_seconds) = render_timed(scene, &exact_s, &accel, cfg.threads, progress);
+    let exact = film.mean();
+    let mask = penumbra_mask(scene, &base, &accel);
+    let penumbra_pixels = mask.iter().filter(|m| **m).count();
+    let model = format!("{:?}", base.model).to_lowercase();
+    let lines = (cfg.samplers.len() * cfg.intersectors.len()).max(1);
+    let share = cfg.budget / lines as f64;
+    let mut rows = Vec::new();
+    for &sampler in &cfg.samplers {
+        for &intersector in &cfg.intersectors {
+            let mut used = 0.0;
+            for (k, &(spp, ls)) in cfg.ladder.iter().enumerate() {
+                if k >= 2 && used >= share {
+                    break;
+                }
+                let mut s = base.clone();
+                s.light_integrator = LightIntegrator::Sampled;
+                s.sampler = sampler;
+                s.intersector = intersector;
+                s.spp = spp;
+                s.light_samples = ls;
+                progress(BenchEvent::Start(
+                    format!(
+                        "{} {} spp={spp} light={ls}",
+                        sampler_name(sampler),
+                        intersector.name()
+                    ),
+                    ntiles,
+                ));
+                let (film, rays, seconds) = render_timed(scene, &s, &accel, cfg.threads, progress);
+                used += seconds;
+                let img = film.mean();
+                let all = metric(&img, &exact, None).map_or(f64::NAN, |m| m.rel_rmse);
+                let pen = if penumbra_pixels > 0 {
+                    metric(&img, &exact, Some(&mask)).map_or(f64::NAN, |m| m.rel_rmse)
+                } else {
+                    f64::NAN
+                };
+                let row = BenchRow {
+                    scene: scene.name.clone(),
+                    model: model.clone(),
+                    sampler,
+                    intersector,
+                    spp,
+                    light_samples: ls,
+                    seconds,
+                    rays: rays.total(),
+                    rel_rmse: all,
+                    penumbra_rel_rmse: pen,
+                };
+                progress(BenchEvent::Done(row.clone()));
+                rows.push(row);
+            }
+        }
+    }
+    BenchResult {
+        exact_seconds,
+        penumbra_pixels,
+        rows,
+        exact,
+    }
+}
+
+fn metric(img: &[Vec3], exact: &[Vec3], mask: Option<&[bool]>) -> Option<Metrics> {
+    compare_masked(img, exact, mask).ok()
+}
+
+/// Lower-case name of a sampler.
+pub fn sampler_name(s: SamplerKind) -> &'static str {
+    match s {
+        SamplerKind::Halton => "halton",
+        SamplerKind::Random => "random",
+        SamplerKind::Stratified => "stratified",
+        SamplerKind::Sobol => "sobol",
+    }
+}
+
+/// Least-squares slope of `log y` against `log x` over the finite, positive pairs (NaN with
+/// fewer than two).
+pub fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let p: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if p.len() < 2 {
+        return f64::NAN;
+    }
+    let n = p.len() as f64;
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    if sxx == 0.0 { f64::NAN } else { sxy / sxx }
+}
+
+/// Rows of one line: a sampler with one intersector.
+fn line<'a>(rows: &'a [BenchRow], s: SamplerKind, i: IntersectorKind) -> Vec<&'a BenchRow> {
+    rows.iter()
+        .filter(|r| r.sampler == s && r.intersector == i)
+        .collect()
+}
+
+/// Fitted slopes of one line: (rel_rmse vs seconds, rel_rmse vs samples, penumbra vs samples).
+pub fn slopes(rows: &[BenchRow], s: SamplerKind, i: IntersectorKind) -> (f64, f64, f64) {
+    let l = line(rows, s, i);
+    let n = |r: &BenchRow| (r.spp as f64) * (r.light_samples as f64);
+    (
+        loglog_slope(&l.iter().map(|r| (r.seconds, r.rel_rmse)).collect::<Vec<_>>()),
+        loglog_slope(&l.iter().map(|r| (n(r), r.rel_rmse)).collect::<Vec<_>>()),
+        loglog_slope(
+            &l.iter()
+                .map(|r| (n(r), r.penumbra_rel_rmse))
+                .collect::<Vec<_>>(),
+        ),
+    )
+}
+
+/// The CSV text (header `scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse`
+/// plus the penumbra column).
+pub fn csv(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse,penumbra_rel_rmse\n",
+    );
+    for r in rows {
+        // Scene names are free text: quote them the CSV way.
+        let name = format!("\"{}\"", r.scene.replace('"', "\"\""));
+        s += &format!(
+            "{name},{},{},{},{},{},{:.6},{},{:.6e},{:.6e}\n",
+            r.model,
+            sampler_name(r.sampler),
+            r.intersector.name(),
+            r.spp,
+            r.light_samples,
+            r.seconds,
+            r.rays,
+            r.rel_rmse,
+            r.penumbra_rel_rmse
+        );
+    }
+    s
+}
+
+/// The table printed by the command.
+pub fn table(rows: &[BenchRow]) -> String {
+    let mut s = format!(
+        "{:<11} {:<11} {:>4} {:>6} {:>9} {:>12} {:>10} {:>10}\n",
+        "sampler", "intersector", "spp", "light", "seconds", "rays", "rel_rmse", "penumbra"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<11} {:<11} {:>4} {:>6} {:>9.3} {:>12} {:>10.3e} {:>10.3e}\n",
+            sampler_name(r.sampler),
+            r.intersector.name(),
+            r.spp,
+            r.light_samples,
+            r.seconds,
+            r.rays,
+            r.rel_rmse,
+            r.penumbra_rel_rmse
+        );
+    }
+    s
+}
+
+/// Plot size in pixels.
+pub const PLOT_SIZE: (u32, u32) = (960, 640);
+
+/// Draws the log–log plot of relative RMSE against seconds into an RGB buffer: one line per
+/// sampler (the watertight intersector, or the first measured), its fitted slope in the legend;
+/// the other intersector's points as hollow circles of the same color.
+pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
+    use plotters::prelude::*;
+    static FONT_REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *FONT_REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+    });
+    if !ok {
+        return Err("the bundled font could not be loaded".into());
+    }
+    let good: Vec<&BenchRow> = rows
+        .iter()
+        .filter(|r| r.seconds > 0.0 && r.rel_rmse > 0.0 && r.rel_rmse.is_finite())
+        .collect();
+    if good.is_empty() {
+        return Err("nothing to plot: no row with a positive time and error".into());
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for r in &good {
+        x0 = x0.min(r.seconds);
+        x1 = x1.max(r.seconds);
+        y0 = y0.min(r.rel_rmse);
+        y1 = y1.max(r.rel_rmse);
+    }
+    let (x0, x1, y0, y1) = (x0 / 1.3, x1 * 1.3, y0 / 1.3, y1 * 1.3);
+    let (w, h) = PLOT_SIZE;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let e = |x: DrawingAreaErrorKind<_>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("render time (s)")
+            .y_desc("relative RMSE vs exact")
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 17))
+            .draw()
+            .map_err(e)?;
+        let colors = [
+            RGBColor(31, 119, 180),
+            RGBColor(214, 39, 40),
+            RGBColor(44, 160, 44),
+            RGBColor(148, 103, 189),
+        ];
+        let mut samplers: Vec<SamplerKind> = Vec::new();
+        for r in &good {
+            if !samplers.contains(&r.sampler) {
+                samplers.push(r.sampler);
+            }
+        }
+        for (k, s) in samplers.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            let main = if good
+                .iter()
+                .any(|r| r.sampler == *s && r.intersector == IntersectorKind::Watertight)
+            {
+                IntersectorKind::Watertight
+            } else {
+                good.iter()
+                    .find(|r| r.sampler == *s)
+                    .map_or(IntersectorKind::Watertight, |r| r.intersector)
+            };
+            let pts: Vec<(f64, f64)> = good
+                .iter()
+                .filter(|r| r.sampler == *s && r.intersector == main)
+                .map(|r| (r.seconds, r.rel_rmse))
+                .collect();
+            let slope = loglog_slope(&pts);
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                .map_err(e)?
+                .label(format!(
+                    "{} ({}): slope {:.2}",
+                    sampler_name(*s),
+                    main.name(),
+                    slope
+                ))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
+                .map_err(e)?;
+            let other: Vec<(f64, f64)> = good
+                .iter()
+                .filter(|r| r.sampler == *s && r.intersector != main)
+                .map(|r| (r.seconds, r.rel_rmse))
+                .collect();
+            if !other.is_empty() {
+                chart
+                    .draw_series(other.iter().map(|p| Circle::new(*p, 6, c.stroke_width(1))))
+                    .map_err(e)?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+        root.present().map_err(e)?;
+    }
+    Ok(buf)
+}
+
+/// Writes the CSV and the plot PNG into `dir` (atomically).
+pub fn write_outputs(dir: &Path, rows: &[BenchRow], title: &str) -> Result<(), String> {
+    let csv_path = dir.join("bench.csv");
+    crate::image_io::write_atomically(&csv_path, |f| {
+        use std::io::Write;
+        f.write_all(csv(rows).as_bytes())
+    })
+    .map_err(|e| e.to_string())?;
+    let rgb = plot(rows, title)?;
+    let (w, h) = PLOT_SIZE;
+    let png = crate::image_io::encode_png(w, h, &rgb, &[("Software", "penumbra bench".into())])?;
+    crate::image_io::write_atomically(&dir.join("bench.png"), |f| {
+        use std::io::Write;
+        f.write_all(&png)
+    })
+    .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slope_of_a_power_law_is_its_exponent() {
+        let pts: Vec<(f64, f64)> = (1..10)
+            .map(|i| (i as f64, 3.0 * (i as f64).powf(-0.75)))
+            .collect();
+        assert!((loglog_slope(&pts) + 0.75).abs() < 1e-12);
+        assert!(loglog_slope(&pts[..1]).is_nan());
+    }
+
+    #[test]
+    fn a_small_bench_writes_a_csv_and_a_plot() {
+        let scene = crate::scene::seed_scene();
+        let mut s = RenderSettings::from_scene(&scene);
+        s.width = 40;
+        s.height = 30;
+        s.model = crate::scene::ShadingModel::Physical;
+        let cfg = BenchConfig {
+            samplers: vec![SamplerKind::Halton, SamplerKind::Random],
+            intersectors: IntersectorKind::ALL.to_vec(),
+            ladder: vec![(1, 1), (1, 4), (1, 16)],
+            budget: 60.0,
+            threads: 2,
+        };
+        let mut tiles = 0;
+        let res = run(&scene, &s, &cfg, &mut |e| {
+            if matches!(e, BenchEvent::Tile) {
+                tiles += 1
+            }
+        });
+        assert_eq!(res.rows.len(), 12);
+        assert!(tiles > 12);
+        // More samples, less error.
+        for l in res.rows.chunks(3) {
+            assert!(l[2].rel_rmse < l[0].rel_rmse, "{l:?}");
+        }
+        let dir = tempfile::tempdir().expect("temp dir");
+        write_outputs(dir.path(), &res.rows, "test").expect("outputs");
+        let text = std::fs::read_to_string(dir.path().join("bench.csv")).expect("csv");
+        assert!(text.starts_with(
+            "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse"
+        ));
+        assert_eq!(text.lines().count(), 13);
+        let png = std::fs::read(dir.path().join("bench.png")).expect("png");
+        assert_eq!(&png[1..4], b"PNG");
+    }
+}

@@ -1,0 +1,248 @@
+//! Exact (noise-free) direct light from triangular area lights, occlusion included.
+//!
+//! From a shading point `p`, the visible part of a light triangle is the triangle, clipped to
+//! the upper half-space of `p`'s normal, minus the union of the central projections (from `p`
+//! onto the light's plane) of every occluder's part that lies inside the shadow volume (the cone
+//! from `p` through the light, cut off at the light's plane). The occluders come from the BVH
+//! ([`crate::shadow::classify`]); the polygon boolean is `i_overlay`'s. Then
+//! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
+//!   ([`crate::shadow::lambert`]);
+//! - classic model: the area average of `n.w` over the visible region by Gauss product
+//!   quadrature on signed fans of its rings ([`quadrature`]).
+
+pub mod quadrature;
+
+use crate::accel::Accel;
+use crate::geometry::Triangle;
+use crate::integrator::ShadingPoint;
+use crate::scene::ShadingModel;
+use crate::shadow::{ShadowClass, classify, clip_to_half_space, lambert};
+use glam::{DVec3, Vec3};
+use i_overlay::core::fill_rule::FillRule;
+use i_overlay::core::overlay_rule::OverlayRule;
+use i_overlay::float::single::SingleFloatOverlay;
+use quadrature::{TriangleRule, integrate_ring};
+
+/// Subdivision threshold of the quadrature: triangle diameter over distance from the shading
+/// point. With the 8 x 8 rule this keeps the classic integral's relative error below 1e-9
+/// (tested against a much finer rule).
+pub const KAPPA: f64 = 1.0;
+
+/// Which light integrator the renderer uses for area lights.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum LightIntegrator {
+    /// Shadow rays toward sample points (SPEC §3's estimator).
+    #[default]
+    Sampled,
+    /// The visible polygons in closed form / by quadrature (no noise).
+    Exact,
+}
+
+/// Reusable buffers of the exact integrator (one per thread).
+#[derive(Default, Debug)]
+pub struct ExactScratch {
+    candidates: Vec<u32>,
+    occluders: Vec<Vec<[f64; 2]>>,
+}
+
+/// The part of a light triangle that a shading point sees, as rings relative to the point.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Visible {
+    /// Nothing (behind the light, below the horizon, or in umbra).
+    None,
+    /// The whole light above the horizon: one convex ring.
+    Full(Vec<DVec3>),
+    /// A region with holes: each shape is an outer ring followed by its holes.
+    Partial(Vec<Vec<Vec<DVec3>>>),
+}
+
+/// The light triangle relative to `p` in f64, its unit normal (emitting side), and `p`'s height
+/// above its plane; `None` when `p` is on or behind the emitting side.
+fn light_frame(p: DVec3, light: &Triangle) -> Option<([DVec3; 3], DVec3, f64)> {
+    let l = light.v.map(|v| v.as_dvec3() - p);
+    let ln = (l[1] - l[0]).cross(l[2] - l[0]).normalize();
+    let hp = -ln.dot(l[0]);
+    (hp > 0.0 && hp.is_finite()).then_some((l, ln, hp))
+}
+
+/// The visible region of `light` from `sp` (which lies on triangle `self_prim`).
+pub fn visible(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    scratch: &mut ExactScratch,
+) -> Visible {
+    let p = sp.p.as_dvec3();
+    let n = sp.n.as_dvec3();
+    let Some((l, ln, hp)) = light_frame(p, light) else {
+        return Visible::None;
+    };
+    let base = clip_to_half_space(&l, n);
+    if base.len() < 3 {
+        return Visible::None;
+    }
+    match classify(accel, sp, self_prim, light, &mut scratch.candidates) {
+        ShadowClass::Lit => return Visible::Full(base),
+        ShadowClass::Umbra => return Visible::None,
+        ShadowClass::Penumbra => {}
+    }
+    // The shadow volume's side planes (through p, normals pointing inward).
+    let mut sides = [DVec3::ZERO; 3];
+    for (k, m) in sides.iter_mut().enumerate() {
+        let c = l[k].cross(l[(k + 1) % 3]);
+        *m = if c.dot(l[(k + 2) % 3]) < 0.0 { -c } else { c };
+    }
+    // A frame on the light's plane for the 2D boolean.
+    let e1 = (l[1] - l[0]).normalize();
+    let e2 = ln.cross(e1);
+    let to2 = |y: DVec3| [(y - l[0]).dot(e1), (y - l[0]).dot(e2)];
+    scratch.occluders.clear();
+    for &c in &scratch.candidates {
+        let tri = accel.bvh.triangle(c);
+        let mut poly: Vec<DVec3> = tri.v.iter().map(|v| v.as_dvec3() - p).collect();
+        for m in &sides {
+            poly = clip_to_half_space(&poly, *m);
+        }
+        poly = clip_to_half_space(&poly, n);
+        // In front of the light's plane: ln . (x - l0) >= 0, i.e. clip the translated polygon.
+        let shifted: Vec<DVec3> = poly.iter().map(|x| *x - l[0]).collect();
+        poly = clip_to_half_space(&shifted, ln)
+            .into_iter()
+            .map(|x| x + l[0])
+            .collect();
+        if poly.len() < 3 {
+            continue;
+        }
+        // Central projection onto the light's plane: t x with ln . (t x - l0) = 0. Inside the
+        // cone every point has ln . x < 0; a vertex at p itself has no direction and is dropped.
+        let mut ring: Vec<[f64; 2]> = poly
+            .iter()
+            .filter_map(|x| {
+                let d = ln.dot(*x);
+                (d < 0.0).then(|| to2(*x * (-hp / d)))
+            })
+            .collect();
+        if ring.len() < 3 {
+            continue;
+        }
+        let area = signed_area(&ring);
+        if area == 0.0 || !area.is_finite() {
+            continue;
+        }
+        // One orientation for all, so the non-zero fill rule makes their union.
+        if area < 0.0 {
+            ring.reverse();
+        }
+        scratch.occluders.push(ring);
+    }
+    if scratch.occluders.is_empty() {
+        return Visible::Full(base);
+    }
+    let mut subj: Vec<[f64; 2]> = base.iter().map(|y| to2(*y)).collect();
+    if signed_area(&subj) < 0.0 {
+        subj.reverse();
+    }
+    let shapes = subj.overlay(
+        &scratch.occluders,
+        OverlayRule::Difference,
+        FillRule::NonZero,
+    );
+    if shapes.is_empty() {
+        return Visible::None;
+    }
+    let to3 = |q: &[f64; 2]| l[0] + e1 * q[0] + e2 * q[1];
+    Visible::Partial(
+        shapes
+            .iter()
+            .map(|shape| {
+                shape
+                    .iter()
+                    .map(|ring| ring.iter().map(to3).collect())
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
+fn signed_area(ring: &[[f64; 2]]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..ring.len() {
+        let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+        s += a[0] * b[1] - a[1] * b[0];
+    }
+    0.5 * s
+}
+
+/// Integrates a ring-additive measure over a visible region: outer rings add, holes subtract.
+fn over_region(vis: &Visible, ring_value: impl Fn(&[DVec3]) -> f64) -> f64 {
+    match vis {
+        Visible::None => 0.0,
+        Visible::Full(ring) => ring_value(ring),
+        Visible::Partial(shapes) => shapes
+            .iter()
+            .map(|shape| {
+                let mut rings = shape.iter();
+                let outer = rings.next().map_or(0.0, |r| ring_value(r));
+                outer - rings.map(|r| ring_value(r)).sum::<f64>()
+            })
+            .sum::<f64>()
+            .max(0.0),
+    }
+}
+
+/// Irradiance from a unit-radiance light over the visible region (Lambert's formula per ring).
+pub fn irradiance(vis: &Visible, n: DVec3) -> f64 {
+    over_region(vis, |r| lambert(r, n))
+}
+
+/// `integral of max(0, n.w) dA` over the visible region (not yet divided by the light's area).
+pub fn classic_integral(vis: &Visible, n: DVec3, ln: DVec3) -> f64 {
+    let rule = TriangleRule::default_rule();
+    let f = |y: DVec3| (n.dot(y) / y.length()).max(0.0);
+    over_region(vis, |r| integrate_ring(rule, r, ln, KAPPA, &f).abs())
+}
+
+/// The fully-lit classic value: the area average over `light` of `max(0, n.w)` seen from `p`
+/// (occlusion ignored; 0 behind the emitting side). Fast: one 64-point rule when the light is
+/// not close to `p`.
+pub fn unoccluded_classic(p: Vec3, n: Vec3, light: &Triangle) -> f64 {
+    let (p, nd) = (p.as_dvec3(), n.as_dvec3());
+    let Some((l, ln, _)) = light_frame(p, light) else {
+        return 0.0;
+    };
+    let area = 0.5 * (l[1] - l[0]).cross(l[2] - l[0]).length();
+    let ring = clip_to_half_space(&l, nd);
+    classic_integral(&Visible::Full(ring), nd, ln) / area
+}
+
+/// The mean over `light` of the model's area integrand times visibility (what the sampled
+/// estimator's `sum / N` estimates): classic `max(0, n.w) V` averaged over the area; physical
+/// `cos cos / r^2 V` averaged over the area (irradiance from unit radiance over the area).
+pub fn light_mean(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    model: ShadingModel,
+    scratch: &mut ExactScratch,
+) -> f64 {
+    let vis = visible(accel, sp, self_prim, light, scratch);
+    if vis == Visible::None {
+        return 0.0;
+    }
+    let v = light.v.map(|v| v.as_dvec3());
+    let c = (v[1] - v[0]).cross(v[2] - v[0]);
+    let area = 0.5 * c.length();
+    let n = sp.n.as_dvec3();
+    match model {
+        ShadingModel::Physical => irradiance(&vis, n) / area,
+        ShadingModel::Classic => classic_integral(&vis, n, c.normalize()) / area,
+    }
+}
+
+#[cfg(test)]
+mod tests;

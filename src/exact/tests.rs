@@ -1,0 +1,392 @@
+use super::*;
+use crate::geometry::{Ray, SHADOW_T_MAX, WatertightIntersector, offset_ray_origin, point_error};
+use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
+use crate::sampling::{PointSetKey, Rng, hash, square_to_triangle};
+use crate::scene::{LightMode, SamplerKind, parse_scene, seed_scene};
+use crate::shading::ShadeParams;
+use crate::shadow::unoccluded_irradiance;
+use quadrature::integrate_ring;
+
+fn light() -> Triangle {
+    // Emitting downward (normal -y) toward points below it.
+    Triangle::new(
+        Vec3::new(-0.3, 1.2, -0.2),
+        Vec3::new(0.5, 1.4, -0.4),
+        Vec3::new(0.2, 1.1, 0.6),
+    )
+}
+
+/// Points below the light, with normals from straight up to tilted past the light's edge.
+fn unoccluded_points() -> Vec<(Vec3, Vec3)> {
+    vec![
+        (Vec3::ZERO, Vec3::Y),
+        (Vec3::new(0.4, 0.3, 0.1), Vec3::new(0.2, 1.0, -0.1).normalize()),
+        (Vec3::new(-1.0, 0.0, 0.5), Vec3::new(1.0, 0.4, 0.0).normalize()),
+        (Vec3::new(0.1, 0.9, 0.0), Vec3::new(-0.3, 0.2, 1.0).normalize()),
+    ]
+}
+
+/// Brute-force Monte Carlo of the two models' area means over the light (occlusion ignored).
+fn mc_means(p: Vec3, n: Vec3, light: &Triangle, samples: usize, seed: u64) -> (f64, f64) {
+    let mut r = Rng::new(seed);
+    let (p, n) = (p.as_dvec3(), n.as_dvec3());
+    let v = light.v.map(|v| v.as_dvec3());
+    let ln = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+    let (mut classic, mut physical) = (0.0, 0.0);
+    for _ in 0..samples {
+        // f64 uniforms from two f32 draws, so the estimate is not limited by 24-bit points.
+        let u1 = r.uniform() as f64 + r.uniform() as f64 / 16777216.0;
+        let u2 = r.uniform() as f64 + r.uniform() as f64 / 16777216.0;
+        let (su, sv) = (u1.sqrt(), u2);
+        let y = v[0] * (1.0 - su) + v[1] * (su * (1.0 - sv)) + v[2] * (su * sv);
+        let w = y - p;
+        let d2 = w.length_squared();
+        let cx = (n.dot(w) / d2.sqrt()).max(0.0);
+        let cy = (-ln.dot(w) / d2.sqrt()).max(0.0);
+        classic += cx;
+        physical += cx * cy / d2;
+    }
+    (classic / samples as f64, physical / samples as f64)
+}
+
+fn area(t: &Triangle) -> f64 {
+    let v = t.v.map(|v| v.as_dvec3());
+    0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()
+}
+
+#[test]
+fn closed_forms_match_brute_force_monte_carlo() {
+    let l = light();
+    // The first three points (the fourth is close to the light: 10^6 samples do not reach 1e-3).
+    for (i, (p, n)) in unoccluded_points().into_iter().take(3).enumerate() {
+        let (mc_c, mc_p) = mc_means(p, n, &l, 1_000_000, 17 + i as u64);
+        let exact_p = unoccluded_irradiance(p, n, &l) / area(&l);
+        let exact_c = unoccluded_classic(p, n, &l);
+        assert!(
+            (exact_p - mc_p).abs() <= 1e-3 * exact_p,
+            "physical at {p}: {exact_p} vs MC {mc_p}"
+        );
+        assert!(
+            (exact_c - mc_c).abs() <= 1e-3 * exact_c,
+            "classic at {p}: {exact_c} vs MC {mc_c}"
+        );
+    }
+}
+
+#[test]
+fn closed_forms_match_an_independent_fine_quadrature() {
+    let l = light();
+    let fine = TriangleRule::new(20);
+    for (p, n) in unoccluded_points() {
+        let (pd, nd) = (p.as_dvec3(), n.as_dvec3());
+        let ring = clip_to_half_space(&l.v.map(|v| v.as_dvec3() - pd), nd);
+        // The normal in f64 from the vertices (the f32 one is off by 1e-8).
+        let v = l.v.map(|v| v.as_dvec3());
+        let ln = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+        // Physical: Lambert's closed form against the quadrature of cos cos / r^2.
+        let phys = |y: DVec3| {
+            let d2 = y.length_squared();
+            (nd.dot(y)).max(0.0) * (-ln.dot(y)).max(0.0) / (d2 * d2)
+        };
+        let q = integrate_ring(&fine, &ring, ln, 0.25, &phys).abs();
+        let e = unoccluded_irradiance(p, n, &l);
+        assert!((e - q).abs() <= 1e-9 * e, "physical at {p}: {e} vs {q}");
+        // Classic: the default (fast) rule against a far finer one.
+        let f = |y: DVec3| (nd.dot(y) / y.length()).max(0.0);
+        let q = integrate_ring(&fine, &ring, ln, 0.25, &f).abs() / area(&l);
+        let c = unoccluded_classic(p, n, &l);
+        assert!((c - q).abs() <= 1e-9 * c, "classic at {p}: {c} vs {q}");
+    }
+}
+
+#[test]
+fn classic_quadrature_stays_accurate_close_to_the_light() {
+    // A point almost on the light's plane and one right under a vertex: the subdivision must
+    // keep the default rule within 1e-7.
+    let l = light();
+    let fine = TriangleRule::new(24);
+    for (p, n) in [
+        (Vec3::new(0.1, 1.18, 0.1), Vec3::Y),
+        (Vec3::new(-0.29, 1.15, -0.19), Vec3::new(0.3, 1.0, 0.2).normalize()),
+    ] {
+        let (pd, nd) = (p.as_dvec3(), n.as_dvec3());
+        let ring = clip_to_half_space(&l.v.map(|v| v.as_dvec3() - pd), nd);
+        let f = |y: DVec3| (nd.dot(y) / y.length()).max(0.0);
+        let q = integrate_ring(&fine, &ring, l.n.as_dvec3(), 0.1, &f).abs() / area(&l);
+        let c = unoccluded_classic(p, n, &l);
+        assert!((c - q).abs() <= 1e-7 * c, "classic at {p}: {c} vs {q}");
+    }
+}
+
+const HALF: &str = r#"
+[camera]
+eye = [0.0, 0.5, 3.0]
+look_at = [0.0, 0.0, 0.0]
+vfov_deg = 40.0
+width = 8
+height = 8
+[materials.m]
+albedo = [0.5, 0.5, 0.5]
+[[triangles]]
+material = "m"
+v = [[-10.0, 0.0, -10.0], [-10.0, 0.0, 20.0], [20.0, 0.0, -10.0]]
+[[triangles]]
+material = "m"
+v = [[0.0, 0.5, -10.0], [-20.0, 0.5, 0.0], [0.0, 0.5, 10.0]]
+[[area_lights]]
+triangles = [
+  [[-0.5, 1.0, -0.5], [0.5, 1.0, -0.5], [0.5, 1.0, 0.5]],
+  [[-0.5, 1.0, -0.5], [0.5, 1.0, 0.5], [-0.5, 1.0, 0.5]],
+]
+"#;
+
+#[test]
+fn a_half_plane_occluder_on_the_axis_hides_exactly_half() {
+    let scene = parse_scene(HALF, "half.toml").expect("test scene");
+    let accel = Accel::new(&scene, LightMode::Area);
+    // The floor point on the light's axis, directly below its centre.
+    let floor = *accel.bvh.triangle(0);
+    let p = accel.to_local(glam::DVec3::ZERO);
+    let sp = ShadingPoint {
+        p,
+        err: Vec3::ZERO,
+        n: Vec3::Y,
+    };
+    assert!(floor.n.dot(Vec3::Y).abs() > 0.99);
+    let mut s = ExactScratch::default();
+    for model in [ShadingModel::Physical, ShadingModel::Classic] {
+        let (mut shadowed, mut open) = (0.0, 0.0);
+        for lt in &accel.lights.area_tris {
+            let a = area(&lt.tri);
+            shadowed += a * light_mean(&accel, &sp, 0, &lt.tri, model, &mut s);
+            open += a * match model {
+                ShadingModel::Physical => unoccluded_irradiance(p, sp.n, &lt.tri) / a,
+                ShadingModel::Classic => unoccluded_classic(p, sp.n, &lt.tri),
+            };
+        }
+        let ratio = shadowed / open;
+        assert!((ratio - 0.5).abs() < 1e-9, "{model:?}: ratio {ratio}");
+    }
+}
+
+/// A point on the first surface below `(x, y, z)` (world) of the seed scene.
+fn floor_point(accel: &Accel, x: f64, y: f64, z: f64, down: Vec3) -> Option<(ShadingPoint, u32)> {
+    let o = accel.to_local(glam::DVec3::new(x, y, z));
+    let hit = accel
+        .bvh
+        .closest::<WatertightIntersector>(&Ray::new(o, down), f32::INFINITY)?;
+    let tri = accel.bvh.triangle(hit.prim);
+    Some((ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, down), hit.prim))
+}
+
+/// Brute-force Monte Carlo of the area mean with shadow rays: (mean, standard error).
+fn mc_occluded(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    light: &Triangle,
+    model: ShadingModel,
+    n: usize,
+    r: &mut Rng,
+) -> (f64, f64) {
+    let (mut s, mut s2) = (0.0f64, 0.0f64);
+    let o = sp.spawn(sp.n);
+    for _ in 0..n {
+        let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+        let y = light.point(b1, b2);
+        let w = (y - sp.p).as_dvec3();
+        let d2 = w.length_squared();
+        let cx = sp.n.as_dvec3().dot(w) / d2.sqrt();
+        let cy = -light.n.as_dvec3().dot(w) / d2.sqrt();
+        let mut f = 0.0;
+        if cx > 0.0 && cy > 0.0 {
+            let yo = offset_ray_origin(y, point_error(&light.v, b0, b1, b2), light.n, -w.as_vec3());
+            if !accel
+                .bvh
+                .any_hit::<WatertightIntersector>(&Ray::new(o, yo - o), SHADOW_T_MAX)
+            {
+                f = match model {
+                    ShadingModel::Classic => cx,
+                    ShadingModel::Physical => cx * cy / d2,
+                };
+            }
+        }
+        s += f;
+        s2 += f * f;
+    }
+    let mean = s / n as f64;
+    let var = (s2 / n as f64 - mean * mean).max(0.0);
+    (mean, (var / n as f64).sqrt())
+}
+
+#[test]
+fn exact_with_occluders_matches_monte_carlo_in_the_seed_scene() {
+    let scene = seed_scene();
+    let accel = Accel::new(&scene, LightMode::Area);
+    let mut r = Rng::new(99);
+    let mut s = ExactScratch::default();
+    let mut points = Vec::new();
+    // A grid on the floor under the hexahedron (its shadow and penumbra) ...
+    for i in 0..8 {
+        for j in 0..6 {
+            let (x, z) = (-0.9 + 0.25 * i as f64, -1.5 + 0.3 * j as f64);
+            points.extend(floor_point(&accel, x, 0.04, z, -Vec3::Y));
+        }
+    }
+    // ... and points on walls and on the hexahedron, seen along random directions.
+    for _ in 0..16 {
+        let d = Vec3::new(r.uniform() - 0.5, r.uniform() - 0.7, r.uniform() - 0.5).normalize();
+        points.extend(floor_point(&accel, 0.0, 1.5, 0.5, d));
+    }
+    assert!(points.len() >= 60);
+    let (mut penumbra, mut checked) = (0, 0);
+    for (sp, prim) in &points {
+        for lt in &accel.lights.area_tris {
+            for model in [ShadingModel::Physical, ShadingModel::Classic] {
+                let exact = light_mean(&accel, sp, *prim, &lt.tri, model, &mut s);
+                let (mc, se) = mc_occluded(&accel, sp, &lt.tri, model, 20_000, &mut r);
+                assert!(
+                    (exact - mc).abs() <= 4.0 * se + 1e-6 * mc.abs(),
+                    "{model:?} at {}: exact {exact} MC {mc} (se {se})",
+                    sp.p
+                );
+                checked += 1;
+                if model == ShadingModel::Physical {
+                    let open = unoccluded_irradiance(sp.p, sp.n, &lt.tri) / area(&lt.tri);
+                    if exact > 0.02 * open && exact < 0.98 * open {
+                        penumbra += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked >= 200, "{checked}");
+    assert!(penumbra >= 10, "only {penumbra} penumbra cases");
+}
+
+/// Root-mean-square relative error, over `seeds` pixel keys, of the sampled direct term against
+/// exact at each point.
+fn sampled_error(
+    accel: &Accel,
+    points: &[(ShadingPoint, u32)],
+    sampler: SamplerKind,
+    n: u32,
+    seeds: u64,
+) -> f64 {
+    let shade = ShadeParams::from_scene(&seed_scene(), ShadingModel::Physical);
+    let mk = |li| Integrator {
+        accel,
+        shade: &shade,
+        settings: SampleSettings {
+            light_samples: n,
+            sampler,
+            max_depth: 0,
+            light_integrator: li,
+        },
+    };
+    let (sampled, exact) = (mk(LightIntegrator::Sampled), mk(LightIntegrator::Exact));
+    let mut scratch = Scratch::default();
+    let mut c = RayCounts::default();
+    let mut acc = 0.0;
+    let mut count = 0.0;
+    for (k, (sp, prim)) in points.iter().enumerate() {
+        let key = PointSetKey {
+            pixel: 0,
+            sample: 0,
+            stream: 0,
+        };
+        let e = exact.direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch).x
+            as f64;
+        for seed in 0..seeds {
+            let key = PointSetKey {
+                pixel: hash(&[seed, k as u64, 7]),
+                ..key
+            };
+            let v = sampled.direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch)
+                .x as f64;
+            acc += ((v - e) / e).powi(2);
+            count += 1.0;
+        }
+    }
+    (acc / count).sqrt()
+}
+
+/// Floor points in the hexahedron's penumbra (partly lit from both light triangles' union).
+fn penumbra_points(accel: &Accel) -> Vec<(ShadingPoint, u32)> {
+    let mut s = ExactScratch::default();
+    let mut out = Vec::new();
+    for i in 0..40 {
+        for j in 0..40 {
+            let (x, z) = (-1.0 + 0.05 * i as f64, -1.6 + 0.05 * j as f64);
+            let Some((sp, prim)) = floor_point(accel, x, 0.04, z, -Vec3::Y) else {
+                continue;
+            };
+            let (mut e, mut open) = (0.0, 0.0);
+            for lt in &accel.lights.area_tris {
+                e += area(&lt.tri)
+                    * light_mean(accel, &sp, prim, &lt.tri, ShadingModel::Physical, &mut s);
+                open += unoccluded_irradiance(sp.p, sp.n, &lt.tri);
+            }
+            if e > 0.1 * open && e < 0.9 * open {
+                out.push((sp, prim));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_sampler_converges_to_exact_and_qmc_beats_random_in_penumbra() {
+    let scene = seed_scene();
+    let accel = Accel::new(&scene, LightMode::Area);
+    let points = penumbra_points(&accel);
+    assert!(points.len() >= 20, "{} penumbra points", points.len());
+    let points: Vec<_> = points.into_iter().step_by(2).take(24).collect();
+    let mut at64 = Vec::new();
+    for sampler in [
+        SamplerKind::Halton,
+        SamplerKind::Random,
+        SamplerKind::Stratified,
+        SamplerKind::Sobol,
+    ] {
+        let e_n = sampled_error(&accel, &points, sampler, 16, 24);
+        let e_16n = sampled_error(&accel, &points, sampler, 256, 24);
+        // Monte Carlo alone gives a factor 4; the quasi-random sets do better.
+        assert!(
+            e_16n < 0.4 * e_n,
+            "{sampler:?}: error {e_n} at 16 samples, {e_16n} at 256"
+        );
+        at64.push((sampler, sampled_error(&accel, &points, sampler, 64, 24)));
+    }
+    let err = |k: SamplerKind| at64.iter().find(|(s, _)| *s == k).map(|x| x.1).unwrap_or(0.0);
+    for k in [SamplerKind::Halton, SamplerKind::Sobol] {
+        assert!(
+            err(k) < 0.8 * err(SamplerKind::Random),
+            "{k:?} {} vs random {}",
+            err(k),
+            err(SamplerKind::Random)
+        );
+    }
+}
+
+#[test]
+fn exact_image_has_no_noise_and_matches_many_samples() {
+    use crate::render::{RenderSettings, render_image};
+    let scene = seed_scene();
+    let mut s = RenderSettings::from_scene(&scene);
+    s.width = 64;
+    s.height = 48;
+    s.pixel_center = true;
+    s.spp = 1;
+    s.model = ShadingModel::Physical;
+    s.light_integrator = LightIntegrator::Exact;
+    let exact = render_image(&scene, &s, 2).mean();
+    s.seed = 5;
+    let again = render_image(&scene, &s, 2).mean();
+    assert_eq!(exact, again, "the exact image does not depend on the seed");
+    s.light_integrator = LightIntegrator::Sampled;
+    s.light_samples = 1024;
+    s.sampler = SamplerKind::Sobol;
+    let sampled = render_image(&scene, &s, 2).mean();
+    let m = crate::metrics::compare(&sampled, &exact).expect("same size");
+    assert!(m.rel_rmse < 0.01, "rel rmse {}", m.rel_rmse);
+}
