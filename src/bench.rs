@@ -136,7 +136,10 @@ pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) ->
             if let Some(hit) = accel
                 .bvh
                 .closest::<WatertightIntersector>(&ray, f32::INFINITY)
-                && matches!(accel.prims[hit.prim as usize], crate::accel::Prim::Surface(_))
+                && matches!(
+                    accel.prims[hit.prim as usize],
+                    crate::accel::Prim::Surface(_)
+                )
             {
                 let tri = accel.bvh.triangle(hit.prim);
                 let sp = ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, ray.d);
@@ -286,7 +289,11 @@ pub fn slopes(rows: &[BenchRow], s: SamplerKind, i: IntersectorKind) -> (f64, f6
     let l = line(rows, s, i);
     let n = |r: &BenchRow| (r.spp as f64) * (r.light_samples as f64);
     (
-        loglog_slope(&l.iter().map(|r| (r.seconds, r.rel_rmse)).collect::<Vec<_>>()),
+        loglog_slope(
+            &l.iter()
+                .map(|r| (r.seconds, r.rel_rmse))
+                .collect::<Vec<_>>(),
+        ),
         loglog_slope(&l.iter().map(|r| (n(r), r.rel_rmse)).collect::<Vec<_>>()),
         loglog_slope(
             &l.iter()

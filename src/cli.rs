@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use penumbra::exact::LightIntegrator;
 use penumbra::geometry::IntersectorKind;
 use penumbra::image_io;
 use penumbra::render::{Film, PassPlan, RenderContext, RenderEvent, RenderSettings, Renderer};
@@ -30,6 +31,11 @@ pub struct Cli {
 pub enum Command {
     /// Render a scene to PNG (and optionally EXR) without a display.
     Render(RenderArgs),
+    /// Compare an image with a reference (EXR files): RMSE, relative RMSE, max and 99th-percentile
+    /// relative error.
+    Compare(CompareArgs),
+    /// Run time against error: every sampler and intersector against the exact image.
+    Bench(BenchArgs),
     /// Open the previewer on a scene file.
     View {
         /// Scene file (TOML).
@@ -55,6 +61,14 @@ pub enum SamplerArg {
 pub enum ModelArg {
     Classic,
     Physical,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LightIntegratorArg {
+    /// Shadow rays toward light samples.
+    Sampled,
+    /// Visible polygons in closed form (noise-free soft shadows).
+    Exact,
 }
 
 #[derive(Clone, Copy, Debug, Default, ValueEnum)]
@@ -112,6 +126,46 @@ pub struct SceneOptions {
     /// Seed of all random choices.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Area-light integrator: shadow-ray sampling or exact visible polygons.
+    #[arg(long, value_enum)]
+    pub light_integrator: Option<LightIntegratorArg>,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// The image to judge (EXR).
+    pub image: PathBuf,
+    /// The reference (EXR); relative errors divide by its values.
+    pub reference: PathBuf,
+    /// Write a false-color map of the per-pixel relative error (PNG).
+    #[arg(long)]
+    pub heatmap: Option<PathBuf>,
+    /// Relative error shown as white in the heat map (default: the 99th percentile).
+    #[arg(long)]
+    pub heatmap_scale: Option<f64>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scene file (TOML); the embedded seed scene when absent.
+    pub scene: Option<PathBuf>,
+    /// Samplers to measure (comma-separated; all by default).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub samplers: Vec<SamplerArg>,
+    /// Wall-time budget of the sampled renders in seconds, shared by the sampler/intersector lines.
+    #[arg(long, default_value_t = 120.0)]
+    pub budget: f64,
+    /// Light-sample counts of the ladder (comma-separated; default 1,2,4,...,256).
+    #[arg(long, value_delimiter = ',')]
+    pub ladder: Vec<u32>,
+    /// Output folder for bench.csv and bench.png (created if missing).
+    #[arg(long, default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub opts: SceneOptions,
 }
 
 #[derive(Args, Debug)]
@@ -255,6 +309,12 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         IntersectorArg::Watertight => IntersectorKind::Watertight,
     };
     s.seed = o.seed;
+    if let Some(li) = o.light_integrator {
+        s.light_integrator = match li {
+            LightIntegratorArg::Sampled => LightIntegrator::Sampled,
+            LightIntegratorArg::Exact => LightIntegrator::Exact,
+        };
+    }
     Ok(s)
 }
 
@@ -408,4 +468,177 @@ pub fn render_with_progress(
     }
     bar.finish_and_clear();
     Ok((film, rays))
+}
+
+/// `penumbra compare`.
+pub fn compare(a: &CompareArgs) -> Result<()> {
+    let read = |p: &Path| {
+        image_io::read_exr(p).map_err(|e| anyhow!("{}: cannot read the image: {e}", p.display()))
+    };
+    let (wa, ha, img) = read(&a.image)?;
+    let (wb, hb, reference) = read(&a.reference)?;
+    if (wa, ha) != (wb, hb) {
+        bail!(
+            "{} is {wa}x{ha} but {} is {wb}x{hb}: the images must have the same size",
+            a.image.display(),
+            a.reference.display()
+        );
+    }
+    let m = penumbra::metrics::compare(&img, &reference).map_err(|e| {
+        anyhow!(
+            "{} against {}: {e}",
+            a.image.display(),
+            a.reference.display()
+        )
+    })?;
+    println!("pixels       {}", m.pixels);
+    println!("rmse         {:.6e}", m.rmse);
+    println!(
+        "rel_rmse     {:.6e}  (rmse / reference mean {:.6e})",
+        m.rel_rmse, m.ref_mean
+    );
+    println!("max_rel      {:.6e}", m.max_rel);
+    println!("p99_rel      {:.6e}", m.p99_rel);
+    if let Some(out) = &a.heatmap {
+        check_output(out, &[&a.image, &a.reference])?;
+        let scale = a.heatmap_scale.unwrap_or(m.p99_rel);
+        if !(scale.is_finite() && scale >= 0.0) {
+            bail!("--heatmap-scale must be a finite number >= 0, got {scale}");
+        }
+        let errors =
+            penumbra::metrics::relative_errors(&img, &reference).map_err(|e| anyhow!("{e}"))?;
+        let rgb = penumbra::metrics::heatmap(&errors, scale);
+        let png = image_io::encode_png(
+            wa,
+            ha,
+            &rgb,
+            &[(
+                "penumbra:heatmap",
+                format!("relative error, white = {scale:.4e}"),
+            )],
+        )
+        .map_err(|e| anyhow!("{}: {e}", out.display()))?;
+        image_io::write_atomically(out, |f| std::io::Write::write_all(f, &png))?;
+        println!(
+            "heat map     {} (black 0, white >= {scale:.3e})",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// `penumbra bench`.
+pub fn bench(a: &BenchArgs) -> Result<()> {
+    use penumbra::bench::{BenchConfig, BenchEvent, sampler_name, slopes};
+    let (scene, settings) = match &a.scene {
+        Some(p) => prepare(p, &a.opts)?,
+        None => {
+            let mut scene = scene::seed_scene();
+            let s = apply_options(&mut scene, &a.opts)?;
+            (scene, s)
+        }
+    };
+    if !(a.budget.is_finite() && a.budget >= 0.0) {
+        bail!(
+            "--budget must be a finite number of seconds >= 0, got {}",
+            a.budget
+        );
+    }
+    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
+        bail!("--ladder: light-sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
+    }
+    if a.out.exists() && !a.out.is_dir() {
+        bail!("{}: exists and is not a folder", a.out.display());
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
+        vec![
+            SamplerKind::Halton,
+            SamplerKind::Random,
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+        ]
+    } else {
+        a.samplers
+            .iter()
+            .map(|x| match x {
+                SamplerArg::Halton => SamplerKind::Halton,
+                SamplerArg::Random => SamplerKind::Random,
+                SamplerArg::Stratified => SamplerKind::Stratified,
+                SamplerArg::Sobol => SamplerKind::Sobol,
+            })
+            .collect()
+    };
+    let ladder = if a.ladder.is_empty() {
+        BenchConfig::default_ladder()
+    } else {
+        let mut l: Vec<u32> = a.ladder.clone();
+        l.sort_unstable();
+        l.dedup();
+        l.into_iter().map(|n| (1, n)).collect()
+    };
+    let cfg = BenchConfig {
+        samplers: samplers.clone(),
+        intersectors: IntersectorKind::ALL.to_vec(),
+        ladder,
+        budget: a.budget,
+        threads: a.threads,
+    };
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(1)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {msg:<32} {wide_bar} {pos}/{len} tiles",
+        )
+        .context("progress template")?,
+    );
+    println!(
+        "bench: {} ({}x{}, model {:?}, light {:?}, pixel centres), budget {} s",
+        scene.name, settings.width, settings.height, settings.model, settings.light, a.budget
+    );
+    let res = penumbra::bench::run(&scene, &settings, &cfg, &mut |ev| match ev {
+        BenchEvent::Start(label, n) => {
+            bar.reset();
+            bar.set_length(n);
+            bar.set_message(label);
+        }
+        BenchEvent::Tile => bar.inc(1),
+        BenchEvent::Done(_) => {}
+    });
+    bar.finish_and_clear();
+    println!(
+        "exact image: {:.3} s; penumbra pixels: {}",
+        res.exact_seconds, res.penumbra_pixels
+    );
+    print!("{}", penumbra::bench::table(&res.rows));
+    println!("fitted log-log slopes (rel_rmse vs seconds; vs samples; penumbra vs samples):");
+    for s in &samplers {
+        for i in IntersectorKind::ALL {
+            let (t, n, p) = slopes(&res.rows, *s, i);
+            println!(
+                "  {:<11} {:<11} {:>7.3} {:>7.3} {:>7.3}",
+                sampler_name(*s),
+                i.name(),
+                t,
+                n,
+                p
+            );
+        }
+    }
+    let title = format!(
+        "{}: {:?} model, {}x{} pixel centres",
+        scene.name, settings.model, settings.width, settings.height
+    )
+    .to_lowercase();
+    penumbra::bench::write_outputs(&a.out, &res.rows, &title).map_err(|e| anyhow!("{e}"))?;
+    println!(
+        "wrote {} and {}",
+        a.out.join("bench.csv").display(),
+        a.out.join("bench.png").display()
+    );
+    Ok(())
 }

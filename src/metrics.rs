@@ -176,7 +176,12 @@ mod tests {
         img[37] = Vec3::splat(0.55);
         let m = compare(&img, &reference).expect("same size");
         let want_rmse = ((99.0 * 0.01f64.powi(2) + 0.05f64.powi(2)) / 100.0).sqrt();
-        assert!((m.rmse - want_rmse).abs() < 1e-6, "{} {}", m.rmse, want_rmse);
+        assert!(
+            (m.rmse - want_rmse).abs() < 1e-6,
+            "{} {}",
+            m.rmse,
+            want_rmse
+        );
         assert!((m.rel_rmse - want_rmse / 0.5).abs() < 1e-6);
         assert!((m.max_rel - 0.1).abs() < 1e-6, "{}", m.max_rel);
         // 99th percentile by nearest rank: the 99th of 100 sorted values, a 2 % pixel.
@@ -190,10 +195,7 @@ mod tests {
 
     #[test]
     fn mismatched_or_black_images_are_errors() {
-        assert_eq!(
-            compare(&image(3), &image(4)),
-            Err(CompareError::Size(3, 4))
-        );
+        assert_eq!(compare(&image(3), &image(4)), Err(CompareError::Size(3, 4)));
         assert_eq!(
             compare(&image(3), &[Vec3::ZERO; 3]),
             Err(CompareError::BlackReference)

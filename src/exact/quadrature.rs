@@ -100,10 +100,7 @@ pub fn integrate_triangle(
         depth: u32,
         f: &impl Fn(DVec3) -> f64,
     ) -> f64 {
-        let diam = (b - a)
-            .length()
-            .max((c - b).length())
-            .max((a - c).length());
+        let diam = (b - a).length().max((c - b).length()).max((a - c).length());
         // A lower bound on the distance from the origin to the triangle: its centroid's distance
         // less the centroid's farthest vertex (cheap, never larger than the true distance).
         let g = (a + b + c) / 3.0;

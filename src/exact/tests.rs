@@ -20,9 +20,18 @@ fn light() -> Triangle {
 fn unoccluded_points() -> Vec<(Vec3, Vec3)> {
     vec![
         (Vec3::ZERO, Vec3::Y),
-        (Vec3::new(0.4, 0.3, 0.1), Vec3::new(0.2, 1.0, -0.1).normalize()),
-        (Vec3::new(-1.0, 0.0, 0.5), Vec3::new(1.0, 0.4, 0.0).normalize()),
-        (Vec3::new(0.1, 0.9, 0.0), Vec3::new(-0.3, 0.2, 1.0).normalize()),
+        (
+            Vec3::new(0.4, 0.3, 0.1),
+            Vec3::new(0.2, 1.0, -0.1).normalize(),
+        ),
+        (
+            Vec3::new(-1.0, 0.0, 0.5),
+            Vec3::new(1.0, 0.4, 0.0).normalize(),
+        ),
+        (
+            Vec3::new(0.1, 0.9, 0.0),
+            Vec3::new(-0.3, 0.2, 1.0).normalize(),
+        ),
     ]
 }
 
@@ -107,7 +116,10 @@ fn classic_quadrature_stays_accurate_close_to_the_light() {
     let fine = TriangleRule::new(24);
     for (p, n) in [
         (Vec3::new(0.1, 1.18, 0.1), Vec3::Y),
-        (Vec3::new(-0.29, 1.15, -0.19), Vec3::new(0.3, 1.0, 0.2).normalize()),
+        (
+            Vec3::new(-0.29, 1.15, -0.19),
+            Vec3::new(0.3, 1.0, 0.2).normalize(),
+        ),
     ] {
         let (pd, nd) = (p.as_dvec3(), n.as_dvec3());
         let ring = clip_to_half_space(&l.v.map(|v| v.as_dvec3() - pd), nd);
@@ -176,7 +188,10 @@ fn floor_point(accel: &Accel, x: f64, y: f64, z: f64, down: Vec3) -> Option<(Sha
         .bvh
         .closest::<WatertightIntersector>(&Ray::new(o, down), f32::INFINITY)?;
     let tri = accel.bvh.triangle(hit.prim);
-    Some((ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, down), hit.prim))
+    Some((
+        ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, down),
+        hit.prim,
+    ))
 }
 
 /// Brute-force Monte Carlo of the area mean with shadow rays: (mean, standard error).
@@ -294,14 +309,16 @@ fn sampled_error(
             sample: 0,
             stream: 0,
         };
-        let e = exact.direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch).x
-            as f64;
+        let e = exact
+            .direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch)
+            .x as f64;
         for seed in 0..seeds {
             let key = PointSetKey {
                 pixel: hash(&[seed, k as u64, 7]),
                 ..key
             };
-            let v = sampled.direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch)
+            let v = sampled
+                .direct::<WatertightIntersector>(sp, *prim, key, &mut c, &mut scratch)
                 .x as f64;
             acc += ((v - e) / e).powi(2);
             count += 1.0;
@@ -357,7 +374,12 @@ fn every_sampler_converges_to_exact_and_qmc_beats_random_in_penumbra() {
         );
         at64.push((sampler, sampled_error(&accel, &points, sampler, 64, 24)));
     }
-    let err = |k: SamplerKind| at64.iter().find(|(s, _)| *s == k).map(|x| x.1).unwrap_or(0.0);
+    let err = |k: SamplerKind| {
+        at64.iter()
+            .find(|(s, _)| *s == k)
+            .map(|x| x.1)
+            .unwrap_or(0.0)
+    };
     for k in [SamplerKind::Halton, SamplerKind::Sobol] {
         assert!(
             err(k) < 0.8 * err(SamplerKind::Random),
