@@ -278,7 +278,7 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> f64 {
 }
 
 /// Rows of one line: a sampler with one intersector.
-fn line<'a>(rows: &'a [BenchRow], s: SamplerKind, i: IntersectorKind) -> Vec<&'a BenchRow> {
+fn line(rows: &[BenchRow], s: SamplerKind, i: IntersectorKind) -> Vec<&BenchRow> {
     rows.iter()
         .filter(|r| r.sampler == s && r.intersector == i)
         .collect()
@@ -326,6 +326,60 @@ pub fn csv(rows: &[BenchRow]) -> String {
         );
     }
     s
+}
+
+/// Parses a CSV written by [`csv`] back into rows (to redraw a plot).
+pub fn parse_csv(text: &str) -> Result<Vec<BenchRow>, String> {
+    let mut rows = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let err = |what: &str| format!("line {}: {what}", k + 1);
+        // The scene name is the only quoted field and comes first.
+        let (scene, rest) = if let Some(r) = line.strip_prefix('"') {
+            let end = r
+                .rfind("\",")
+                .ok_or_else(|| err("unterminated scene name"))?;
+            (r[..end].replace("\"\"", "\""), &r[end + 2..])
+        } else {
+            let (a, b) = line.split_once(',').ok_or_else(|| err("too few fields"))?;
+            (a.to_string(), b)
+        };
+        let f: Vec<&str> = rest.split(',').collect();
+        if f.len() < 8 {
+            return Err(err("too few fields"));
+        }
+        let num = |i: usize| -> Result<f64, String> {
+            f[i].trim()
+                .parse::<f64>()
+                .map_err(|_| err(&format!("bad number {:?}", f[i])))
+        };
+        let sampler = match f[1] {
+            "halton" => SamplerKind::Halton,
+            "random" => SamplerKind::Random,
+            "stratified" => SamplerKind::Stratified,
+            "sobol" => SamplerKind::Sobol,
+            x => return Err(err(&format!("unknown sampler {x:?}"))),
+        };
+        let intersector = IntersectorKind::ALL
+            .into_iter()
+            .find(|i| i.name() == f[2])
+            .ok_or_else(|| err(&format!("unknown intersector {:?}", f[2])))?;
+        rows.push(BenchRow {
+            scene,
+            model: f[0].to_string(),
+            sampler,
+            intersector,
+            spp: num(3)? as u32,
+            light_samples: num(4)? as u32,
+            seconds: num(5)?,
+            rays: num(6)? as u64,
+            rel_rmse: num(7)?,
+            penumbra_rel_rmse: if f.len() > 8 { num(8)? } else { f64::NAN },
+        });
+    }
+    Ok(rows)
 }
 
 /// The table printed by the command.
@@ -393,8 +447,20 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
             .y_label_area_size(72)
             .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
             .map_err(e)?;
+        // Log axes label every 1..9 x 10^k; keep 1, 2 and 5 so the labels do not collide.
+        let nice = |v: &f64| {
+            let m = v / 10f64.powf(v.log10().floor());
+            if [1.0, 2.0, 5.0].iter().any(|k| (m - k).abs() < 1e-6) {
+                format!("{v}")
+            } else {
+                String::new()
+            }
+        };
         chart
             .configure_mesh()
+            .x_label_formatter(&nice)
+            .y_label_formatter(&nice)
+            .light_line_style(RGBColor(238, 238, 238))
             .x_desc("render time (s)")
             .y_desc("relative RMSE vs exact")
             .label_style(("sans-serif", 15))
@@ -534,6 +600,20 @@ mod tests {
             "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse"
         ));
         assert_eq!(text.lines().count(), 13);
+        assert_eq!(
+            parse_csv(&text).expect("parses"),
+            res.rows
+                .iter()
+                .map(|r| BenchRow {
+                    seconds: (r.seconds * 1e6).round() / 1e6,
+                    rel_rmse: format!("{:.6e}", r.rel_rmse).parse().expect("number"),
+                    penumbra_rel_rmse: format!("{:.6e}", r.penumbra_rel_rmse)
+                        .parse()
+                        .expect("number"),
+                    ..r.clone()
+                })
+                .collect::<Vec<_>>()
+        );
         let png = std::fs::read(dir.path().join("bench.png")).expect("png");
         assert_eq!(&png[1..4], b"PNG");
     }

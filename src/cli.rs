@@ -158,6 +158,9 @@ pub struct BenchArgs {
     /// Light-sample counts of the ladder (comma-separated; default 1,2,4,...,256).
     #[arg(long, value_delimiter = ',')]
     pub ladder: Vec<u32>,
+    /// Only redraw DIR/bench.png from an existing CSV (no rendering).
+    #[arg(long, value_name = "CSV")]
+    pub replot: Option<PathBuf>,
     /// Output folder for bench.csv and bench.png (created if missing).
     #[arg(long, default_value = "bench-out")]
     pub out: PathBuf,
@@ -552,6 +555,22 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    if let Some(csv) = &a.replot {
+        let text = std::fs::read_to_string(csv)
+            .with_context(|| format!("{}: cannot read", csv.display()))?;
+        let rows =
+            penumbra::bench::parse_csv(&text).map_err(|e| anyhow!("{}: {e}", csv.display()))?;
+        let title = rows
+            .first()
+            .map_or(String::new(), |r| format!("{}: {} model", r.scene, r.model));
+        let png = a.out.join("bench.png");
+        let rgb = penumbra::bench::plot(&rows, &title).map_err(|e| anyhow!("{e}"))?;
+        let (w, h) = penumbra::bench::PLOT_SIZE;
+        let data = image_io::encode_png(w, h, &rgb, &[]).map_err(|e| anyhow!("{e}"))?;
+        image_io::write_atomically(&png, |f| std::io::Write::write_all(f, &data))?;
+        println!("wrote {}", png.display());
+        return Ok(());
+    }
     let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
         vec![
             SamplerKind::Halton,

@@ -139,8 +139,8 @@ pub fn heatmap(errors: &[f64], scale: f64) -> Vec<u8> {
         let x = t * (RAMP.len() - 1) as f32;
         let k = (x.floor() as usize).min(RAMP.len() - 2);
         let f = x - k as f32;
-        for c in 0..3 {
-            let v = RAMP[k][c] * (1.0 - f) + RAMP[k + 1][c] * f;
+        for (lo, hi) in RAMP[k].iter().zip(&RAMP[k + 1]) {
+            let v = lo * (1.0 - f) + hi * f;
             out.push((v * 255.0 + 0.5) as u8);
         }
     }
