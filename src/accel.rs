@@ -35,6 +35,8 @@ pub struct Accel {
     pub area_occluders: Vec<Occluders>,
     /// Per point light: the triangles that can ever block it.
     pub point_occluders: Vec<Occluders>,
+    /// Every triangle, as an occluder set (for triangles that belong to no light).
+    pub all_occluders: Occluders,
     /// Per area light: the bounds of its triangles, slightly padded.
     pub area_light_bounds: Vec<(Vec3, Vec3)>,
 }
@@ -148,15 +150,29 @@ impl Accel {
                 (lo - pad, hi + pad)
             })
             .collect();
+        let all_occluders = Occluders {
+            bvh: Bvh::new(tris.clone()),
+            prims: (0..tris.len() as u32).collect(),
+        };
         Accel {
             origin,
             area_light_bounds,
+            all_occluders,
             bvh: Bvh::new(tris),
             prims,
             lights,
             mode,
             area_occluders,
             point_occluders,
+        }
+    }
+
+    /// The occluder set of the area light that `light` belongs to; for a triangle of no light,
+    /// every triangle of the scene.
+    pub fn occluders_for(&self, light: &Triangle) -> &Occluders {
+        match self.lights.area_tris.iter().find(|t| t.tri == *light) {
+            Some(t) => &self.area_occluders[t.light as usize],
+            None => &self.all_occluders,
         }
     }
 

@@ -2,6 +2,7 @@
 //! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
 
 use crate::accel::{Accel, Prim};
+use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
 use crate::scene::{SamplerKind, ShadingModel};
@@ -21,6 +22,8 @@ pub struct SampleSettings {
     /// Classify each light triangle per shading point (lit / penumbra / umbra) and trace shadow
     /// rays only in the penumbra, against the possible occluders only.
     pub classify_shadows: bool,
+    /// Area lights by shadow rays or exactly ([`crate::exact`]).
+    pub light_integrator: LightIntegrator,
 }
 
 /// Rays traced, by kind.
@@ -95,6 +98,7 @@ pub struct Scratch {
     points: Vec<Vec2>,
     candidates: Vec<u32>,
     pool: Vec<u32>,
+    exact: ExactScratch,
 }
 
 impl Integrator<'_> {
@@ -204,6 +208,19 @@ impl Integrator<'_> {
             {
                 continue;
             }
+            // Exact hook: the visible polygons replace the shadow rays (SPEC §3's integral itself).
+            if self.settings.light_integrator == LightIntegrator::Exact {
+                let m = crate::exact::light_mean(
+                    self.accel,
+                    sp,
+                    self_prim,
+                    tri,
+                    self.shade.model,
+                    &mut scratch.exact,
+                );
+                total += self.shade.area_scale(lt, &lights.areas[lt.light as usize]) * m as f32;
+                continue;
+            }
             // Only samples above the horizon are traced, so every shadow ray leaves on the side
             // of the normal: one origin serves them all.
             let o = sp.spawn(sp.n);
@@ -237,10 +254,18 @@ impl Integrator<'_> {
                     counts.shadow_skipped += n as u64;
                     continue;
                 }
-                ShadowClass::Lit if self.shade.model == ShadingModel::Physical => {
-                    // Exact, noise-free: Lambert's formula for the (horizon-clipped) triangle.
+                ShadowClass::Lit => {
+                    // Noise-free: Lambert's formula (physical) or a quadrature of the smooth
+                    // integrand max(0, n.w) (classic) over the horizon-clipped triangle.
                     counts.shadow_skipped += n as u64;
-                    total += light.radiance * shadow::unoccluded_irradiance_f32(sp.p, sp.n, tri);
+                    total += match self.shade.model {
+                        ShadingModel::Physical => {
+                            light.radiance * shadow::unoccluded_irradiance_f32(sp.p, sp.n, tri)
+                        }
+                        ShadingModel::Classic => {
+                            self.shade.area_scale(lt, light) * unoccluded_classic_fast(sp, tri)
+                        }
+                    };
                     continue;
                 }
                 _ => {}
@@ -263,25 +288,17 @@ impl Integrator<'_> {
                     continue;
                 }
                 let cos_y = -tri.n.dot(w) * inv_len;
-                let visible = match class {
-                    ShadowClass::Lit => {
-                        counts.shadow_skipped += 1;
-                        true
-                    }
-                    _ => {
-                        let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
-                        let ray = Ray::new(o, yo - o);
-                        counts.shadow += 1;
-                        if self.settings.classify_shadows {
-                            // Only the possible occluders can block this segment.
-                            let pre = I::prepare(&ray);
-                            !candidates.iter().any(|&c| {
-                                I::intersect(bvh.triangle(c), &ray, &pre, SHADOW_T_MAX).is_some()
-                            })
-                        } else {
-                            !bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
-                        }
-                    }
+                let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
+                let ray = Ray::new(o, yo - o);
+                counts.shadow += 1;
+                let visible = if self.settings.classify_shadows {
+                    // Only the possible occluders can block this segment.
+                    let pre = I::prepare(&ray);
+                    !candidates
+                        .iter()
+                        .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, SHADOW_T_MAX).is_some())
+                } else {
+                    !bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
                 };
                 if visible {
                     sum += self.shade.area_integrand(cos_x, cos_y, dist2);
@@ -290,5 +307,27 @@ impl Integrator<'_> {
             total += self.shade.area_scale(lt, light) * (sum / n as f32);
         }
         total
+    }
+}
+
+/// The classic model's fully-lit value (area average of `max(0, n.w)` over the light triangle):
+/// where the whole triangle is above the horizon the integrand is smooth and a 16-point Gauss
+/// product rule is accurate to about 1e-6 unless the light is very close, in which case (and
+/// for a triangle the horizon cuts) the adaptive exact quadrature takes over.
+fn unoccluded_classic_fast(sp: &ShadingPoint, tri: &Triangle) -> f32 {
+    use std::sync::OnceLock;
+    static RULE: OnceLock<crate::exact::quadrature::TriangleRule> = OnceLock::new();
+    let r = tri.v.map(|v| (v - sp.p).as_dvec3());
+    let n = sp.n.as_dvec3();
+    let near = r.iter().map(|v| v.length()).fold(f64::INFINITY, f64::min);
+    let size = (r[1] - r[0])
+        .length()
+        .max((r[2] - r[0]).length())
+        .max((r[2] - r[1]).length());
+    if r.iter().all(|v| n.dot(*v) > 0.0) && size < near {
+        let rule = RULE.get_or_init(|| crate::exact::quadrature::TriangleRule::new(4));
+        rule.mean(r[0], r[1], r[2], &|y| n.dot(y) / y.length()) as f32
+    } else {
+        crate::exact::unoccluded_classic(sp.p, sp.n, tri) as f32
     }
 }

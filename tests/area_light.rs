@@ -80,6 +80,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             max_depth: 0,
             // Trace every sample: this tests the samplers, not the skipping.
             classify_shadows: false,
+            light_integrator: Default::default(),
         },
     };
     let floor = Triangle::new(

@@ -9,6 +9,7 @@ pub use film::Film;
 pub use job::{PassPlan, RenderEvent, Renderer, pass_plan};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
+use crate::exact::LightIntegrator;
 use crate::geometry::IntersectorKind;
 use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
 
@@ -37,6 +38,9 @@ pub struct RenderSettings {
     pub intersector: IntersectorKind,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Area lights by shadow rays (sampled) or exactly; absent in older settings files.
+    #[serde(default)]
+    pub light_integrator: LightIntegrator,
     /// Skip shadow rays a point does not need (fully lit or umbra), and test penumbra shadow rays
     /// against the possible occluders only. Off: every shadow ray traverses the BVH.
     #[serde(default = "yes")]
@@ -64,13 +68,14 @@ impl RenderSettings {
             intersector: IntersectorKind::Watertight,
             seed: 0,
             classify_shadows: true,
+            light_integrator: LightIntegrator::Sampled,
         }
     }
 
     /// A one-line description, recorded in PNG text chunks.
     pub fn describe(&self) -> String {
         format!(
-            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}",
+            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}{}",
             self.width,
             self.height,
             self.spp,
@@ -83,6 +88,12 @@ impl RenderSettings {
             self.intersector.name(),
             self.seed,
             if self.classify_shadows { "" } else { " naive" }
+,
+            if self.light_integrator == LightIntegrator::Exact {
+                " light-integrator=exact"
+            } else {
+                ""
+            }
         )
         .to_lowercase()
     }

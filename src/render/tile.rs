@@ -142,6 +142,7 @@ fn render_tile_with<I: Intersector>(
             sampler: s.sampler,
             max_depth: s.max_depth,
             classify_shadows: s.classify_shadows,
+            light_integrator: s.light_integrator,
         },
     };
     let npx = (tile.w * tile.h) as usize;
