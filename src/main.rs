@@ -8,6 +8,7 @@ fn main() {
     let args = cli::Cli::parse();
     let result = match &args.command {
         Some(cli::Command::Render(a)) => cli::render(a),
+        Some(cli::Command::Stress(a)) => cli::stress(a),
         Some(cli::Command::View { scene }) => open_viewer(Some(scene.clone())),
         None => open_viewer(None),
     };

@@ -367,7 +367,7 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
             defaults.light_samples = count(&cx, n, "render.light_samples", 1, 1 << 16)?;
         }
         if let Some(n) = &r.spp {
-            defaults.spp = count(&cx, n, "render.spp", 1, 1 << 20)?;
+            defaults.spp = count(&cx, n, "render.spp", 1, 1 << 16)?;
         }
         if let Some(n) = &r.max_depth {
             defaults.max_depth = count(&cx, n, "render.max_depth", 0, 64)?;
