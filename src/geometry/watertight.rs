@@ -70,6 +70,9 @@ impl Intersector for WatertightIntersector {
         if det == 0.0 || !det.is_finite() {
             return None;
         }
+        // The shear terms `s.x * p.z` are at most `|p.z|` (z is the dominant axis): the x/y
+        // error bounds below need the unscaled z, in the same (length) units as x and y.
+        let max_z_len = p0z.abs().max(p1z.abs()).max(p2z.abs());
         let (p0z, p1z, p2z) = (p0z * sh.s.z, p1z * sh.s.z, p2z * sh.s.z);
         let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
         if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
@@ -89,8 +92,10 @@ impl Intersector for WatertightIntersector {
         let delta_z = gamma(3) * max_zt;
         let max_xt = p0x.abs().max(p1x.abs()).max(p2x.abs());
         let max_yt = p0y.abs().max(p1y.abs()).max(p2y.abs());
-        let delta_x = gamma(5) * (max_xt + max_zt);
-        let delta_y = gamma(5) * (max_yt + max_zt);
+        // pbrt-v4 adds the scaled `max_zt` here, which is only right for unit-length
+        // directions; penumbra's shadow rays are segments of any length, so use `max_z_len`.
+        let delta_x = gamma(5) * (max_xt + max_z_len);
+        let delta_y = gamma(5) * (max_yt + max_z_len);
         let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
         let max_e = e0.abs().max(e1.abs()).max(e2.abs());
         let delta_t =

@@ -57,7 +57,10 @@ pub fn radical_inverse(base: u64, mut i: u64) -> f32 {
     let inv_base = 1.0 / base as f64;
     let mut inv = 1.0f64;
     let mut r = 0u64;
-    while i > 0 {
+    // Stop before `r * base + digit` overflows (pbrt-v4's limit): the digits left out are far
+    // below f32 precision, and indices >= 2^32 in base 3 would otherwise overflow.
+    let limit = u64::MAX / base - base;
+    while i > 0 && r < limit {
         let next = i / base;
         r = r * base + (i - next * base);
         inv *= inv_base;
@@ -274,6 +277,32 @@ mod tests {
         assert!((radical_inverse(3, 5) - 7.0 / 9.0).abs() < 1e-7);
         assert!(radical_inverse(2, u64::MAX) < 1.0);
         assert!(radical_inverse(3, u64::MAX) < 1.0);
+    }
+
+    #[test]
+    fn radical_inverse_is_exact_beyond_2_pow_32() {
+        // Indices where reversing the base-3 digits used to overflow u64.
+        for base in [2u64, 3] {
+            for i in [
+                (1u64 << 32) + 7,
+                (1u64 << 40) * 3 + 1,
+                u64::MAX / 2,
+                u64::MAX - 12345,
+                u64::MAX,
+            ] {
+                let (mut x, mut f, mut reference) = (i, 1.0f64 / base as f64, 0.0f64);
+                while x > 0 {
+                    reference += (x % base) as f64 * f;
+                    f /= base as f64;
+                    x /= base;
+                }
+                let got = radical_inverse(base, i) as f64;
+                assert!(
+                    (got - reference).abs() < 1e-6 && got < 1.0,
+                    "base {base} index {i}: {got} vs {reference}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -10,43 +10,35 @@ use crate::sampling::{
 use crate::scene::SamplerKind;
 use glam::{DVec3, Vec2, Vec3};
 
-/// The closest point to `p` on the triangle `a b c` (Ericson, Real-Time Collision Detection
-/// §5.1.5), in double precision.
-pub(crate) fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return a;
+/// The distance from `p` to the triangle `a b c`, in double precision, in a form that stays
+/// accurate for slivers: the distance to the plane when `p` projects inside the triangle (edge
+/// functions about the unit normal), else the distance to the nearest edge segment.
+pub(crate) fn distance_to_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let seg = |a: DVec3, b: DVec3| {
+        let ab = b - a;
+        let l2 = ab.length_squared();
+        let t = if l2 > 0.0 {
+            ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (a + ab * t)).length()
+    };
+    let edges = seg(a, b).min(seg(b, c)).min(seg(c, a));
+    let n = (b - a).cross(c - a);
+    let len = n.length();
+    if len == 0.0 {
+        return edges;
     }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return b;
+    let n = n / len;
+    let inside = n.dot((b - a).cross(p - a)) >= 0.0
+        && n.dot((c - b).cross(p - b)) >= 0.0
+        && n.dot((a - c).cross(p - c)) >= 0.0;
+    if inside {
+        n.dot(p - a).abs().min(edges)
+    } else {
+        edges
     }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return a + ab * (d1 / (d1 - d3));
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return c;
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return a + ac * (d2 / (d2 - d6));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    }
-    let denom = 1.0 / (va + vb + vc);
-    a + ab * (vb * denom) + ac * (vc * denom)
 }
 
 /// Whether one light sample lies on its triangle: the square point is in [0, 1)^2, the
@@ -62,7 +54,7 @@ pub(crate) fn sample_on_triangle(tri: &Triangle, u: Vec2) -> bool {
     }
     let y = tri.point(b1, b2);
     let [a, b, c] = tri.v.map(|v| v.as_dvec3());
-    let dist = (closest_on_triangle(y.as_dvec3(), a, b, c) - y.as_dvec3()).length();
+    let dist = distance_to_triangle(y.as_dvec3(), a, b, c);
     let b0y = 1.0 - b1 - b2; // the weight `Triangle::point` uses
     let bound = point_error(&tri.v, b0y.abs().max(b0), b1, b2).length() as f64;
     y.is_finite() && dist <= bound * (1.0 + 1e-6)

@@ -1,0 +1,90 @@
+//! Regressions found by `penumbra stress`: the watertight intersector's `t` error bound must not
+//! depend on the length of the ray direction (it used pbrt-v4's unit-direction assumption), and
+//! offset rays must never re-hit their own triangle whatever their direction's length.
+
+use glam::Vec3;
+use penumbra::geometry::{IntersectorKind, Ray, Triangle, offset_ray_origin, point_error};
+use penumbra::sampling::Rng;
+
+fn rand_vec(r: &mut Rng) -> Vec3 {
+    Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0
+}
+
+/// A closed bipyramid of `2 m` slivers (aspect ratio about 1000) of half-length `s`.
+fn needle(s: f32, m: usize) -> Vec<Triangle> {
+    let rad = 0.005 * s;
+    let ring: Vec<Vec3> = (0..m)
+        .map(|j| {
+            let phi = std::f32::consts::TAU * j as f32 / m as f32;
+            Vec3::new(rad * phi.cos(), 0.0, rad * phi.sin())
+        })
+        .collect();
+    let (top, bottom) = (Vec3::Y * s, -Vec3::Y * s);
+    let mut out = Vec::new();
+    for j in 0..m {
+        let (a, b) = (ring[j], ring[(j + 1) % m]);
+        out.push(Triangle::new(top, b, a));
+        out.push(Triangle::new(bottom, a, b));
+    }
+    out
+}
+
+#[test]
+fn watertight_needle_does_not_leak_whatever_the_direction_length() {
+    let mut r = Rng::new(17);
+    for s in [1e-3f32, 1.0, 1e3] {
+        let tris = needle(s, 32);
+        for _ in 0..3000 {
+            let y = (r.uniform() - 0.5) * s;
+            let q = rand_vec(&mut r) * (0.001 * s * (1.0 - 2.0 * (y / s).abs()) * 0.5);
+            let o = Vec3::new(q.x, y, q.z);
+            let t = &tris[(r.uniform() * tris.len() as f32) as usize % tris.len()];
+            let a = (r.uniform() * 3.0) as usize % 3;
+            let target = (t.v[a] + t.v[(a + 1) % 3]) * 0.5;
+            for k in [1e-4f32, 1.0, 1e4] {
+                let ray = Ray::new(o, (target - o) * k);
+                let hit = tris.iter().any(|t| {
+                    IntersectorKind::Watertight
+                        .intersect(t, &ray, f32::INFINITY)
+                        .is_some()
+                });
+                assert!(hit, "leak at scale {s}, direction x{k}: {ray:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn offset_rays_never_self_hit_whatever_the_direction_length() {
+    let mut r = Rng::new(23);
+    for scale in [1e-3f32, 1.0, 1e5] {
+        for _ in 0..4000 {
+            let c = rand_vec(&mut r) * scale;
+            let tri = Triangle::new(
+                c + rand_vec(&mut r) * scale,
+                c + rand_vec(&mut r) * scale,
+                c + rand_vec(&mut r) * scale,
+            );
+            if tri.area() < 1e-3 * scale * scale {
+                continue;
+            }
+            let (b1, b2) = (r.uniform() * 0.5, r.uniform() * 0.5);
+            let p = tri.point(b1, b2);
+            let err = point_error(&tri.v, 1.0 - b1 - b2, b1, b2);
+            let mut w = rand_vec(&mut r);
+            if w.dot(tri.n).abs() < 1e-2 * w.length() {
+                w += tri.n * 0.1;
+            }
+            let o = offset_ray_origin(p, err, tri.n, w);
+            for k in [1e-6f32, 1e-3, 1.0, 1e3, 1e6] {
+                for kind in IntersectorKind::ALL {
+                    assert!(
+                        kind.intersect(&tri, &Ray::new(o, w * k), f32::INFINITY)
+                            .is_none(),
+                        "{kind:?} self-hit at scale {scale}, direction x{k}"
+                    );
+                }
+            }
+        }
+    }
+}
