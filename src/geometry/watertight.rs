@@ -70,9 +70,6 @@ impl Intersector for WatertightIntersector {
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        // The shear terms `s.x * p.z` are at most `|p.z|` (z is the dominant axis): the x/y
-        // error bounds below need the unscaled z, in the same (length) units as x and y.
-        let max_z_len = p0z.abs().max(p1z.abs()).max(p2z.abs());
         let (p0z, p1z, p2z) = (p0z * sh.s.z, p1z * sh.s.z, p2z * sh.s.z);
         let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
         if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
@@ -87,20 +84,20 @@ impl Intersector for WatertightIntersector {
             return None;
         }
 
-        // Conservative bound on the rounding error of t (pbrt-v4 §6.8.7): t must be clearly > 0.
-        let max_zt = p0z.abs().max(p1z.abs()).max(p2z.abs());
-        let delta_z = gamma(3) * max_zt;
-        let max_xt = p0x.abs().max(p1x.abs()).max(p2x.abs());
-        let max_yt = p0y.abs().max(p1y.abs()).max(p2y.abs());
-        // pbrt-v4 adds the scaled `max_zt` here, which is only right for unit-length
-        // directions; penumbra's shadow rays are segments of any length, so use `max_z_len`.
-        let delta_x = gamma(5) * (max_xt + max_z_len);
-        let delta_y = gamma(5) * (max_yt + max_z_len);
-        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-        let delta_t =
-            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        if t <= delta_t {
+        // Is the hit clearly in front of the origin? pbrt-v4's bound on the error of the sheared
+        // `t` (§6.8.7) grows with the triangle's projected extent over its projected area, so on
+        // slivers it rejects real hits closer than ~aspect x eps x size (a wall 1e-4 x scale away
+        // goes missing) while still letting some self-hits through. Decide instead, as the seed
+        // intersector does, from the plane distance `(d - n.o) / n.d` against a conservative
+        // bound of its own rounding error plus the vertices' distance from the stored plane
+        // (`penumbra stress` measures both; see the README's "Numerical robustness").
+        let denom = tri.n.dot(ray.d);
+        let no = tri.n.dot(ray.o);
+        let t_plane = (tri.plane_d - no) / denom;
+        let t_err = (gamma(5) * (tri.plane_d.abs() + tri.n.abs().dot(ray.o.abs()) + no.abs())
+            + tri.plane_err)
+            / denom.abs();
+        if !(t_plane > t_err) {
             return None;
         }
         Some(TriHit {
