@@ -15,4 +15,5 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod shadow;
 pub mod stress;

@@ -88,3 +88,39 @@ fn offset_rays_never_self_hit_whatever_the_direction_length() {
         }
     }
 }
+
+#[test]
+fn watertight_hits_a_wall_1e_4_away_from_a_sliver() {
+    // pbrt-v4's sheared-t error bound rejected these hits on slivers of aspect ~1000.
+    let mut r = Rng::new(29);
+    for scale in [1e-3f32, 1.0, 1e4] {
+        for _ in 0..2000 {
+            let c = rand_vec(&mut r) * scale;
+            let u = rand_vec(&mut r).normalize();
+            let w = u.cross(rand_vec(&mut r)).normalize();
+            let v = [
+                c,
+                c + u * scale,
+                c + u * (scale * r.uniform()) + w * (scale * 1e-3),
+            ];
+            let t0 = Triangle::new(v[0], v[1], v[2]);
+            let cen = (v[0] + v[1] + v[2]) / 3.0;
+            let h = 1e-4 * scale;
+            let t1 = Triangle::new(
+                cen + (v[0] - cen) * 3.0 + t0.n * h,
+                cen + (v[1] - cen) * 3.0 + t0.n * h,
+                cen + (v[2] - cen) * 3.0 + t0.n * h,
+            );
+            let (b1, b2) = (0.1 + 0.4 * r.uniform(), 0.1 + 0.4 * r.uniform());
+            let p = t0.point(b1, b2);
+            let o = offset_ray_origin(p, point_error(&t0.v, 1.0 - b1 - b2, b1, b2), t0.n, t0.n);
+            let ray = Ray::new(o, t0.n * (0.5 + r.uniform()));
+            assert!(
+                IntersectorKind::Watertight
+                    .intersect(&t1, &ray, f32::INFINITY)
+                    .is_some(),
+                "missed a wall {h} away at scale {scale}"
+            );
+        }
+    }
+}

@@ -49,6 +49,24 @@ pub(crate) struct Mesh {
 }
 
 impl Mesh {
+    /// The shortest edge, in the mesh frame.
+    pub fn min_edge(&self) -> f64 {
+        self.tris
+            .iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .map(|(a, b)| (a - b).length())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Whether `f32` local coordinates at this placement resolve the mesh's shortest edge to
+    /// 1e-2 (always true with the camera near the mesh; with the camera at the origin and the
+    /// mesh 10^6 away, coordinates are spaced 0.06 apart).
+    pub fn resolved_at(&self, p: &Placement) -> bool {
+        let far = (p.offset - p.eye).length() + 2.0 * p.scale;
+        let ulp = (far as f32).next_up() as f64 - far as f32 as f64;
+        ulp * 100.0 <= self.min_edge() * p.scale
+    }
+
     /// A random point well inside the mesh.
     pub fn interior_point(&self, r: &mut Rng) -> DVec3 {
         match self.interior {

@@ -160,7 +160,12 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
     let places = placements();
     let placed: Vec<Placed> = meshes
         .iter()
-        .flat_map(|m| places.iter().map(move |p| Placed::new(m, p.clone())))
+        .flat_map(|m| {
+            places
+                .iter()
+                .filter(|p| m.resolved_at(p))
+                .map(move |p| Placed::new(m, p.clone()))
+        })
         .collect();
     let np = placed.len() as u64;
     const CHUNK: u64 = 1 << 14;

@@ -4,7 +4,9 @@
 use super::Tally;
 use super::meshes::{Placed, Placement, index, rand_ball, rand_box};
 use crate::bvh::Bvh;
-use crate::geometry::{Intersector, Ray, TriHit, Triangle, offset_ray_origin, point_error};
+use crate::geometry::{
+    Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, offset_ray_origin, point_error,
+};
 use crate::integrator::ShadingPoint;
 use crate::sampling::{Rng, square_to_triangle};
 use glam::{DVec3, Vec3};
@@ -127,7 +129,13 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
         if w.dot(sp.n) > 0.0 {
             let light = sp.p + w * s * (0.05 + 2.0 * r.uniform());
             let o = sp.spawn(w);
-            check_self::<I>(&mut c, bvh, &Ray::new(o, light - o), 1.0, &[hit.prim]);
+            check_self::<I>(
+                &mut c,
+                bvh,
+                &Ray::new(o, light - o),
+                SHADOW_T_MAX,
+                &[hit.prim],
+            );
         }
 
         // Shadow ray to a sample on another triangle, offset at both ends.
@@ -140,7 +148,13 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
             if sp.n.dot(w) > 0.0 {
                 let yo = offset_ray_origin(y, point_error(&lt.v, c0, c1, c2), lt.n, -w);
                 let o = sp.spawn(w);
-                check_self::<I>(&mut c, bvh, &Ray::new(o, yo - o), 1.0, &[hit.prim, j]);
+                check_self::<I>(
+                    &mut c,
+                    bvh,
+                    &Ray::new(o, yo - o),
+                    SHADOW_T_MAX,
+                    &[hit.prim, j],
+                );
             }
         }
     }
@@ -192,7 +206,7 @@ pub(crate) fn near_hits<I: Intersector>(pm: &Placed, samples: u64, seed: u64) ->
         let o = sp.spawn(wdir);
         thin_wall::<I>(&mut c, &tris, &Ray::new(o, wdir), f32::INFINITY, 1, 0);
         let beyond = sp.p + wdir * place.scale as f32;
-        thin_wall::<I>(&mut c, &tris, &Ray::new(o, beyond - o), 1.0, 1, 0);
+        thin_wall::<I>(&mut c, &tris, &Ray::new(o, beyond - o), SHADOW_T_MAX, 1, 0);
 
         // From the wall back toward the triangle, from above interior points of the triangle.
         let [a0, a1, a2] = square_to_triangle(r.uniform(), r.uniform()).map(|b| 0.2 + 0.4 * b);
@@ -206,7 +220,7 @@ pub(crate) fn near_hits<I: Intersector>(pm: &Placed, samples: u64, seed: u64) ->
         let o = sp.spawn(wdir);
         thin_wall::<I>(&mut c, &tris, &Ray::new(o, wdir), f32::INFINITY, 0, 1);
         let beyond = sp.p + wdir * place.scale as f32;
-        thin_wall::<I>(&mut c, &tris, &Ray::new(o, beyond - o), 1.0, 0, 1);
+        thin_wall::<I>(&mut c, &tris, &Ray::new(o, beyond - o), SHADOW_T_MAX, 0, 1);
     }
     c
 }
