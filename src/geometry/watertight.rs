@@ -97,7 +97,9 @@ impl Intersector for WatertightIntersector {
         let t_err = (gamma(5) * (tri.plane_d.abs() + tri.n.abs().dot(ray.o.abs()) + no.abs())
             + tri.plane_err)
             / denom.abs();
-        if !(t_plane > t_err) {
+        // The far end too: a shadow segment aimed just short of a light sample must not reach
+        // the light's plane (on grazing slivers the sheared `t` is less accurate there).
+        if !(t_plane > t_err && t_plane < t_max) {
             return None;
         }
         Some(TriHit {

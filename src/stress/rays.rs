@@ -74,6 +74,9 @@ pub(crate) struct AcneCounts {
     pub missed: Tally,
     pub nan: u64,
     pub panics: u64,
+    /// Acne by ray kind: mirror, shadow to a point, shadow to another triangle hitting the
+    /// origin triangle, the same hitting the target triangle.
+    pub by_kind: [u64; 4],
 }
 
 impl AcneCounts {
@@ -82,6 +85,9 @@ impl AcneCounts {
         self.missed.add(&o.missed);
         self.nan += o.nan;
         self.panics += o.panics;
+        for (a, b) in self.by_kind.iter_mut().zip(o.by_kind) {
+            *a += b;
+        }
     }
 }
 
@@ -122,7 +128,7 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
         // Mirror reflection.
         let refl = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
         let rr = Ray::new(sp.spawn(refl), refl);
-        check_self::<I>(&mut c, bvh, &rr, f32::INFINITY, &[hit.prim]);
+        check_self::<I>(&mut c, bvh, &rr, f32::INFINITY, &[hit.prim], 0);
 
         // Shadow ray to a point light somewhere above the surface.
         let w = (sp.n.as_dvec3() + rand_ball(&mut r) * 0.99).as_vec3();
@@ -135,6 +141,7 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
                 &Ray::new(o, light - o),
                 SHADOW_T_MAX,
                 &[hit.prim],
+                1,
             );
         }
 
@@ -154,6 +161,7 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
                     &Ray::new(o, yo - o),
                     SHADOW_T_MAX,
                     &[hit.prim, j],
+                    2,
                 );
             }
         }
@@ -161,11 +169,22 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
     c
 }
 
-fn check_self<I: Intersector>(c: &mut AcneCounts, bvh: &Bvh, ray: &Ray, t_max: f32, own: &[u32]) {
+fn check_self<I: Intersector>(
+    c: &mut AcneCounts,
+    bvh: &Bvh,
+    ray: &Ray,
+    t_max: f32,
+    own: &[u32],
+    kind: usize,
+) {
     c.acne.of += 1;
     match guarded(&mut c.panics, || bvh.closest::<I>(ray, t_max)) {
         Some(Some(h)) if !hit_finite(&h.tri) => c.nan += 1,
-        Some(Some(h)) if own.contains(&h.prim) => c.acne.count += 1,
+        Some(Some(h)) if own.contains(&h.prim) => {
+            c.acne.count += 1;
+            let k = kind + (own.len() > 1 && h.prim == own[1]) as usize;
+            c.by_kind[k] += 1;
+        }
         _ => {}
     }
 }
