@@ -91,11 +91,19 @@ impl Intersector for WatertightIntersector {
         // intersector does, from the plane distance `(d - n.o) / n.d` against a conservative
         // bound of its own rounding error plus the vertices' distance from the stored plane
         // (`penumbra stress` measures both; see the README's "Numerical robustness").
+        // Measured from a vertex, so the bound stays small when the ray starts far from the
+        // local origin but near the triangle; the other two vertices' distances from the plane
+        // (n, v0), with their own rounding, widen it.
         let denom = tri.n.dot(ray.d);
-        let no = tri.n.dot(ray.o);
-        let t_plane = (tri.plane_d - no) / denom;
-        let t_err = (gamma(5) * (tri.plane_d.abs() + tri.n.abs().dot(ray.o.abs()) + no.abs())
-            + tri.plane_err)
+        let na = tri.n.abs();
+        let dev = |v: Vec3| {
+            let e = v - tri.v[0];
+            tri.n.dot(e).abs() + gamma(4) * na.dot(e.abs())
+        };
+        let to_v0 = tri.v[0] - ray.o;
+        let t_plane = tri.n.dot(to_v0) / denom;
+        let t_err = (gamma(4) * na.dot(to_v0.abs()) + dev(tri.v[1]).max(dev(tri.v[2])))
+            * (1.0 + gamma(3))
             / denom.abs();
         // The far end too: a shadow segment aimed just short of a light sample must not reach
         // the light's plane (on grazing slivers the sheared `t` is less accurate there).

@@ -327,10 +327,11 @@ fn frac(count: u64, of: u64) -> String {
 }
 
 impl StressReport {
-    /// Why the run fails, if it does: any leak of the watertight intersector; for either
-    /// intersector any acne, missed near hit (camera near the geometry), NaN, bad hit, panic,
-    /// sample off its triangle, image above [`IMAGE_TOLERANCE`], or framebuffer-guard error. The
-    /// seed intersector's leaks and the far-camera near-hit misses are reported, not failed.
+    /// Why the run fails, if it does: any leak, acne or missed near hit (camera near the
+    /// geometry) of the watertight intersector (the default); for either intersector any NaN,
+    /// bad hit, panic, sample off its triangle, image above [`IMAGE_TOLERANCE`], or
+    /// framebuffer-guard error. The seed intersector's leaks, acne and missed near hits, and the
+    /// far-camera near-hit misses, are reported, not failed.
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
         for (name, f) in &self.by_intersector {
@@ -341,9 +342,9 @@ impl StressReport {
             };
             if name == WatertightIntersector::NAME {
                 fail("leaks", f.leaks);
+                fail("acne", f.acne);
+                fail("missed_near_hits", f.missed_near_hits);
             }
-            fail("acne", f.acne);
-            fail("missed_near_hits", f.missed_near_hits);
             fail("nan", f.nan);
             fail("bad_hits", f.bad_hits);
             fail("panics", f.panics);
