@@ -19,3 +19,4 @@ pub mod sampling;
 pub mod scene;
 pub mod shading;
 pub mod shadow;
+pub mod stress;

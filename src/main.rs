@@ -10,6 +10,7 @@ fn main() {
         Some(cli::Command::Render(a)) => cli::render(a),
         Some(cli::Command::Compare(a)) => cli::compare(a),
         Some(cli::Command::Bench(a)) => cli::bench(a),
+        Some(cli::Command::Stress(a)) => cli::stress(a),
         Some(cli::Command::View { scene }) => open_viewer(Some(scene.clone())),
         None => open_viewer(None),
     };

@@ -89,21 +89,23 @@ impl Intersector for WatertightIntersector {
             let t = t_scaled * inv_det;
             ok = ok & t.lt(F4::splat(t_max));
 
-            // The scalar bound on the rounding error of t, term for term.
-            let max_zt = p0z.abs().max(p1z.abs()).max(p2z.abs());
-            let delta_z = F4::splat(gamma(3)) * max_zt;
-            let max_xt = p0x.abs().max(p1x.abs()).max(p2x.abs());
-            let max_yt = p0y.abs().max(p1y.abs()).max(p2y.abs());
-            let g5 = F4::splat(gamma(5));
-            let delta_x = g5 * (max_xt + max_zt);
-            let delta_y = g5 * (max_yt + max_zt);
-            let delta_e = F4::splat(2.0)
-                * (F4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-            let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-            let delta_t = F4::splat(3.0)
-                * (F4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
-                * inv_det.abs();
-            ok = ok & !t.le(delta_t);
+            // The scalar's plane-distance test (see `intersect`), term for term and in the same
+            // operation order, so packet and scalar results stay bit-identical.
+            let dot = |a: [F4; 3], b: [F4; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            let d4 = ray.d.to_array().map(F4::splat);
+            let o4 = ray.o.to_array().map(F4::splat);
+            let g4 = F4::splat(gamma(4));
+            let denom = dot(p.n, d4);
+            let dev = |j: usize| {
+                let e = [0, 1, 2].map(|a| p.v[j][a] - p.v[0][a]);
+                dot(p.n, e).abs() + g4 * dot(p.n_abs, e.map(|x| x.abs()))
+            };
+            let to_v0 = [0, 1, 2].map(|a| p.v[0][a] - o4[a]);
+            let t_plane = dot(p.n, to_v0) / denom;
+            let t_err = (g4 * dot(p.n_abs, to_v0.map(|x| x.abs())) + dev(1).max(dev(2)))
+                * F4::splat(1.0 + gamma(3))
+                / denom.abs();
+            ok = ok & t_plane.gt(t_err) & t_plane.lt(F4::splat(t_max));
             hits = Hit4 {
                 mask: ok.bits() & !on_edge,
                 t,
@@ -164,18 +166,30 @@ impl Intersector for WatertightIntersector {
             return None;
         }
 
-        // Conservative bound on the rounding error of t (pbrt-v4 §6.8.7): t must be clearly > 0.
-        let max_zt = p0z.abs().max(p1z.abs()).max(p2z.abs());
-        let delta_z = gamma(3) * max_zt;
-        let max_xt = p0x.abs().max(p1x.abs()).max(p2x.abs());
-        let max_yt = p0y.abs().max(p1y.abs()).max(p2y.abs());
-        let delta_x = gamma(5) * (max_xt + max_zt);
-        let delta_y = gamma(5) * (max_yt + max_zt);
-        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-        let delta_t =
-            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        if t <= delta_t {
+        // Is the hit clearly in front of the origin? pbrt-v4's bound on the error of the sheared
+        // `t` (§6.8.7) grows with the triangle's projected extent over its projected area, so on
+        // slivers it rejects real hits closer than ~aspect x eps x size (a wall 1e-4 x scale away
+        // goes missing) while still letting some self-hits through. Decide instead, as the seed
+        // intersector does, from the plane distance `(d - n.o) / n.d` against a conservative
+        // bound of its own rounding error plus the vertices' distance from the stored plane
+        // (`penumbra stress` measures both; see the README's "Numerical robustness").
+        // Measured from a vertex, so the bound stays small when the ray starts far from the
+        // local origin but near the triangle; the other two vertices' distances from the plane
+        // (n, v0), with their own rounding, widen it.
+        let denom = tri.n.dot(ray.d);
+        let na = tri.n.abs();
+        let dev = |v: Vec3| {
+            let e = v - tri.v[0];
+            tri.n.dot(e).abs() + gamma(4) * na.dot(e.abs())
+        };
+        let to_v0 = tri.v[0] - ray.o;
+        let t_plane = tri.n.dot(to_v0) / denom;
+        let t_err = (gamma(4) * na.dot(to_v0.abs()) + dev(tri.v[1]).max(dev(tri.v[2])))
+            * (1.0 + gamma(3))
+            / denom.abs();
+        // The far end too: a shadow segment aimed just short of a light sample must not reach
+        // the light's plane (on grazing slivers the sheared `t` is less accurate there).
+        if !(t_plane > t_err && t_plane < t_max) {
             return None;
         }
         Some(TriHit {
