@@ -5,6 +5,9 @@
 //! [`image_io`] or the previewer.
 
 pub mod accel;
+/// The egui previewer (feature `gui`).
+#[cfg(feature = "gui")]
+pub mod app;
 pub mod bvh;
 pub mod camera;
 pub mod geometry;

@@ -17,11 +17,17 @@ fn main() {
     }
 }
 
+#[cfg(feature = "gui")]
 fn open_viewer(scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    // The previewer window is not built yet; say so instead of pretending.
+    penumbra::app::run(scene)
+}
+
+#[cfg(not(feature = "gui"))]
+fn open_viewer(scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+    // Built without the `gui` feature: say so instead of pretending.
     let _ = scene;
     use clap::CommandFactory;
     cli::Cli::command().print_help()?;
-    println!("\n\nThe previewer window is not available in this build; use `penumbra render`.");
+    println!("\n\nThis build has no previewer window (feature `gui` is off); use `penumbra render`.");
     Ok(())
 }

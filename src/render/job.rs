@@ -4,11 +4,11 @@
 //! tile row, and receivers drop results tagged with an old generation.
 
 use super::RenderSettings;
-use super::tile::{RenderContext, TileResult, render_tile, tiles};
+use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -92,6 +92,8 @@ pub enum RenderEvent {
 pub struct Renderer {
     pool: Arc<rayon::ThreadPool>,
     current: Arc<AtomicU64>,
+    // Tiles being traced right now, with their generation, so that a viewer can outline them.
+    in_flight: Arc<Mutex<Vec<(u64, Tile)>>>,
 }
 
 impl Renderer {
@@ -105,12 +107,27 @@ impl Renderer {
         Renderer {
             pool: Arc::new(pool),
             current: Arc::new(AtomicU64::new(0)),
+            in_flight: Arc::new(Mutex::new(Vec::new())),
         }
     }
 
     /// The generation of the newest job.
     pub fn generation(&self) -> u64 {
         self.current.load(Ordering::Acquire)
+    }
+
+    /// The tiles of the newest generation that workers are tracing right now (for display only:
+    /// the list may be a moment out of date).
+    pub fn tiles_in_flight(&self) -> Vec<Tile> {
+        let generation = self.generation();
+        match self.in_flight.lock() {
+            Ok(v) => v
+                .iter()
+                .filter(|(g, _)| *g == generation)
+                .map(|(_, t)| *t)
+                .collect(),
+            Err(_) => Vec::new(),
+        }
     }
 
     /// Cancels whatever is running.
@@ -129,9 +146,10 @@ impl Renderer {
         let generation = self.current.fetch_add(1, Ordering::AcqRel) + 1;
         let current = self.current.clone();
         let pool = self.pool.clone();
+        let in_flight = self.in_flight.clone();
         std::thread::Builder::new()
             .name("penumbra-render-driver".into())
-            .spawn(move || run(ctx, plan, tx, pool, current, generation))
+            .spawn(move || run(ctx, plan, tx, pool, current, in_flight, generation))
             .expect("spawning the render driver thread");
         generation
     }
@@ -149,6 +167,7 @@ fn run(
     tx: Sender<RenderEvent>,
     pool: Arc<rayon::ThreadPool>,
     current: Arc<AtomicU64>,
+    in_flight: Arc<Mutex<Vec<(u64, Tile)>>>,
     generation: u64,
 ) {
     let start = Instant::now();
@@ -163,13 +182,16 @@ fn run(
                     if cancelled() {
                         return RayCounts::default();
                     }
-                    match render_tile(
+                    mark(&in_flight, generation, tile, true);
+                    let result = render_tile(
                         &ctx,
                         tile,
                         pass.samples.clone(),
                         pass.light_samples,
                         &cancelled,
-                    ) {
+                    );
+                    mark(&in_flight, generation, tile, false);
+                    match result {
                         Some(mut r) => {
                             r.generation = generation;
                             r.pass = pi as u32;
@@ -207,4 +229,15 @@ fn run(
         rays,
         elapsed: start.elapsed(),
     });
+}
+
+fn mark(in_flight: &Mutex<Vec<(u64, Tile)>>, generation: u64, tile: Tile, started: bool) {
+    // A poisoned lock only loses outlines; never let it stop a render.
+    if let Ok(mut v) = in_flight.lock() {
+        if started {
+            v.push((generation, tile));
+        } else if let Some(i) = v.iter().position(|e| *e == (generation, tile)) {
+            v.swap_remove(i);
+        }
+    }
 }

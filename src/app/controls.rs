@@ -1,0 +1,169 @@
+//! The side panel: light, sampling and shading controls, materials, schemes, reset.
+//! It only edits the [`Model`]; the shell notices the change and restarts the render.
+
+use super::{Action, Model};
+use crate::scene::{LightMode, SamplerKind, ShadingModel};
+use egui::Rgba;
+
+/// Side-panel state that is not part of the model.
+#[derive(Default)]
+pub struct ControlsPanel {
+    /// Name typed for "save scheme".
+    pub scheme_name: String,
+}
+
+impl ControlsPanel {
+    /// Draws the controls; returns an action for the shell to carry out.
+    pub fn ui(&mut self, ui: &mut egui::Ui, m: &mut Model) -> Option<Action> {
+        let mut action = None;
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            ui.heading("Lights");
+            let has_point = m.scene.has_lights(LightMode::Point);
+            let has_area = m.scene.has_lights(LightMode::Area);
+            ui.horizontal(|ui| {
+                ui.add_enabled_ui(has_point, |ui| {
+                    ui.selectable_value(&mut m.settings.light, LightMode::Point, "Point")
+                        .on_hover_text("Point lights only: hard shadows, cheap.")
+                });
+                ui.add_enabled_ui(has_area, |ui| {
+                    ui.selectable_value(&mut m.settings.light, LightMode::Area, "Area")
+                        .on_hover_text("Area lights only: soft shadows from shadow-ray samples.")
+                });
+            });
+            ui.add(
+                egui::Slider::new(&mut m.settings.light_samples, 1..=256)
+                    .logarithmic(true)
+                    .text("Light samples"),
+            )
+            .on_hover_text(
+                "Shadow rays per light triangle and pixel sample. More: smoother penumbrae, \
+                 slower passes.",
+            );
+
+            ui.heading("Sampling");
+            ui.add(
+                egui::Slider::new(&mut m.settings.spp, 1..=256)
+                    .logarithmic(true)
+                    .text("Samples per pixel"),
+            )
+            .on_hover_text(
+                "Supersampling target: rays per pixel, spread over the pixel. Passes add \
+                 samples until this is reached.",
+            );
+            egui::ComboBox::from_label("Sampler")
+                .selected_text(format!("{:?}", m.settings.sampler))
+                .show_ui(ui, |ui| {
+                    for (k, tip) in [
+                        (SamplerKind::Halton, "Jittered Halton (the seed's): well spread"),
+                        (SamplerKind::Sobol, "Owen-scrambled Sobol: well spread"),
+                        (SamplerKind::Stratified, "Jittered grid"),
+                        (SamplerKind::Random, "Independent uniform points: noisiest"),
+                    ] {
+                        ui.selectable_value(&mut m.settings.sampler, k, format!("{k:?}"))
+                            .on_hover_text(tip);
+                    }
+                })
+                .response
+                .on_hover_text("How light samples are placed on each light triangle.");
+
+            ui.heading("Shading");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut m.settings.model, ShadingModel::Classic, "Classic")
+                    .on_hover_text("The seed's model: Lambert + ambient, no distance falloff.");
+                ui.selectable_value(&mut m.settings.model, ShadingModel::Physical, "Physical")
+                    .on_hover_text(
+                        "Radiometric direct light: 1/r² falloff, energy-conserving mirror mix.",
+                    );
+            });
+            ui.add(egui::Slider::new(&mut m.settings.max_depth, 0..=16).text("Max depth"))
+                .on_hover_text("Maximum number of mirror reflections per camera ray.");
+            ui.add(egui::Slider::new(&mut m.scene.ambient, 0.0..=1.0).text("Ambient"))
+                .on_hover_text("Ambient term added to every surface (albedo × ambient).");
+            ui.add(
+                egui::Slider::new(&mut m.exposure, 0.05..=20.0)
+                    .logarithmic(true)
+                    .text("Exposure"),
+            )
+            .on_hover_text("Display and PNG scale before the sRGB curve. No retrace.");
+
+            ui.heading("Materials");
+            egui::Grid::new("materials").num_columns(3).show(ui, |ui| {
+                for mat in &mut m.scene.materials {
+                    ui.label(&mat.name);
+                    let mut c = Rgba::from_rgb(mat.albedo.x, mat.albedo.y, mat.albedo.z);
+                    egui::color_picker::color_edit_button_rgba(
+                        ui,
+                        &mut c,
+                        egui::color_picker::Alpha::Opaque,
+                    )
+                    .on_hover_text(format!("Albedo of {} (linear RGB)", mat.name));
+                    let new = glam::Vec3::new(c.r(), c.g(), c.b()).clamp(
+                        glam::Vec3::ZERO,
+                        glam::Vec3::ONE,
+                    );
+                    // The picker round-trips through HSV; ignore sub-ulp jitter so an untouched
+                    // picker never restarts the render.
+                    if (new - mat.albedo).abs().max_element() > 1e-6 {
+                        mat.albedo = new;
+                    }
+                    ui.add(egui::Slider::new(&mut mat.ks, 0.0..=1.0).text("ks"))
+                        .on_hover_text(format!("Mirror coefficient of {}", mat.name));
+                    ui.end_row();
+                }
+            });
+
+            ui.heading("Color schemes");
+            ui.horizontal_wrapped(|ui| {
+                let names: Vec<String> = m.scene.schemes.iter().map(|s| s.name.clone()).collect();
+                for name in names {
+                    if ui
+                        .button(&name)
+                        .on_hover_text(format!("Apply the scheme \"{name}\" from the scene file"))
+                        .clicked()
+                    {
+                        m.scene.apply_scheme(&name);
+                        m.scheme = Some(name);
+                    }
+                }
+            });
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.scheme_name)
+                        .hint_text("new scheme name")
+                        .desired_width(110.0),
+                )
+                .on_hover_text("Name for the current colors as a new scheme.");
+                let ok = !self.scheme_name.trim().is_empty();
+                if ui
+                    .add_enabled(ok, egui::Button::new("Save scheme…"))
+                    .on_hover_text(
+                        "Write a copy of the scene file with the current colors added as a \
+                         named scheme. The original file is never overwritten.",
+                    )
+                    .clicked()
+                {
+                    action = Some(Action::SaveScheme(self.scheme_name.trim().to_string()));
+                }
+            });
+
+            ui.separator();
+            ui.horizontal(|ui| {
+                if ui
+                    .button("Reset")
+                    .on_hover_text("Back to the scene file's settings, colors and camera.")
+                    .clicked()
+                {
+                    action = Some(Action::Reset);
+                }
+                if ui
+                    .button("Reset camera")
+                    .on_hover_text("Back to the scene file's camera (also: Home key).")
+                    .clicked()
+                {
+                    action = Some(Action::ResetCamera);
+                }
+            });
+        });
+        action
+    }
+}

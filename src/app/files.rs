@@ -1,0 +1,311 @@
+//! File dialogs for Open, Export PNG, Save EXR and Save scheme: the system dialog (rfd) on a
+//! background thread so the UI keeps running, or, where no dialog can be shown (no portal and no
+//! zenity, as on a bare X server), an in-window path field. Saving over an existing file asks
+//! first.
+
+use crossbeam_channel::{Receiver, bounded};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// What a chosen path is for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Purpose {
+    /// Open a scene file.
+    Open,
+    /// Export the image as PNG.
+    ExportPng,
+    /// Save the linear image as EXR.
+    ExportExr,
+    /// Write a copy of the scene with this scheme added.
+    SaveScheme(String),
+}
+
+impl Purpose {
+    fn saves(&self) -> bool {
+        !matches!(self, Purpose::Open)
+    }
+
+    fn title(&self) -> &'static str {
+        match self {
+            Purpose::Open => "Open scene",
+            Purpose::ExportPng => "Export PNG",
+            Purpose::ExportExr => "Save EXR",
+            Purpose::SaveScheme(_) => "Save scheme into a copy of the scene",
+        }
+    }
+
+    fn filter(&self) -> (&'static str, &'static str) {
+        match self {
+            Purpose::Open | Purpose::SaveScheme(_) => ("Scene", "toml"),
+            Purpose::ExportPng => ("PNG image", "png"),
+            Purpose::ExportExr => ("OpenEXR image", "exr"),
+        }
+    }
+}
+
+/// How paths are asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DialogMode {
+    /// The system dialog when one seems available, else the path field.
+    Auto,
+    /// Always the in-window path field (tests, bare X servers).
+    PathField,
+}
+
+struct Prompt {
+    purpose: Purpose,
+    text: String,
+}
+
+/// Pending file requests and their small windows.
+pub struct Files {
+    /// How to ask for paths.
+    pub mode: DialogMode,
+    prompt: Option<Prompt>,
+    confirm: Option<(Purpose, PathBuf)>,
+    pending: Option<(Purpose, PathBuf, Instant, Receiver<Option<PathBuf>>)>,
+}
+
+/// Whether a system file dialog can probably be shown: rfd needs the desktop portal (over the
+/// session D-Bus) or zenity.
+fn system_dialog_available() -> bool {
+    if std::env::var_os("PENUMBRA_NO_DIALOG").is_some() {
+        return false;
+    }
+    let zenity = std::env::var_os("PATH").is_some_and(|p| {
+        std::env::split_paths(&p).any(|d| d.join("zenity").is_file())
+    });
+    zenity || std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_some()
+}
+
+impl Default for Files {
+    fn default() -> Self {
+        Files {
+            mode: if system_dialog_available() {
+                DialogMode::Auto
+            } else {
+                DialogMode::PathField
+            },
+            prompt: None,
+            confirm: None,
+            pending: None,
+        }
+    }
+}
+
+impl Files {
+    /// Whether a dialog or prompt is open.
+    pub fn busy(&self) -> bool {
+        self.prompt.is_some() || self.confirm.is_some() || self.pending.is_some()
+    }
+
+    /// Asks for a path for `purpose`, proposing `default`.
+    pub fn request(&mut self, purpose: Purpose, default: PathBuf) {
+        if self.busy() {
+            return;
+        }
+        match self.mode {
+            DialogMode::PathField => {
+                self.prompt = Some(Prompt {
+                    purpose,
+                    text: default.display().to_string(),
+                })
+            }
+            DialogMode::Auto => {
+                let (tx, rx) = bounded(1);
+                let (p, d) = (purpose.clone(), default.clone());
+                let spawned = std::thread::Builder::new()
+                    .name("penumbra-file-dialog".into())
+                    .spawn(move || {
+                        let (fname, ext) = p.filter();
+                        let mut dlg = rfd::FileDialog::new()
+                            .set_title(p.title())
+                            .add_filter(fname, &[ext]);
+                        if let Some(dir) = d.parent().filter(|d| d.is_dir()) {
+                            dlg = dlg.set_directory(dir);
+                        }
+                        let res = if p.saves() {
+                            if let Some(n) = d.file_name() {
+                                dlg = dlg.set_file_name(n.to_string_lossy());
+                            }
+                            dlg.save_file()
+                        } else {
+                            dlg.pick_file()
+                        };
+                        let _ = tx.send(res);
+                    });
+                match spawned {
+                    Ok(_) => self.pending = Some((purpose, default, Instant::now(), rx)),
+                    Err(_) => {
+                        self.mode = DialogMode::PathField;
+                        self.request(purpose, default);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Shows prompts; returns a path the user chose (and confirmed) for its purpose.
+    pub fn ui(&mut self, ctx: &egui::Context) -> Option<(Purpose, PathBuf)> {
+        let mut chosen = None;
+        if let Some((purpose, default, t0, rx)) = &self.pending {
+            match rx.try_recv() {
+                Ok(Some(p)) => chosen = Some((purpose.clone(), p)),
+                Ok(None) | Err(crossbeam_channel::TryRecvError::Disconnected) => {
+                    // A dialog that "returns" at once never appeared (no portal, no zenity):
+                    // fall back to the path field from now on.
+                    if t0.elapsed() < Duration::from_millis(400) {
+                        self.mode = DialogMode::PathField;
+                        self.prompt = Some(Prompt {
+                            purpose: purpose.clone(),
+                            text: default.display().to_string(),
+                        });
+                    }
+                }
+                Err(crossbeam_channel::TryRecvError::Empty) => {
+                    ctx.request_repaint_after(Duration::from_millis(50));
+                    return None;
+                }
+            }
+            self.pending = None;
+        }
+        if let Some(prompt) = &mut self.prompt {
+            let mut close = false;
+            egui::Window::new(prompt.purpose.title())
+                .collapsible(false)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    ui.label("Path:");
+                    let r = ui.add(
+                        egui::TextEdit::singleline(&mut prompt.text)
+                            .desired_width(380.0)
+                            .id_salt("file_path_field"),
+                    );
+                    let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                    ui.horizontal(|ui| {
+                        let label = if prompt.purpose.saves() {
+                            "Save"
+                        } else {
+                            "Open"
+                        };
+                        if ui.button(label).clicked() || enter {
+                            let t = prompt.text.trim();
+                            if !t.is_empty() {
+                                chosen = Some((prompt.purpose.clone(), expand(t)));
+                                close = true;
+                            }
+                        }
+                        if ui.button("Cancel").clicked() {
+                            close = true;
+                        }
+                    });
+                });
+            if close {
+                self.prompt = None;
+            }
+        }
+        if let Some((purpose, path)) = chosen.take() {
+            if purpose.saves() && path.exists() {
+                self.confirm = Some((purpose, path));
+            } else {
+                return Some((purpose, path));
+            }
+        }
+        if let Some((purpose, path)) = &self.confirm {
+            let mut answer = None;
+            egui::Window::new("Replace file?")
+                .collapsible(false)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    ui.label(format!("{} already exists. Replace it?", path.display()));
+                    ui.horizontal(|ui| {
+                        if ui.button("Replace").clicked() {
+                            answer = Some(true);
+                        }
+                        if ui.button("Cancel").clicked() {
+                            answer = Some(false);
+                        }
+                    });
+                });
+            match answer {
+                Some(true) => {
+                    let out = (purpose.clone(), path.clone());
+                    self.confirm = None;
+                    return Some(out);
+                }
+                Some(false) => self.confirm = None,
+                None => {}
+            }
+        }
+        None
+    }
+}
+
+fn expand(t: &str) -> PathBuf {
+    match (t.strip_prefix("~/"), std::env::var_os("HOME")) {
+        (Some(rest), Some(home)) => Path::new(&home).join(rest),
+        _ => PathBuf::from(t),
+    }
+}
+
+/// `YYYYMMDD-HHMMSS` (UTC) for default file names.
+pub fn timestamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+/// A name safe as part of a file name.
+pub fn file_stem_safe(s: &str) -> String {
+    let out: String = s
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if out.is_empty() {
+        "scene".into()
+    } else {
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timestamp_has_the_right_shape() {
+        let t = timestamp();
+        assert_eq!(t.len(), 15, "{t}");
+        assert_eq!(&t[8..9], "-");
+        assert!(t.starts_with("20"));
+    }
+
+    #[test]
+    fn names_are_sanitized() {
+        assert_eq!(file_stem_safe("a b/c"), "a_b_c");
+        assert_eq!(file_stem_safe(""), "scene");
+    }
+}
