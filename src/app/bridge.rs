@@ -68,12 +68,15 @@ impl JobStats {
 
     /// Whether the full-resolution estimate reached its target.
     pub fn converged(&self) -> bool {
-        matches!(self.finished, Some((true, _))) && self.scale == 1
+        matches!(self.finished, Some((true, _)))
+            && self.scale == 1
+            && self.spp_done >= self.spp_target
     }
 }
 
 struct Job {
     generation: u64,
+    settings: crate::render::RenderSettings,
     plan: Vec<PassPlan>,
     scale: u32,
     film: Film,
@@ -131,6 +134,11 @@ impl Bridge {
         self.job.as_ref().map_or(0, |j| j.generation)
     }
 
+    /// The settings of the job on screen (its size may be reduced while the camera moves).
+    pub fn job_settings(&self) -> Option<&crate::render::RenderSettings> {
+        self.job.as_ref().map(|j| &j.settings)
+    }
+
     /// Display size (the full image size).
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
@@ -162,7 +170,7 @@ impl Bridge {
                 h: full.1,
             });
         }
-        let s = &ctx.settings;
+        let s = ctx.settings.clone();
         let film = Film::new(s.width, s.height);
         self.stats = JobStats {
             passes: plan.len() as u32,
@@ -174,6 +182,7 @@ impl Bridge {
         let generation = self.renderer.start(ctx, plan.clone(), self.tx.clone());
         self.job = Some(Job {
             generation,
+            settings: s,
             plan,
             scale,
             film,

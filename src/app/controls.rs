@@ -72,13 +72,13 @@ impl ControlsPanel {
                     .on_hover_text("The seed's model: Lambert + ambient, no distance falloff.");
                 ui.selectable_value(&mut m.settings.model, ShadingModel::Physical, "Physical")
                     .on_hover_text(
-                        "Radiometric direct light: 1/r² falloff, energy-conserving mirror mix.",
+                        "Radiometric direct light: 1/r^2 falloff, energy-conserving mirror mix.",
                     );
             });
             ui.add(egui::Slider::new(&mut m.settings.max_depth, 0..=16).text("Max depth"))
                 .on_hover_text("Maximum number of mirror reflections per camera ray.");
             ui.add(egui::Slider::new(&mut m.scene.ambient, 0.0..=1.0).text("Ambient"))
-                .on_hover_text("Ambient term added to every surface (albedo × ambient).");
+                .on_hover_text("Ambient term added to every surface (albedo x ambient).");
             ui.add(
                 egui::Slider::new(&mut m.exposure, 0.05..=20.0)
                     .logarithmic(true)

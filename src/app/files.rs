@@ -175,12 +175,14 @@ impl Files {
                 .collapsible(false)
                 .resizable(false)
                 .show(ctx, |ui| {
-                    ui.label("Path:");
-                    let r = ui.add(
-                        egui::TextEdit::singleline(&mut prompt.text)
-                            .desired_width(380.0)
-                            .id_salt("file_path_field"),
-                    );
+                    let label = ui.label("Path:");
+                    let r = ui
+                        .add(
+                            egui::TextEdit::singleline(&mut prompt.text)
+                                .desired_width(380.0)
+                                .id_salt("file_path_field"),
+                        )
+                        .labelled_by(label.id);
                     let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                     ui.horizontal(|ui| {
                         let label = if prompt.purpose.saves() {

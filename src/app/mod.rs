@@ -424,7 +424,7 @@ impl PenumbraApp {
             }
             Purpose::ExportPng => self.export_png(&path).map_err(|e| e.to_string()),
             Purpose::ExportExr => self.export_exr(&path).map_err(|e| e.to_string()),
-            Purpose::SaveScheme(name) => self.save_scheme(&name.clone(), &path),
+            Purpose::SaveScheme(name) => self.save_scheme(name, &path),
         };
         match res {
             Ok(()) => self.notice = Some(format!("saved {}", path.display())),
@@ -433,11 +433,13 @@ impl PenumbraApp {
     }
 
     fn handle_input(&mut self, ctx: &egui::Context) {
+        // Read outside `ctx.input`: calling back into the context while it is locked deadlocks.
+        let typing = ctx.egui_wants_keyboard_input();
         let (save, open, home, dropped) = ctx.input(|i| {
             (
                 i.modifiers.command && i.key_pressed(egui::Key::S),
                 i.modifiers.command && i.key_pressed(egui::Key::O),
-                i.key_pressed(egui::Key::Home) && !ctx.egui_wants_keyboard_input(),
+                i.key_pressed(egui::Key::Home) && !typing,
                 i.raw.dropped_files.first().map(|f| f.path().to_path_buf()),
             )
         });
@@ -599,15 +601,15 @@ impl PenumbraApp {
         });
         if let Some(e) = self.error.clone() {
             ui.horizontal(|ui| {
-                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), format!("⚠ {e}"));
-                if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
+                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), format!("Error: {e}"));
+                if ui.small_button("x").on_hover_text("Dismiss").clicked() {
                     self.error = None;
                 }
             });
         } else if let Some(n) = self.notice.clone() {
             ui.horizontal(|ui| {
                 ui.label(n);
-                if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
+                if ui.small_button("x").on_hover_text("Dismiss").clicked() {
                     self.notice = None;
                 }
             });
@@ -666,12 +668,8 @@ impl PenumbraApp {
                     at.elapsed().as_secs_f64() * 1e3
                 );
             }
-            if self.timing.enabled
-                && stats.first_pass.is_some()
-                && uploaded > 0
-                && self.bridge.stats.pass <= 1
-                && *first_seen
-            {
+            // The first pass's tiles are uploaded in the frame that polled its end.
+            if self.timing.enabled && stats.first_pass.is_some() && *first_seen {
                 eprintln!(
                     "penumbra-timing: gen={g} change->full_first_pass_on_screen={:.1}ms",
                     at.elapsed().as_secs_f64() * 1e3

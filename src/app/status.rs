@@ -24,6 +24,8 @@ impl StatusBar {
             format!("moving (1/{} resolution)", stats.scale)
         } else if matches!(stats.finished, Some((false, _))) {
             "cancelled".to_string()
+        } else if stats.finished.is_some() {
+            "stopped early".to_string()
         } else {
             "rendering".to_string()
         };

@@ -1,0 +1,272 @@
+//! Headless tests of the real previewer UI through egui_kittest (no display, no GPU): the
+//! panels are driven through their accessibility nodes, as a user would click them.
+#![cfg(feature = "gui")]
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use penumbra::app::PenumbraApp;
+use penumbra::app::files::DialogMode;
+use penumbra::scene::{LightMode, Scene, seed_scene};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The seed scene at a size and sample count that a debug build renders in moments.
+fn small_seed() -> Scene {
+    let mut s = seed_scene();
+    s.camera.width = 64;
+    s.camera.height = 48;
+    s.defaults.spp = 2;
+    s.defaults.light_samples = 4;
+    s
+}
+
+fn harness(app: PenumbraApp) -> Harness<'static, PenumbraApp> {
+    let mut app = app;
+    app.files.mode = DialogMode::PathField;
+    Harness::builder()
+        .with_size([1100.0, 760.0])
+        .with_accessibility_check(false)
+        .build_ui_state(|ui, app: &mut PenumbraApp| app.ui(ui), app)
+}
+
+/// Steps until the job on screen has finished (bounded; not a timing assertion).
+fn settle(h: &mut Harness<'_, PenumbraApp>) {
+    for _ in 0..60_000 {
+        h.step();
+        let b = &h.state().bridge;
+        if b.generation() > 0 && b.stats.finished.is_some() {
+            h.step();
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("the render never finished");
+}
+
+#[test]
+fn light_samples_slider_starts_a_new_generation_with_that_value() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    assert!(g0 > 0);
+    h.get_by_role_and_label(egui::Role::Slider, "Light samples")
+        .set_value_accesskit(7.0);
+    h.step();
+    h.step();
+    let app = h.state();
+    assert_eq!(app.model.settings.light_samples, 7);
+    assert!(app.bridge.generation() > g0, "a new generation started");
+    assert_eq!(app.bridge.job_settings().map(|s| s.light_samples), Some(7));
+    // Nothing else changed: the new job differs only in its light samples.
+    settle(&mut h);
+    let g1 = h.state().bridge.generation();
+    h.step();
+    assert_eq!(h.state().bridge.generation(), g1, "no restart without a change");
+}
+
+#[test]
+fn point_area_toggle_switches_the_lights() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    assert_eq!(h.state().model.settings.light, LightMode::Area);
+    let area_image = h.state().view.shown.clone();
+    let g0 = h.state().bridge.generation();
+    h.get_by_label("Point").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.settings.light, LightMode::Point);
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.light),
+        Some(LightMode::Point)
+    );
+    assert!(h.state().bridge.generation() > g0);
+    settle(&mut h);
+    assert_ne!(
+        h.state().view.shown,
+        area_image,
+        "hard shadows look different"
+    );
+    h.get_by_label("Area").click();
+    h.step();
+    h.step();
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.light),
+        Some(LightMode::Area)
+    );
+}
+
+#[test]
+fn changing_a_material_color_changes_the_displayed_image() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let before = h.state().view.shown.clone();
+    assert_eq!(before.len(), 64 * 48 * 3);
+    // The hexahedron turns pure green (as the color picker would set it).
+    let g0 = h.state().bridge.generation();
+    let i = h.state().model.scene.material_index("hexahedron").unwrap();
+    h.state_mut().model.scene.materials[i].albedo = glam::Vec3::new(0.0, 1.0, 0.0);
+    h.step();
+    assert!(h.state().bridge.generation() > g0);
+    settle(&mut h);
+    let after = h.state().view.shown.clone();
+    let changed = before
+        .chunks(3)
+        .zip(after.chunks(3))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(changed > 100, "only {changed} pixels changed");
+    // The centre of the image shows the hexahedron: it must be green now.
+    let px = |img: &[u8], x: usize, y: usize| {
+        let k = (y * 64 + x) * 3;
+        [img[k], img[k + 1], img[k + 2]]
+    };
+    let c = px(&after, 32, 26);
+    assert!(c[1] > c[0] && c[1] > c[2], "centre pixel {c:?}");
+}
+
+#[test]
+fn scheme_button_applies_the_scheme_and_rerenders() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let before = h.state().view.shown.clone();
+    h.get_by_label("clay").click();
+    h.step();
+    let app = h.state();
+    let m = &app.model.scene.materials[app.model.scene.material_index("walls").unwrap()];
+    assert_eq!(m.albedo, glam::Vec3::splat(0.6));
+    assert_eq!(m.ks, 0.0);
+    settle(&mut h);
+    assert_ne!(h.state().view.shown, before);
+}
+
+fn pngs_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn ctrl_s_exports_a_valid_png_of_the_image_size() {
+    let dir = tempfile::tempdir().unwrap();
+    // A scene file in the temp folder, so that the default export name lands there.
+    let scene_path = dir.path().join("room.toml");
+    std::fs::write(
+        &scene_path,
+        penumbra::app::scene_toml::scene_to_toml(&small_seed()),
+    )
+    .unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open(&scene_path);
+    assert!(app.error.is_none(), "{:?}", app.error);
+    let mut h = harness(app);
+    settle(&mut h);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.step();
+    h.step();
+    // The path field proposes scene name + timestamp in the scene's folder.
+    let field = h.get_by_label("Path:");
+    let proposed = field.value().unwrap_or_default();
+    assert!(proposed.contains("seed-20"), "{proposed}");
+    assert!(proposed.ends_with(".png"), "{proposed}");
+    h.get_by_label("Save").click();
+    h.step();
+    h.step();
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let files = pngs_in(dir.path());
+    assert_eq!(files.len(), 1, "{files:?}");
+    let dec = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&files[0]).unwrap(),
+    ));
+    let mut reader = dec.read_info().unwrap();
+    let info = reader.info();
+    assert_eq!((info.width, info.height), (64, 48));
+    assert!(
+        info.uncompressed_latin1_text
+            .iter()
+            .any(|t| t.keyword == "penumbra:settings" && t.text.contains("light_samples=4"))
+    );
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut buf).unwrap();
+    // The file holds what is on screen.
+    assert_eq!(&buf[..frame.buffer_size()], &h.state().view.shown[..]);
+
+    // Saving again over the same file asks before replacing it.
+    let target = files[0].clone();
+    let before = std::fs::metadata(&target).unwrap().modified().unwrap();
+    h.state_mut()
+        .files
+        .request(penumbra::app::files::Purpose::ExportPng, target.clone());
+    h.step();
+    h.get_by_label("Save").click();
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Replace").is_some(), "overwrite is confirmed");
+    h.get_by_label("Cancel").click();
+    h.step();
+    assert_eq!(std::fs::metadata(&target).unwrap().modified().unwrap(), before);
+}
+
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn a_broken_scene_file_shows_the_error_and_keeps_the_old_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.toml");
+    std::fs::write(&bad, "name = \"x\"\n[camera]\neye = [0.0, 1.0\n").unwrap();
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    let shown = h.state().view.shown.clone();
+    // Dropped on the window, as a user would.
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(bad.clone())));
+    h.step();
+    h.step();
+    let app = h.state();
+    let err = app.error.clone().expect("an error is shown");
+    assert!(err.contains("broken.toml:"), "{err}");
+    // file:line:col
+    let loc: Vec<&str> = err.splitn(4, ':').collect();
+    assert!(loc[1].parse::<u32>().is_ok() && loc[2].parse::<u32>().is_ok(), "{err}");
+    assert!(h.query_by_label_contains("broken.toml:").is_some(), "shown in the window");
+    assert_eq!(app.model.scene.name, "seed");
+    assert_eq!(app.model.path, None);
+    assert_eq!(app.bridge.generation(), g0, "the old render was not disturbed");
+    assert_eq!(app.view.shown, shown);
+}
+
+#[test]
+fn save_scheme_writes_a_copy_that_loads_back_and_never_the_original() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("room.toml");
+    let original_text = penumbra::app::scene_toml::scene_to_toml(&small_seed());
+    std::fs::write(&scene_path, &original_text).unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open(&scene_path);
+    app.model.scene.materials[0].albedo = glam::Vec3::new(0.1, 0.2, 0.3);
+    // The original is refused.
+    assert!(app.save_scheme("mine", &scene_path).is_err());
+    let copy = dir.path().join("room-mine.toml");
+    app.save_scheme("mine", &copy).unwrap();
+    assert_eq!(std::fs::read_to_string(&scene_path).unwrap(), original_text);
+    let back = penumbra::scene::load_scene_file(&copy).unwrap();
+    let mut s = back.clone();
+    assert!(s.apply_scheme("mine"));
+    assert_eq!(s.materials[0].albedo, glam::Vec3::new(0.1, 0.2, 0.3));
+    assert!(app.model.scene.schemes.iter().any(|s| s.name == "mine"));
+}
