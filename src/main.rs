@@ -28,6 +28,8 @@ fn open_viewer(scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     let _ = scene;
     use clap::CommandFactory;
     cli::Cli::command().print_help()?;
-    println!("\n\nThis build has no previewer window (feature `gui` is off); use `penumbra render`.");
+    println!(
+        "\n\nThis build has no previewer window (feature `gui` is off); use `penumbra render`."
+    );
     Ok(())
 }

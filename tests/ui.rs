@@ -61,7 +61,11 @@ fn light_samples_slider_starts_a_new_generation_with_that_value() {
     settle(&mut h);
     let g1 = h.state().bridge.generation();
     h.step();
-    assert_eq!(h.state().bridge.generation(), g1, "no restart without a change");
+    assert_eq!(
+        h.state().bridge.generation(),
+        g1,
+        "no restart without a change"
+    );
 }
 
 #[test]
@@ -204,10 +208,16 @@ fn ctrl_s_exports_a_valid_png_of_the_image_size() {
     h.get_by_label("Save").click();
     h.step();
     h.step();
-    assert!(h.query_by_label("Replace").is_some(), "overwrite is confirmed");
+    assert!(
+        h.query_by_label("Replace").is_some(),
+        "overwrite is confirmed"
+    );
     h.get_by_label("Cancel").click();
     h.step();
-    assert_eq!(std::fs::metadata(&target).unwrap().modified().unwrap(), before);
+    assert_eq!(
+        std::fs::metadata(&target).unwrap().modified().unwrap(),
+        before
+    );
 }
 
 #[derive(Debug)]
@@ -242,11 +252,21 @@ fn a_broken_scene_file_shows_the_error_and_keeps_the_old_scene() {
     assert!(err.contains("broken.toml:"), "{err}");
     // file:line:col
     let loc: Vec<&str> = err.splitn(4, ':').collect();
-    assert!(loc[1].parse::<u32>().is_ok() && loc[2].parse::<u32>().is_ok(), "{err}");
-    assert!(h.query_by_label_contains("broken.toml:").is_some(), "shown in the window");
+    assert!(
+        loc[1].parse::<u32>().is_ok() && loc[2].parse::<u32>().is_ok(),
+        "{err}"
+    );
+    assert!(
+        h.query_by_label_contains("broken.toml:").is_some(),
+        "shown in the window"
+    );
     assert_eq!(app.model.scene.name, "seed");
     assert_eq!(app.model.path, None);
-    assert_eq!(app.bridge.generation(), g0, "the old render was not disturbed");
+    assert_eq!(
+        app.bridge.generation(),
+        g0,
+        "the old render was not disturbed"
+    );
     assert_eq!(app.view.shown, shown);
 }
 

@@ -54,7 +54,10 @@ impl ControlsPanel {
                 .selected_text(format!("{:?}", m.settings.sampler))
                 .show_ui(ui, |ui| {
                     for (k, tip) in [
-                        (SamplerKind::Halton, "Jittered Halton (the seed's): well spread"),
+                        (
+                            SamplerKind::Halton,
+                            "Jittered Halton (the seed's): well spread",
+                        ),
                         (SamplerKind::Sobol, "Owen-scrambled Sobol: well spread"),
                         (SamplerKind::Stratified, "Jittered grid"),
                         (SamplerKind::Random, "Independent uniform points: noisiest"),
@@ -97,10 +100,8 @@ impl ControlsPanel {
                         egui::color_picker::Alpha::Opaque,
                     )
                     .on_hover_text(format!("Albedo of {} (linear RGB)", mat.name));
-                    let new = glam::Vec3::new(c.r(), c.g(), c.b()).clamp(
-                        glam::Vec3::ZERO,
-                        glam::Vec3::ONE,
-                    );
+                    let new = glam::Vec3::new(c.r(), c.g(), c.b())
+                        .clamp(glam::Vec3::ZERO, glam::Vec3::ONE);
                     // The picker round-trips through HSV; ignore sub-ulp jitter so an untouched
                     // picker never restarts the render.
                     if (new - mat.albedo).abs().max_element() > 1e-6 {

@@ -72,9 +72,8 @@ fn system_dialog_available() -> bool {
     if std::env::var_os("PENUMBRA_NO_DIALOG").is_some() {
         return false;
     }
-    let zenity = std::env::var_os("PATH").is_some_and(|p| {
-        std::env::split_paths(&p).any(|d| d.join("zenity").is_file())
-    });
+    let zenity = std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("zenity").is_file()));
     zenity || std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_some()
 }
 
@@ -286,11 +285,7 @@ pub fn file_stem_safe(s: &str) -> String {
             }
         })
         .collect();
-    if out.is_empty() {
-        "scene".into()
-    } else {
-        out
-    }
+    if out.is_empty() { "scene".into() } else { out }
 }
 
 #[cfg(test)]

@@ -218,7 +218,10 @@ impl PenumbraApp {
     }
 
     fn restore(&mut self, p: Persisted) {
-        self.recent = p.last_scene.clone().filter(|r| Some(r) != self.model.path.as_ref());
+        self.recent = p
+            .last_scene
+            .clone()
+            .filter(|r| Some(r) != self.model.path.as_ref());
         self.model.exposure = if p.exposure > 0.0 { p.exposure } else { 1.0 };
         self.status.show_plot = p.show_plot;
         self.view.one_to_one = p.one_to_one;
@@ -327,7 +330,9 @@ impl PenumbraApp {
         let s = files::file_stem_safe(scheme);
         match &self.model.path {
             Some(p) => {
-                let stem = p.file_stem().map_or("scene".into(), |s| s.to_string_lossy());
+                let stem = p
+                    .file_stem()
+                    .map_or("scene".into(), |s| s.to_string_lossy());
                 p.with_file_name(format!("{stem}-{s}.toml"))
             }
             None => std::env::current_dir()
@@ -361,7 +366,14 @@ impl PenumbraApp {
                 ),
             ),
         ];
-        image_io::write_png(path, w, h, self.bridge.display(), self.model.exposure, &text)
+        image_io::write_png(
+            path,
+            w,
+            h,
+            self.bridge.display(),
+            self.model.exposure,
+            &text,
+        )
     }
 
     /// Writes the linear image on screen as EXR.
@@ -528,7 +540,9 @@ impl PenumbraApp {
         self.handle_input(&ctx);
         self.run_timing_script(&ctx);
         let poll = self.bridge.poll(Duration::from_millis(6));
-        let uploaded = self.view.upload(&ctx, &mut self.bridge, self.model.exposure);
+        let uploaded = self
+            .view
+            .upload(&ctx, &mut self.bridge, self.model.exposure);
         self.log_latency(uploaded, poll.finished);
 
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
@@ -551,7 +565,11 @@ impl PenumbraApp {
         self.sync_job(moving);
 
         // Keep frames coming while tiles can arrive; idle otherwise.
-        if self.bridge.stats.finished.is_none() || self.last_motion.is_some_and(|t| t.elapsed() < Duration::from_millis(300)) {
+        if self.bridge.stats.finished.is_none()
+            || self
+                .last_motion
+                .is_some_and(|t| t.elapsed() < Duration::from_millis(300))
+        {
             ctx.request_repaint_after(Duration::from_millis(15));
         }
         self.frame_timing(t0);
@@ -601,7 +619,10 @@ impl PenumbraApp {
         });
         if let Some(e) = self.error.clone() {
             ui.horizontal(|ui| {
-                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), format!("Error: {e}"));
+                ui.colored_label(
+                    egui::Color32::from_rgb(255, 110, 100),
+                    format!("Error: {e}"),
+                );
                 if ui.small_button("x").on_hover_text("Dismiss").clicked() {
                     self.error = None;
                 }

@@ -136,8 +136,7 @@ mod tests {
         let new = scene.current_scheme("my \"odd\" scheme");
         scene.schemes.push(new);
         let text = scene_to_toml(&scene);
-        let mut back =
-            parse_scene(&text, "copy.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let mut back = parse_scene(&text, "copy.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
         // Schemes come back in name order (the loader keeps them in a sorted map).
         scene.schemes.sort_by(|a, b| a.name.cmp(&b.name));
         back.schemes.sort_by(|a, b| a.name.cmp(&b.name));

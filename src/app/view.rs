@@ -149,7 +149,11 @@ impl ViewPanel {
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             if d != egui::Vec2::ZERO {
-                camera::orbit(&mut m.scene.camera, -d.x as f64 / hgt * 3.0, d.y as f64 / hgt * 3.0);
+                camera::orbit(
+                    &mut m.scene.camera,
+                    -d.x as f64 / hgt * 3.0,
+                    d.y as f64 / hgt * 3.0,
+                );
                 out.moving = true;
             }
         } else if resp.dragged_by(egui::PointerButton::Secondary)

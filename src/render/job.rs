@@ -8,8 +8,8 @@ use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// One pass over the image.
