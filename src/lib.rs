@@ -4,10 +4,11 @@
 //! [`integrator`] (radiance of one ray) → [`render`] (tiles, progressive job, film) →
 //! [`image_io`] or the previewer.
 
-pub mod accel;
 /// The egui previewer (feature `gui`).
 #[cfg(feature = "gui")]
 pub mod app;
+
+pub mod accel;
 pub mod bvh;
 pub mod camera;
 pub mod geometry;
