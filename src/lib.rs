@@ -4,6 +4,10 @@
 //! [`integrator`] (radiance of one ray) → [`render`] (tiles, progressive job, film) →
 //! [`image_io`] or the previewer.
 
+/// The egui previewer (feature `gui`).
+#[cfg(feature = "gui")]
+pub mod app;
+
 pub mod accel;
 pub mod bench;
 pub mod bvh;
