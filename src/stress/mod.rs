@@ -351,7 +351,7 @@ impl StressReport {
             fail("samples_off_triangle", f.samples_off_triangle);
             fail("nonfinite_averaged", f.nonfinite_averaged);
             fail("guard_errors", f.guard_errors);
-            if !(f.image_max_rel_rmse <= IMAGE_TOLERANCE) {
+            if f.image_max_rel_rmse.is_nan() || f.image_max_rel_rmse > IMAGE_TOLERANCE {
                 out.push(format!(
                     "{name}: image relative RMSE {:.3e} > {IMAGE_TOLERANCE:e}",
                     f.image_max_rel_rmse

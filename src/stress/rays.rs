@@ -9,7 +9,7 @@ use crate::geometry::{
 };
 use crate::integrator::ShadingPoint;
 use crate::sampling::{Rng, square_to_triangle};
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// Runs `f`, counting a panic instead of unwinding further.
@@ -228,8 +228,7 @@ pub(crate) fn near_hits<I: Intersector>(pm: &Placed, samples: u64, seed: u64) ->
         thin_wall::<I>(&mut c, &tris, &Ray::new(o, beyond - o), SHADOW_T_MAX, 1, 0);
 
         // From the wall back toward the triangle, from above interior points of the triangle.
-        let [a0, a1, a2] = square_to_triangle(r.uniform(), r.uniform()).map(|b| 0.2 + 0.4 * b);
-        let _ = a0;
+        let [_, a1, a2] = square_to_triangle(r.uniform(), r.uniform()).map(|b| 0.2 + 0.4 * b);
         let (c1, c2) = (
             (a1 - 1.0 / 3.0) / 3.0 + 1.0 / 3.0,
             (a2 - 1.0 / 3.0) / 3.0 + 1.0 / 3.0,
@@ -300,7 +299,7 @@ pub(crate) fn degenerate_triangles(seed: u64) -> Vec<Triangle> {
         for k in 0..24 {
             let c = rand_box(&mut r).as_vec3() * s * 3.0;
             let mut v = [0; 3].map(|_| c + rand_box(&mut r).as_vec3() * s);
-            if k % 4 == 0 {
+            if k.is_multiple_of(4) {
                 // A sliver: the third vertex almost on the first edge.
                 let a = r.uniform();
                 v[2] = v[0] + (v[1] - v[0]) * a + rand_box(&mut r).as_vec3() * s * 1e-4;
@@ -417,6 +416,5 @@ pub(crate) fn degenerate<I: Intersector>(
         }
         c.nan.count += bad_nan as u64;
     }
-    let _ = DVec3::ZERO;
     c
 }

@@ -8,7 +8,7 @@ use crate::sampling::{
     PointSetKey, Rng, light_points, radical_inverse, sobol2, square_to_triangle,
 };
 use crate::scene::SamplerKind;
-use glam::{DVec3, Vec2, Vec3};
+use glam::{DVec3, Vec2};
 
 /// The distance from `p` to the triangle `a b c`, in double precision, in a form that stays
 /// accurate for slivers: the distance to the plane when `p` projects inside the triangle (edge
@@ -129,6 +129,5 @@ pub(crate) fn samples_off_triangle(n: u64, seed: u64) -> Tally {
             }
         }
     }
-    let _ = Vec3::ZERO;
     t
 }

@@ -26,25 +26,3 @@ fn distance_to_triangle_hand_values() {
     let p = DVec3::new(0.5, 0.5e-6, 1e-9);
     assert!((samplers::distance_to_triangle(p, a, b, c) - 1e-9).abs() < 1e-15);
 }
-
-#[test]
-#[ignore]
-fn debug_acne_kinds() {
-    use crate::geometry::WatertightIntersector;
-    for m in &meshes::meshes(0) {
-        for p in meshes::placements()
-            .into_iter()
-            .filter(|p| m.resolved_at(p))
-        {
-            let label = p.label();
-            let pm = meshes::Placed::new(m, p);
-            let a = rays::acne::<WatertightIntersector>(&pm, 20000, 5);
-            if a.acne.count > 0 {
-                eprintln!(
-                    "ACNE {} {label}: {:?} by kind {:?}",
-                    m.name, a.acne, a.by_kind
-                );
-            }
-        }
-    }
-}
