@@ -296,7 +296,7 @@ pub(crate) fn degenerate_triangles(seed: u64) -> Vec<Triangle> {
     let mut out = Vec::new();
     for e in -3..=5 {
         let s = 10f32.powi(e);
-        for k in 0..24 {
+        for k in 0..24u32 {
             let c = rand_box(&mut r).as_vec3() * s * 3.0;
             let mut v = [0; 3].map(|_| c + rand_box(&mut r).as_vec3() * s);
             if k.is_multiple_of(4) {
