@@ -80,7 +80,7 @@ impl Intersector for WatertightIntersector {
         }
         let inv_det = 1.0 / det;
         let t = t_scaled * inv_det;
-        if !(t < t_max) {
+        if t.is_nan() || t >= t_max {
             return None;
         }
 

@@ -156,7 +156,7 @@ fn stratified(r: &mut Rng, out: &mut [Vec2]) {
         return;
     }
     let mut nx = (n as f64).sqrt() as usize;
-    while nx > 1 && n % nx != 0 {
+    while nx > 1 && !n.is_multiple_of(nx) {
         nx -= 1;
     }
     let exact = nx * nx * 4 >= n; // factors into a grid no worse than 1:4

@@ -423,7 +423,7 @@ fn triangle(cx: &Ctx, v: &Spanned<[[f64; 3]; 3]>, what: &str) -> Result<[DVec3; 
     let e2 = p[2] - p[0];
     let n = e1.cross(e2).length();
     // Zero area, or so thin that its normal is noise once stored in f32.
-    if !(n > 1e-7 * e1.length() * e2.length()) || n == 0.0 {
+    if n.is_nan() || n <= 1e-7 * e1.length() * e2.length() || n == 0.0 {
         return Err(cx.at(v.span(), format!("{what} is degenerate (zero area)")));
     }
     Ok(p)
