@@ -836,7 +836,7 @@ mod tests {
             let d =
                 (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5).normalize();
             let ray = Ray::new(o, d);
-            let skip = |i: u32| i % 3 == 0;
+            let skip = |i: u32| i.is_multiple_of(3);
             let pre = WatertightIntersector::prepare(&ray);
             let want = tris.iter().enumerate().any(|(i, t)| {
                 !skip(i as u32) && WatertightIntersector::intersect(t, &ray, &pre, 4.0).is_some()
