@@ -83,7 +83,7 @@ pub trait Intersector: Copy + Send + Sync + 'static {
 /// packet test, and the packet kernels' exact fallback for rare lanes).
 #[inline(never)]
 #[cold]
-pub fn scalar_lanes<I: Intersector + ?Sized>(
+pub fn scalar_lanes<I: Intersector>(
     tris: &[Triangle; 4],
     ray: &Ray,
     pre: &I::Prepared,

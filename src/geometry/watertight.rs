@@ -160,6 +160,8 @@ impl Intersector for WatertightIntersector {
         }
         let inv_det = 1.0 / det;
         let t = t_scaled * inv_det;
+        // Written negated so that a NaN t is rejected.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(t < t_max) {
             return None;
         }
