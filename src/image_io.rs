@@ -64,16 +64,18 @@ pub fn write_atomically(
             format!("folder {} does not exist", dir.display()),
         ));
     }
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".penumbra-")
-        .suffix(".tmp")
-        .tempfile_in(&dir)
-        .map_err(|e| {
-            werr(
-                path,
-                format!("cannot create a file in {}: {e}", dir.display()),
-            )
-        })?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".penumbra-").suffix(".tmp");
+    // A temporary file is private (0600) by default; the image it becomes should get the usual
+    // permissions, so create it with 0666 and let the umask apply.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut tmp = builder.tempfile_in(&dir).map_err(|e| {
+        werr(
+            path,
+            format!("cannot create a file in {}: {e}", dir.display()),
+        )
+    })?;
     write(tmp.as_file_mut()).map_err(|e| werr(path, format!("write failed: {e}")))?;
     tmp.as_file_mut()
         .flush()
@@ -192,6 +194,20 @@ mod tests {
         let (w, h, back) = read_exr(&p).unwrap();
         assert_eq!((w, h), (4, 3));
         assert_eq!(back, px);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn written_images_are_not_private_temp_files() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        write_png(&p, 1, 1, &[Vec3::ONE], 1.0, &[]).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        // The same mode as any file the user creates (0666 less the umask).
+        let plain = dir.path().join("plain");
+        std::fs::File::create(&plain).unwrap();
+        assert_eq!(mode(&p), mode(&plain));
     }
 
     #[test]

@@ -290,3 +290,29 @@ fn save_scheme_writes_a_copy_that_loads_back_and_never_the_original() {
     assert_eq!(s.materials[0].albedo, glam::Vec3::new(0.1, 0.2, 0.3));
     assert!(app.model.scene.schemes.iter().any(|s| s.name == "mine"));
 }
+
+#[test]
+fn exact_soft_shadows_toggle_renders_the_exact_image() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    let sampled_rays = h.state().bridge.stats.rays;
+    h.get_by_label("Exact soft shadows").click();
+    h.step();
+    h.step();
+    assert!(
+        h.state().bridge.generation() > g0,
+        "a new generation started"
+    );
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.light_integrator),
+        Some(penumbra::exact::LightIntegrator::Exact)
+    );
+    settle(&mut h);
+    // The exact integrator traces no shadow ray: only camera and mirror rays are counted.
+    let exact_rays = h.state().bridge.stats.rays;
+    assert!(
+        exact_rays > 0 && exact_rays < sampled_rays,
+        "{exact_rays} vs {sampled_rays}"
+    );
+}

@@ -2,6 +2,7 @@
 //! It only edits the [`Model`]; the shell notices the change and restarts the render.
 
 use super::{Action, Model};
+use crate::exact::LightIntegrator;
 use crate::scene::{LightMode, SamplerKind, ShadingModel};
 use egui::Rgba;
 
@@ -39,6 +40,24 @@ impl ControlsPanel {
                 "Shadow rays per light triangle and pixel sample. More: smoother penumbrae, \
                  slower passes.",
             );
+            let mut exact = m.settings.light_integrator == LightIntegrator::Exact;
+            let toggle = ui
+                .add_enabled(
+                    has_area,
+                    egui::Checkbox::new(&mut exact, "Exact soft shadows"),
+                )
+                .on_hover_text(
+                    "Compute each area light's visible part exactly (occluders projected onto \
+                     the light, Lambert's formula / quadrature): noise-free soft shadows, no \
+                     shadow rays. Off: shadow-ray sampling.",
+                );
+            if toggle.changed() {
+                m.settings.light_integrator = if exact {
+                    LightIntegrator::Exact
+                } else {
+                    LightIntegrator::Sampled
+                };
+            }
 
             ui.heading("Sampling");
             ui.add(
