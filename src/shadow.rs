@@ -195,16 +195,7 @@ pub fn classify_among(
                 .filter(|&c| sv.may_block(c, accel.bvh.triangle(c))),
         );
     }
-    if candidates.is_empty() {
-        return ShadowClass::Lit;
-    }
-    if candidates
-        .iter()
-        .any(|&c| covers(sp.p, light, accel.bvh.triangle(c)))
-    {
-        return ShadowClass::Umbra;
-    }
-    ShadowClass::Penumbra
+    class_of(accel, sp.p, light, candidates)
 }
 
 /// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
@@ -217,16 +208,21 @@ pub fn classify(
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
     occluder_candidates(occ, sp, self_prim, light, candidates);
+    class_of(accel, sp.p, light, candidates)
+}
+
+/// The class given the possible occluders of `light` seen from `p`.
+fn class_of(accel: &Accel, p: Vec3, light: &Triangle, candidates: &[u32]) -> ShadowClass {
     if candidates.is_empty() {
-        return ShadowClass::Lit;
-    }
-    if candidates
+        ShadowClass::Lit
+    } else if candidates
         .iter()
-        .any(|&c| covers(sp.p, light, accel.bvh.triangle(c)))
+        .any(|&c| covers(p, light, accel.bvh.triangle(c)))
     {
-        return ShadowClass::Umbra;
+        ShadowClass::Umbra
+    } else {
+        ShadowClass::Penumbra
     }
-    ShadowClass::Penumbra
 }
 
 /// Irradiance at `p` (unit normal `n`) from a unit-radiance triangle, occlusion ignored, by
