@@ -35,8 +35,9 @@ pub struct Accel {
     pub area_occluders: Vec<Occluders>,
     /// Per point light: the triangles that can ever block it.
     pub point_occluders: Vec<Occluders>,
-    /// Every triangle, as an occluder set (for triangles that belong to no light).
-    pub all_occluders: Occluders,
+    /// Every triangle, as an occluder set (for triangles that belong to no light); built on
+    /// first use, since renders never need it.
+    all_occluders: std::sync::OnceLock<Occluders>,
     /// Per area light: the bounds of its triangles, slightly padded.
     pub area_light_bounds: Vec<(Vec3, Vec3)>,
 }
@@ -150,14 +151,10 @@ impl Accel {
                 (lo - pad, hi + pad)
             })
             .collect();
-        let all_occluders = Occluders {
-            bvh: Bvh::new(tris.clone()),
-            prims: (0..tris.len() as u32).collect(),
-        };
         Accel {
             origin,
             area_light_bounds,
-            all_occluders,
+            all_occluders: std::sync::OnceLock::new(),
             bvh: Bvh::new(tris),
             prims,
             lights,
@@ -172,7 +169,13 @@ impl Accel {
     pub fn occluders_for(&self, light: &Triangle) -> &Occluders {
         match self.lights.area_tris.iter().find(|t| t.tri == *light) {
             Some(t) => &self.area_occluders[t.light as usize],
-            None => &self.all_occluders,
+            None => self.all_occluders.get_or_init(|| {
+                let n = self.prims.len() as u32;
+                Occluders {
+                    bvh: Bvh::new((0..n).map(|i| *self.bvh.triangle(i)).collect()),
+                    prims: (0..n).collect(),
+                }
+            }),
         }
     }
 
