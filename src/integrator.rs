@@ -82,6 +82,10 @@ impl ShadingPoint {
     }
 }
 
+/// Above this many occluder candidates, penumbra shadow rays go through the light's occluder BVH
+/// instead of a loop over the candidates.
+const PACKET_CANDIDATES: usize = 4;
+
 /// Traces radiance for one scene, shading parameters and sampling settings.
 pub struct Integrator<'a> {
     /// Geometry and lights.
@@ -276,6 +280,10 @@ impl Integrator<'_> {
             };
             light_points(self.settings.sampler, key, &mut scratch.points);
             let candidates = &scratch.candidates;
+            // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
+            // testing them one by one.
+            let occ_bvh = (candidates.len() > PACKET_CANDIDATES)
+                .then(|| &self.accel.area_occluders[lt.light as usize].bvh);
             let mut sum = 0.0f32;
             for u in &scratch.points {
                 let [b0, b1, b2] = square_to_triangle(u.x, u.y);
@@ -291,7 +299,9 @@ impl Integrator<'_> {
                 let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
                 let ray = Ray::new(o, yo - o);
                 counts.shadow += 1;
-                let visible = if self.settings.classify_shadows {
+                let visible = if let Some(occ) = occ_bvh {
+                    !occ.any_hit::<I>(&ray, SHADOW_T_MAX)
+                } else if self.settings.classify_shadows {
                     // Only the possible occluders can block this segment.
                     let pre = I::prepare(&ray);
                     !candidates
@@ -315,19 +325,93 @@ impl Integrator<'_> {
 /// product rule is accurate to about 1e-6 unless the light is very close, in which case (and
 /// for a triangle the horizon cuts) the adaptive exact quadrature takes over.
 fn unoccluded_classic_fast(sp: &ShadingPoint, tri: &Triangle) -> f32 {
-    use std::sync::OnceLock;
-    static RULE: OnceLock<crate::exact::quadrature::TriangleRule> = OnceLock::new();
-    let r = tri.v.map(|v| (v - sp.p).as_dvec3());
-    let n = sp.n.as_dvec3();
-    let near = r.iter().map(|v| v.length()).fold(f64::INFINITY, f64::min);
+    let r = tri.v.map(|v| v - sp.p);
+    let near = r.iter().map(|v| v.length()).fold(f32::INFINITY, f32::min);
     let size = (r[1] - r[0])
         .length()
         .max((r[2] - r[0]).length())
         .max((r[2] - r[1]).length());
-    if r.iter().all(|v| n.dot(*v) > 0.0) && size < near {
-        let rule = RULE.get_or_init(|| crate::exact::quadrature::TriangleRule::new(4));
-        rule.mean(r[0], r[1], r[2], &|y| n.dot(y) / y.length()) as f32
+    if r.iter().all(|v| sp.n.dot(*v) > 0.0) && size < near {
+        classic_mean_gauss16(r, sp.n)
     } else {
         crate::exact::unoccluded_classic(sp.p, sp.n, tri) as f32
+    }
+}
+
+/// The 4 x 4 collapsed Gauss product rule of [`crate::exact::quadrature::TriangleRule`] for the
+/// mean of `n.y / |y|` over the triangle `r` (relative to the shading point), in f32: `n.y`
+/// and `|y|^2` are expanded as polynomials in the rule's `(s, s t)` so the 16 evaluations are
+/// a few multiply-adds and a square root each, which the compiler vectorises.
+fn classic_mean_gauss16(r: [Vec3; 3], n: Vec3) -> f32 {
+    use std::sync::OnceLock;
+    static RULE: OnceLock<[[f32; 16]; 3]> = OnceLock::new();
+    let [s, st, w] = RULE.get_or_init(|| {
+        let rule = crate::exact::quadrature::TriangleRule::new(4);
+        let mut out = [[0.0f32; 16]; 3];
+        for (i, &(s, t, w)) in rule.points().iter().enumerate() {
+            out[0][i] = s as f32;
+            out[1][i] = (s * t) as f32;
+            out[2][i] = w as f32;
+        }
+        out
+    });
+    // y = c + s ca + st ab, as TriangleRule::mean places its points.
+    let (c, ca, ab) = (r[0], r[1] - r[0], r[2] - r[1]);
+    let (nc, nca, nab) = (n.dot(c), n.dot(ca), n.dot(ab));
+    let (cc, cca, cab) = (c.dot(c), 2.0 * c.dot(ca), 2.0 * c.dot(ab));
+    let (caca, caab, abab) = (ca.dot(ca), 2.0 * ca.dot(ab), ab.dot(ab));
+    let mut acc = [0.0f32; 16];
+    for i in 0..16 {
+        let (a, b) = (s[i], st[i]);
+        let ny = nc + a * nca + b * nab;
+        let yy = cc + a * cca + b * cab + a * a * caca + a * b * caab + b * b * abab;
+        acc[i] = w[i] * ny / yy.sqrt();
+    }
+    acc.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::Rng;
+
+    /// The f32 16-point rule of the fully-lit classic case agrees with the adaptive f64
+    /// quadrature wherever it is used (the whole light above the horizon, farther than its size).
+    #[test]
+    fn fast_classic_lit_value_matches_the_exact_quadrature() {
+        let mut r = Rng::new(7);
+        let mut fast_path = 0;
+        for _ in 0..4000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let c = Vec3::new(0.0, 2.5, 0.0) + u();
+            let s = 0.2 + 1.5 * u().x.abs();
+            let tri = Triangle::new(c + u() * s, c + u() * s, c + u() * s);
+            let n = (Vec3::Y + 0.7 * u()).normalize();
+            let sp = ShadingPoint {
+                p: u() * 0.3,
+                err: Vec3::ZERO,
+                n,
+            };
+            let rel = tri.v.map(|v| v - sp.p);
+            let near = rel.iter().map(|v| v.length()).fold(f32::INFINITY, f32::min);
+            let size = (0..3)
+                .map(|k| (tri.v[k] - tri.v[(k + 1) % 3]).length())
+                .fold(0.0, f32::max);
+            // (The integrator never asks about a light seen from behind.)
+            if rel.iter().any(|v| n.dot(*v) <= 0.0) || size >= near || tri.n.dot(rel[0]) >= 0.0 {
+                continue;
+            }
+            fast_path += 1;
+            let fast = classic_mean_gauss16(rel, n) as f64;
+            let exact = crate::exact::unoccluded_classic(sp.p, sp.n, &tri);
+            assert!(
+                (fast - exact).abs() <= 2e-4 * exact,
+                "fast {fast} vs exact {exact} for {tri:?} seen from {sp:?}"
+            );
+        }
+        assert!(
+            fast_path > 500,
+            "only {fast_path} configurations took the fast path"
+        );
     }
 }

@@ -61,6 +61,11 @@ impl TriangleRule {
         TriangleRule { points }
     }
 
+    /// The points `(s, t)` and weights.
+    pub fn points(&self) -> &[(f64, f64, f64)] {
+        &self.points
+    }
+
     /// The default rule (8 x 8 points).
     pub fn default_rule() -> &'static TriangleRule {
         static RULE: OnceLock<TriangleRule> = OnceLock::new();
