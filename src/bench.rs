@@ -11,7 +11,9 @@ use crate::exact::{ExactScratch, LightIntegrator, light_mean};
 use crate::geometry::{IntersectorKind, WatertightIntersector};
 use crate::integrator::{RayCounts, ShadingPoint};
 use crate::metrics::{Metrics, compare_masked};
-use crate::render::{Film, PassPlan, RenderContext, RenderEvent, RenderSettings, Renderer, tiles};
+use crate::render::{
+    Film, RenderContext, RenderEvent, RenderSettings, Renderer, final_plan, tiles,
+};
 use crate::scene::{SamplerKind, Scene};
 use crate::shadow::unoccluded_irradiance;
 use glam::Vec3;
@@ -107,7 +109,7 @@ pub fn render_timed(
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
     let t0 = Instant::now();
-    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    renderer.start(ctx, final_plan(settings), tx);
     let mut film = Film::new(settings.width, settings.height);
     let mut rays = RayCounts::default();
     for ev in rx {

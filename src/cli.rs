@@ -5,11 +5,19 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use penumbra::exact::LightIntegrator;
 use penumbra::geometry::IntersectorKind;
 use penumbra::image_io;
-use penumbra::render::{Film, PassPlan, RenderContext, RenderEvent, RenderSettings, Renderer};
+use penumbra::render::{Film, RenderContext, RenderEvent, RenderSettings, Renderer, final_plan};
 use penumbra::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// `println!` that ignores a closed stdout (`penumbra render ... | head -1` must not panic).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
 
 /// Largest number of pixels an image may have (the film keeps 36 bytes a pixel).
 pub const MAX_PIXELS: u64 = 1 << 25;
@@ -131,6 +139,17 @@ pub struct SceneOptions {
     /// Trace every shadow ray through the BVH (no lit/penumbra/umbra classification).
     #[arg(long)]
     pub naive: bool,
+    /// Adaptive supersampling: stop sampling a pixel once the estimated relative standard error
+    /// of its mean is below T (e.g. 0.01); --spp becomes the maximum. 0: off.
+    #[arg(long, value_name = "T", default_value_t = 0.0)]
+    pub noise_threshold: f32,
+    /// Samples every pixel gets before adaptive supersampling may stop it.
+    #[arg(long, default_value_t = penumbra::render::DEFAULT_MIN_SPP)]
+    pub min_spp: u32,
+    /// Russian roulette on mirror paths whose weight fell below 1 %: fewer reflection rays,
+    /// unbiased, but a dim reflection of a bright light becomes fireflies.
+    #[arg(long)]
+    pub russian_roulette: bool,
     /// Area-light integrator: shadow-ray sampling or exact visible polygons.
     #[arg(long, value_enum)]
     pub light_integrator: Option<LightIntegratorArg>,
@@ -318,6 +337,18 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
     };
     s.seed = o.seed;
     s.classify_shadows = !o.naive;
+    s.russian_roulette = o.russian_roulette;
+    if !(o.noise_threshold.is_finite() && o.noise_threshold >= 0.0) {
+        bail!(
+            "--noise-threshold must be a finite number >= 0 (0 turns adaptive sampling off), got {}",
+            o.noise_threshold
+        );
+    }
+    s.noise_threshold = o.noise_threshold;
+    if o.min_spp == 0 {
+        bail!("--min-spp must be at least 1");
+    }
+    s.min_spp = o.min_spp;
     if let Some(li) = o.light_integrator {
         s.light_integrator = match li {
             LightIntegratorArg::Sampled => LightIntegrator::Sampled,
@@ -423,7 +454,7 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         image_io::write_exr(e, settings.width, settings.height, &mean)?;
     }
     let secs = elapsed.as_secs_f64();
-    println!(
+    outln!(
         "rays traced: {} (primary {}, shadow {}, reflection {}); {:.1} M rays/s; wall time {:.3} s",
         rays.total(),
         rays.primary,
@@ -431,6 +462,15 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         rays.reflection,
         rays.total() as f64 / secs / 1e6,
         secs
+    );
+    let npx = settings.width as u64 * settings.height as u64;
+    outln!(
+        "skipped: {} shadow rays (lit or umbra), {} reflection rays (Russian roulette), {} pixel samples (adaptive; {:.2} samples per pixel taken of {})",
+        rays.shadow_skipped,
+        rays.reflection_skipped,
+        rays.samples_skipped,
+        (npx * settings.spp as u64 - rays.samples_skipped) as f64 / npx as f64,
+        settings.spp
     );
     if film.nonfinite > 0 {
         eprintln!(
@@ -450,7 +490,9 @@ pub fn render_with_progress(
     let ctx = Arc::new(RenderContext::new(scene, settings));
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
-    let ntiles = penumbra::render::tiles(settings.width, settings.height).len() as u64;
+    let plan = final_plan(settings);
+    let ntiles =
+        penumbra::render::tiles(settings.width, settings.height).len() as u64 * plan.len() as u64;
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         indicatif::ProgressBar::new(ntiles)
     } else {
@@ -462,7 +504,7 @@ pub fn render_with_progress(
         )
         .context("progress template")?,
     );
-    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    renderer.start(ctx, plan, tx);
     let mut film = Film::new(settings.width, settings.height);
     let mut rays = Default::default();
     for ev in rx {
@@ -500,14 +542,15 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             a.reference.display()
         )
     })?;
-    println!("pixels       {}", m.pixels);
-    println!("rmse         {:.6e}", m.rmse);
-    println!(
+    outln!("pixels       {}", m.pixels);
+    outln!("rmse         {:.6e}", m.rmse);
+    outln!(
         "rel_rmse     {:.6e}  (rmse / reference mean {:.6e})",
-        m.rel_rmse, m.ref_mean
+        m.rel_rmse,
+        m.ref_mean
     );
-    println!("max_rel      {:.6e}", m.max_rel);
-    println!("p99_rel      {:.6e}", m.p99_rel);
+    outln!("max_rel      {:.6e}", m.max_rel);
+    outln!("p99_rel      {:.6e}", m.p99_rel);
     if let Some(out) = &a.heatmap {
         check_output(out, &[&a.image, &a.reference])?;
         let scale = a.heatmap_scale.unwrap_or(m.p99_rel);
@@ -528,7 +571,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
         )
         .map_err(|e| anyhow!("{}: {e}", out.display()))?;
         image_io::write_atomically(out, |f| std::io::Write::write_all(f, &png))?;
-        println!(
+        outln!(
             "heat map     {} (black 0, white >= {scale:.3e})",
             out.display()
         );
@@ -574,7 +617,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         let (w, h) = penumbra::bench::PLOT_SIZE;
         let data = image_io::encode_png(w, h, &rgb, &[]).map_err(|e| anyhow!("{e}"))?;
         image_io::write_atomically(&png, |f| std::io::Write::write_all(f, &data))?;
-        println!("wrote {}", png.display());
+        outln!("wrote {}", png.display());
         return Ok(());
     }
     let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
@@ -621,9 +664,14 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         )
         .context("progress template")?,
     );
-    println!(
+    outln!(
         "bench: {} ({}x{}, model {:?}, light {:?}, pixel centres), budget {} s",
-        scene.name, settings.width, settings.height, settings.model, settings.light, a.budget
+        scene.name,
+        settings.width,
+        settings.height,
+        settings.model,
+        settings.light,
+        a.budget
     );
     let res = penumbra::bench::run(&scene, &settings, &cfg, &mut |ev| match ev {
         BenchEvent::Start(label, n) => {
@@ -635,16 +683,17 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         BenchEvent::Done(_) => {}
     });
     bar.finish_and_clear();
-    println!(
+    outln!(
         "exact image: {:.3} s; penumbra pixels: {}",
-        res.exact_seconds, res.penumbra_pixels
+        res.exact_seconds,
+        res.penumbra_pixels
     );
     print!("{}", penumbra::bench::table(&res.rows));
-    println!("fitted log-log slopes (rel_rmse vs seconds; vs samples; penumbra vs samples):");
+    outln!("fitted log-log slopes (rel_rmse vs seconds; vs samples; penumbra vs samples):");
     for s in &samplers {
         for i in IntersectorKind::ALL {
             let (t, n, p) = slopes(&res.rows, *s, i);
-            println!(
+            outln!(
                 "  {:<11} {:<11} {:>7.3} {:>7.3} {:>7.3}",
                 sampler_name(*s),
                 i.name(),
@@ -660,7 +709,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     )
     .to_lowercase();
     penumbra::bench::write_outputs(&a.out, &res.rows, &title).map_err(|e| anyhow!("{e}"))?;
-    println!(
+    outln!(
         "wrote {} and {}",
         a.out.join("bench.csv").display(),
         a.out.join("bench.png").display()
@@ -712,18 +761,20 @@ pub fn stress(a: &StressArgs) -> Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     std::panic::set_hook(default_hook);
     if a.json {
-        println!("{}", report.to_json());
+        outln!("{}", report.to_json());
     } else {
-        println!(
+        outln!(
             "penumbra stress: --rays {} --seed {} ({:.1} s)\n",
-            a.rays, a.seed, secs
+            a.rays,
+            a.seed,
+            secs
         );
         print!("{}", report.table());
     }
     let failures = report.failures();
     if failures.is_empty() {
         if !a.json {
-            println!("\nstress: PASS");
+            outln!("\nstress: PASS");
         }
         Ok(())
     } else {

@@ -4,7 +4,7 @@
 use crate::accel::{Accel, Prim};
 use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
-use crate::sampling::{PointSetKey, light_points, square_to_triangle};
+use crate::sampling::{PointSetKey, hash, light_points, square_to_triangle};
 use crate::scene::{SamplerKind, ShadingModel};
 use crate::shading::ShadeParams;
 use crate::shadow::{self, ShadowClass};
@@ -24,7 +24,19 @@ pub struct SampleSettings {
     pub classify_shadows: bool,
     /// Area lights by shadow rays or exactly ([`crate::exact`]).
     pub light_integrator: LightIntegrator,
+    /// Russian roulette on low-weight mirror paths (see [`RR_WEIGHT`]).
+    pub russian_roulette: bool,
 }
+
+/// Russian roulette threshold (opt-in, [`SampleSettings::russian_roulette`]): a mirror path whose
+/// weight (product of the `ks` so far) falls below this continues with probability
+/// `weight / RR_WEIGHT` and, if it does, with its weight raised to `RR_WEIGHT`, so the expected
+/// contribution is unchanged (unbiased). It is not the default: mirror paths carry no noise of
+/// their own, and roulette turns a dim reflection of a bright light into fireflies (measured on
+/// the seed scene, physical, 1 sample through each pixel centre: 12 % relative RMSE against the
+/// same render without it; 0.13 % with 16 samples in the classic model, for 45 % fewer
+/// reflection rays).
+pub const RR_WEIGHT: f32 = 0.01;
 
 /// Rays traced, by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -37,6 +49,10 @@ pub struct RayCounts {
     pub reflection: u64,
     /// Shadow rays not traced because the point was classified fully lit or in umbra.
     pub shadow_skipped: u64,
+    /// Reflection rays not traced because Russian roulette ended the path.
+    pub reflection_skipped: u64,
+    /// Pixel samples not taken because adaptive supersampling had stopped the pixel.
+    pub samples_skipped: u64,
 }
 
 impl RayCounts {
@@ -50,6 +66,8 @@ impl RayCounts {
         self.shadow += o.shadow;
         self.reflection += o.reflection;
         self.shadow_skipped += o.shadow_skipped;
+        self.reflection_skipped += o.reflection_skipped;
+        self.samples_skipped += o.samples_skipped;
     }
 }
 
@@ -96,9 +114,25 @@ pub struct Integrator<'a> {
     pub settings: SampleSettings,
 }
 
+/// Bits of [`Scratch::primary_class`]: what the lights looked like from the camera ray's first
+/// hit. A point light counts as lit or umbra by its shadow ray; an area light triangle by its
+/// classification (unclassified, e.g. `--naive`, counts as penumbra).
+pub mod class_bits {
+    /// Some light fully visible.
+    pub const LIT: u8 = 1;
+    /// Some light partly hidden (or not classified).
+    pub const PENUMBRA: u8 = 2;
+    /// Some light wholly hidden.
+    pub const UMBRA: u8 = 4;
+}
+
 /// Reusable per-thread buffers.
 #[derive(Default)]
 pub struct Scratch {
+    /// After [`Integrator::radiance`]: the [`class_bits`] of the first hit (0: no light
+    /// reaches it, or the ray hit a light or nothing).
+    pub primary_class: u8,
+    classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
     pool: Vec<u32>,
@@ -119,6 +153,7 @@ impl Integrator<'_> {
         let mut acc = Vec3::ZERO;
         let mut weight = 1.0f32;
         counts.primary += 1;
+        scratch.primary_class = 0;
         for depth in 0..=self.settings.max_depth {
             let Some(hit) = bvh.closest::<I>(&ray, f32::INFINITY) else {
                 break;
@@ -138,6 +173,7 @@ impl Integrator<'_> {
                 Prim::Surface(m) => {
                     let mat = &self.shade.materials[m as usize];
                     let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
+                    scratch.classes = 0;
                     let direct = self.direct::<I>(
                         &sp,
                         hit.prim,
@@ -149,12 +185,25 @@ impl Integrator<'_> {
                         counts,
                         scratch,
                     );
+                    if depth == 0 {
+                        scratch.primary_class = scratch.classes;
+                    }
                     acc += weight * self.shade.local(mat, direct);
                     // Skip reflection rays that cannot contribute.
                     if mat.ks <= 0.0 || depth == self.settings.max_depth {
                         break;
                     }
                     weight *= mat.ks;
+                    if self.settings.russian_roulette && weight < RR_WEIGHT {
+                        let q = weight / RR_WEIGHT;
+                        // A stream of its own per depth, independent of the light samples.
+                        let u = unit_f32(hash(&[pixel, sample, 0x5252, depth as u64]));
+                        if u >= q {
+                            counts.reflection_skipped += 1;
+                            break;
+                        }
+                        weight = RR_WEIGHT;
+                    }
                     let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
                     ray = Ray::new(sp.spawn(r), r);
                     counts.reflection += 1;
@@ -194,7 +243,10 @@ impl Integrator<'_> {
             } else {
                 bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
             };
-            if !blocked {
+            if blocked {
+                scratch.classes |= class_bits::UMBRA;
+            } else {
+                scratch.classes |= class_bits::LIT;
                 total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
             }
         }
@@ -252,6 +304,11 @@ impl Integrator<'_> {
                 )
             } else {
                 ShadowClass::Penumbra
+            };
+            scratch.classes |= match class {
+                ShadowClass::Lit => class_bits::LIT,
+                ShadowClass::Penumbra => class_bits::PENUMBRA,
+                ShadowClass::Umbra => class_bits::UMBRA,
             };
             match class {
                 ShadowClass::Umbra => {
@@ -318,6 +375,12 @@ impl Integrator<'_> {
         }
         total
     }
+}
+
+/// A uniform number in [0, 1) from the top 24 bits of a hash.
+#[inline]
+fn unit_f32(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
 /// The classic model's fully-lit value (area average of `max(0, n.w)` over the light triangle):

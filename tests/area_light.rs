@@ -81,6 +81,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             // Trace every sample: this tests the samplers, not the skipping.
             classify_shadows: false,
             light_integrator: Default::default(),
+            russian_roulette: false,
         },
     };
     let floor = Triangle::new(

@@ -369,6 +369,7 @@ mod tests {
             sum: vec![Vec3::splat(value); 4],
             sum_lum2: vec![value * value; 4],
             n: vec![1; 4],
+            class: vec![0; 4],
             rays: Default::default(),
             nonfinite: 0,
         }))

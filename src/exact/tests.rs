@@ -296,6 +296,7 @@ fn sampled_error(
             sampler,
             max_depth: 0,
             light_integrator: li,
+            russian_roulette: false,
             // Trace every shadow ray: this measures the samplers themselves.
             classify_shadows: false,
         },

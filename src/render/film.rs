@@ -12,6 +12,7 @@ pub struct Film {
     sum: Vec<[f64; 3]>,
     sum_lum2: Vec<f64>,
     n: Vec<u32>,
+    class: Vec<u8>,
     /// Non-finite samples dropped so far.
     pub nonfinite: u64,
 }
@@ -26,6 +27,7 @@ impl Film {
             sum: vec![[0.0; 3]; n],
             sum_lum2: vec![0.0; n],
             n: vec![0; n],
+            class: vec![0; n],
             nonfinite: 0,
         }
     }
@@ -43,6 +45,7 @@ impl Film {
                 acc[2] += s.z as f64;
                 self.sum_lum2[i] += t.sum_lum2[k] as f64;
                 self.n[i] += t.n[k];
+                self.class[i] |= t.class[k];
             }
         }
         self.nonfinite += t.nonfinite;
@@ -69,6 +72,12 @@ impl Film {
     /// Samples accumulated in pixel `(x, y)`.
     pub fn samples(&self, x: u32, y: u32) -> u32 {
         self.n[(y * self.width + x) as usize]
+    }
+
+    /// The shadow classes seen by pixel `(x, y)`'s samples
+    /// ([`crate::integrator::class_bits`], or-ed).
+    pub fn class(&self, x: u32, y: u32) -> u8 {
+        self.class[(y * self.width + x) as usize]
     }
 
     /// The running mean, row-major from the top.

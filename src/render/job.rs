@@ -4,7 +4,7 @@
 //! tile row, and receivers drop results tagged with an old generation.
 
 use super::RenderSettings;
-use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
+use super::tile::{RenderContext, Tile, TileResult, luminance, render_tile, tiles};
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
@@ -35,8 +35,7 @@ impl PassPlan {
 }
 
 /// The progressive schedule: a cheap preview (1 sample, at most 4 light samples) when it is much
-/// cheaper than the first real pass, then passes of 1, 1, 2, 4, ... samples up to `spp`, so that
-/// every pass about doubles the samples done.
+/// cheaper than the first real pass, then the passes of [`final_plan`].
 pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
     let mut out = Vec::new();
     if settings.light_samples > 8 {
@@ -46,10 +45,22 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
             preview: true,
         });
     }
+    out.extend(progressive_passes(settings));
+    out
+}
+
+/// Passes of 1, 1, 2, 4, ... samples up to `spp`, so that every pass about doubles the samples
+/// done; with adaptive supersampling one pass also ends at exactly `min_spp`, where the first
+/// pixels may stop.
+fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
+    let mut out = Vec::new();
     let mut done = 0;
     let mut step = 1;
     while done < settings.spp {
-        let end = (done + step).min(settings.spp);
+        let mut end = (done + step).min(settings.spp);
+        if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
+            end = settings.min_spp;
+        }
         out.push(PassPlan {
             samples: done..end,
             light_samples: settings.light_samples,
@@ -61,6 +72,47 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
         }
     }
     out
+}
+
+/// The passes of a final (non-interactive) render: all samples in one pass, or with adaptive
+/// supersampling the progressive passes, between which converged pixels stop.
+pub fn final_plan(settings: &RenderSettings) -> Vec<PassPlan> {
+    if settings.adaptive() {
+        progressive_passes(settings)
+    } else {
+        vec![PassPlan::full(settings)]
+    }
+}
+
+/// Running luminance statistics of one pixel, for adaptive supersampling.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelStats {
+    /// Samples.
+    pub n: u32,
+    /// Sum of the samples' luminance.
+    pub sum: f64,
+    /// Sum of their squares.
+    pub sum2: f64,
+}
+
+impl PixelStats {
+    /// Estimated relative standard error of the mean (infinite below 2 samples). The mean is
+    /// floored at 1e-3 so that near-black pixels, whose relative error is meaningless, stop
+    /// on their absolute error instead.
+    pub fn relative_error(&self) -> f64 {
+        if self.n < 2 {
+            return f64::INFINITY;
+        }
+        let n = self.n as f64;
+        let mean = self.sum / n;
+        let var = ((self.sum2 - n * mean * mean) / (n - 1.0)).max(0.0);
+        (var / n).sqrt() / mean.abs().max(1e-3)
+    }
+
+    /// Whether the pixel still needs samples.
+    pub fn active(&self, min_spp: u32, threshold: f32) -> bool {
+        self.n < min_spp || self.relative_error() > threshold as f64
+    }
 }
 
 /// What a job reports.
@@ -173,24 +225,55 @@ fn run(
     let start = Instant::now();
     let cancelled = || current.load(Ordering::Acquire) != generation;
     let all = tiles(ctx.settings.width, ctx.settings.height);
+    let s = &ctx.settings;
+    // Per tile, per pixel: the statistics adaptive supersampling decides on. Every tile is
+    // rendered by one task per pass and passes run one after another, so the locks never wait,
+    // and the decisions (made between passes from deterministic samples) do not depend on the
+    // thread count.
+    let stats: Vec<Mutex<Vec<PixelStats>>> = if s.adaptive() {
+        all.iter()
+            .map(|t| Mutex::new(vec![PixelStats::default(); (t.w * t.h) as usize]))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let mut rays = RayCounts::default();
     let mut completed = true;
     for (pi, pass) in plan.iter().enumerate() {
+        let adaptive = !stats.is_empty() && !pass.preview;
         let pass_rays = pool.install(|| {
             all.par_iter()
-                .map(|&tile| {
+                .enumerate()
+                .map(|(ti, &tile)| {
                     if cancelled() {
                         return RayCounts::default();
                     }
+                    let mut tile_stats = adaptive.then(|| match stats[ti].lock() {
+                        Ok(g) => g,
+                        Err(p) => p.into_inner(),
+                    });
+                    let active: Option<Vec<bool>> = tile_stats.as_ref().map(|st| {
+                        st.iter()
+                            .map(|p| p.active(s.min_spp, s.noise_threshold))
+                            .collect()
+                    });
                     mark(&in_flight, generation, tile, true);
                     let result = render_tile(
                         &ctx,
                         tile,
                         pass.samples.clone(),
                         pass.light_samples,
+                        active.as_deref(),
                         &cancelled,
                     );
                     mark(&in_flight, generation, tile, false);
+                    if let (Some(st), Some(r)) = (tile_stats.as_mut(), result.as_ref()) {
+                        for (k, p) in st.iter_mut().enumerate() {
+                            p.n += r.n[k];
+                            p.sum += luminance(r.sum[k]) as f64;
+                            p.sum2 += r.sum_lum2[k] as f64;
+                        }
+                    }
                     match result {
                         Some(mut r) => {
                             r.generation = generation;

@@ -6,7 +6,7 @@ mod job;
 mod tile;
 
 pub use film::Film;
-pub use job::{PassPlan, RenderEvent, Renderer, pass_plan};
+pub use job::{PassPlan, RenderEvent, Renderer, final_plan, pass_plan};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
 use crate::exact::LightIntegrator;
@@ -45,6 +45,26 @@ pub struct RenderSettings {
     /// against the possible occluders only. Off: every shadow ray traverses the BVH.
     #[serde(default = "yes")]
     pub classify_shadows: bool,
+    /// Adaptive supersampling: after `min_spp` samples a pixel whose estimated relative standard
+    /// error (of its mean luminance) is below this threshold gets no more samples; `spp` is then
+    /// the maximum. 0: off, every pixel gets `spp` samples.
+    #[serde(default)]
+    pub noise_threshold: f32,
+    /// Samples every pixel gets before adaptive supersampling may stop it.
+    #[serde(default = "default_min_spp")]
+    pub min_spp: u32,
+    /// Russian roulette on mirror paths whose weight has become small (see
+    /// [`crate::integrator::RR_WEIGHT`]); unbiased but noisy, so off by default: every
+    /// reflection with `ks > 0` is traced to `max_depth`.
+    #[serde(default)]
+    pub russian_roulette: bool,
+}
+
+/// Default of [`RenderSettings::min_spp`].
+pub const DEFAULT_MIN_SPP: u32 = 4;
+
+fn default_min_spp() -> u32 {
+    DEFAULT_MIN_SPP
 }
 
 fn yes() -> bool {
@@ -69,17 +89,25 @@ impl RenderSettings {
             seed: 0,
             classify_shadows: true,
             light_integrator: LightIntegrator::Sampled,
+            noise_threshold: 0.0,
+            min_spp: DEFAULT_MIN_SPP,
+            russian_roulette: false,
         }
     }
 
     /// A one-line description, recorded in PNG text chunks.
     pub fn describe(&self) -> String {
         format!(
-            "{}x{} spp={}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}{}",
+            "{}x{} spp={}{}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}{}{}",
             self.width,
             self.height,
             self.spp,
             if self.pixel_center { " pixel-center" } else { "" },
+            if self.adaptive() {
+                format!(" noise-threshold={} min-spp={}", self.noise_threshold, self.min_spp)
+            } else {
+                String::new()
+            },
             self.light,
             self.light_samples,
             self.sampler,
@@ -87,15 +115,20 @@ impl RenderSettings {
             self.max_depth,
             self.intersector.name(),
             self.seed,
-            if self.classify_shadows { "" } else { " naive" }
-,
+            if self.classify_shadows { "" } else { " naive" },
             if self.light_integrator == LightIntegrator::Exact {
                 " light-integrator=exact"
             } else {
                 ""
-            }
+            },
+            if self.russian_roulette { " russian-roulette" } else { "" }
         )
         .to_lowercase()
+    }
+
+    /// Whether adaptive supersampling is on.
+    pub fn adaptive(&self) -> bool {
+        self.noise_threshold > 0.0 && self.min_spp < self.spp
     }
 }
 
@@ -104,7 +137,7 @@ pub fn render_image(scene: &Scene, settings: &RenderSettings, threads: usize) ->
     let ctx = std::sync::Arc::new(RenderContext::new(scene, settings));
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
-    renderer.start(ctx, vec![PassPlan::full(settings)], tx);
+    renderer.start(ctx, final_plan(settings), tx);
     let mut film = Film::new(settings.width, settings.height);
     for ev in rx {
         if let RenderEvent::Tile(t) = ev {

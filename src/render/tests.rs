@@ -73,6 +73,7 @@ fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
             max_depth: 0,
             classify_shadows: true,
             light_integrator: Default::default(),
+            russian_roulette: false,
         },
     };
     let o = accel.to_local(glam::DVec3::new(x as f64, 1.0, z as f64));
@@ -288,4 +289,275 @@ fn point_light_occluder_sets_keep_hard_shadows() {
     let b = render_image(&scene, &s, 2).mean();
     // Same shadow rays, fewer triangles tested: the images are identical.
     assert_eq!(a, b);
+}
+
+/// Renders with the final (non-interactive) plan and returns the film and the ray counts.
+fn render_counted(scene: &Scene, s: &RenderSettings) -> (Film, crate::integrator::RayCounts) {
+    let ctx = Arc::new(RenderContext::new(scene, s));
+    let renderer = Renderer::new(2);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    renderer.start(ctx, final_plan(s), tx);
+    let mut film = Film::new(s.width, s.height);
+    let mut rays = Default::default();
+    for ev in rx {
+        match ev {
+            RenderEvent::Tile(t) => film.merge(&t),
+            RenderEvent::Finished { rays: r, .. } => rays = r,
+            RenderEvent::PassDone { .. } => {}
+        }
+    }
+    (film, rays)
+}
+
+#[test]
+fn adaptive_plan_stops_a_pass_at_the_minimum() {
+    let scene = seed_scene();
+    let mut s = RenderSettings::from_scene(&scene);
+    s.noise_threshold = 0.01;
+    for (spp, min) in [(16, 4), (16, 3), (16, 5), (100, 7), (8, 1)] {
+        s.spp = spp;
+        s.min_spp = min;
+        let plan = final_plan(&s);
+        assert!(
+            plan.iter().any(|p| p.samples.end == min),
+            "{spp}/{min}: {plan:?}"
+        );
+        let mut next = 0;
+        for p in &plan {
+            assert!(!p.preview);
+            assert_eq!(p.samples.start, next);
+            next = p.samples.end;
+        }
+        assert_eq!(next, spp);
+    }
+    // Off: one pass with everything.
+    s.noise_threshold = 0.0;
+    assert_eq!(final_plan(&s), vec![PassPlan::full(&s)]);
+}
+
+#[test]
+fn adaptive_sampling_never_starves_a_pixel_and_spends_where_the_noise_is() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.width = 64;
+    s.height = 48;
+    s.spp = 32;
+    s.min_spp = 4;
+    s.noise_threshold = 0.02;
+    let (film, rays) = render_counted(&scene, &s);
+    let mut n = Vec::new();
+    for y in 0..s.height {
+        for x in 0..s.width {
+            n.push(film.samples(x, y));
+        }
+    }
+    assert!(
+        n.iter().all(|&k| (4..=32).contains(&k)),
+        "a pixel outside [min, max]"
+    );
+    let at_min = n.iter().filter(|&&k| k == 4).count();
+    let at_max = n.iter().filter(|&&k| k == 32).count();
+    assert!(
+        at_min > n.len() / 4,
+        "only {at_min} pixels stopped at the minimum"
+    );
+    assert!(at_max > 0, "no pixel needed the maximum");
+    let taken: u64 = n.iter().map(|&k| k as u64).sum();
+    assert_eq!(taken + rays.samples_skipped, 32 * n.len() as u64);
+    // Every stopped pixel met the threshold when it stopped (it was below at its last pass).
+    for y in 0..s.height {
+        for x in 0..s.width {
+            if film.samples(x, y) < 32 {
+                let e = film.relative_error(x, y).expect("at least 2 samples");
+                assert!(e <= 0.02 * 1.0001 || film.pixel(x, y).max_element() < 1e-3);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_uniform_scene_stops_at_the_minimum_everywhere() {
+    let mut scene = seed_scene();
+    scene.point_lights.clear();
+    scene.area_lights.clear();
+    for m in &mut scene.materials {
+        m.albedo = Vec3::new(0.5, 0.4, 0.3);
+        m.ks = 0.0;
+    }
+    scene.ambient = 0.5;
+    let mut s = small(&scene);
+    s.model = ShadingModel::Classic;
+    s.spp = 64;
+    s.min_spp = 3;
+    // (Thresholds much below 1e-3 meet the f32 rounding of the sums of squares.)
+    s.noise_threshold = 1e-3;
+    let (film, rays) = render_counted(&scene, &s);
+    for y in 0..s.height {
+        for x in 0..s.width {
+            assert_eq!(film.samples(x, y), 3, "pixel ({x}, {y})");
+        }
+    }
+    assert_eq!(rays.samples_skipped, 61 * (s.width * s.height) as u64);
+}
+
+/// Relative RMSE of `img` against `reference`.
+fn rel_rmse(img: &[Vec3], reference: &[Vec3]) -> f64 {
+    crate::metrics::compare(img, reference)
+        .expect("same size")
+        .rel_rmse
+}
+
+#[test]
+fn adaptive_renders_converge_to_the_exact_image_at_least_as_well_as_plain_sampling() {
+    let mut scene = seed_scene();
+    scene.ambient = 0.0;
+    let mut s = RenderSettings::from_scene(&scene);
+    (s.width, s.height) = (80, 60);
+    s.pixel_center = true; // the exact image is then the exact value of every sample
+    s.model = ShadingModel::Physical;
+    s.light_samples = 4;
+    s.sampler = SamplerKind::Sobol;
+    let mut e = s.clone();
+    e.light_integrator = crate::exact::LightIntegrator::Exact;
+    e.spp = 1;
+    let exact = render_image(&scene, &e, 2).mean();
+    s.spp = 64;
+    s.min_spp = 4;
+    s.noise_threshold = 0.01;
+    let (adaptive, a_rays) = render_counted(&scene, &s);
+    let mean_spp = 64.0 - a_rays.samples_skipped as f64 / (80.0 * 60.0);
+    assert!(
+        mean_spp < 32.0,
+        "adaptive took {mean_spp} samples per pixel"
+    );
+    let ea = rel_rmse(&adaptive.mean(), &exact);
+    // Plain sampling with as many rays (each sample through a pixel centre costs the same).
+    s.noise_threshold = 0.0;
+    s.spp = 1;
+    let (_, one) = render_counted(&scene, &s);
+    s.spp = (a_rays.total() as f64 / one.total() as f64).round() as u32;
+    let (plain, p_rays) = render_counted(&scene, &s);
+    let ep = rel_rmse(&plain.mean(), &exact);
+    assert!(
+        a_rays.total() as f64 <= 1.05 * p_rays.total() as f64,
+        "adaptive traced {} rays, plain {}",
+        a_rays.total(),
+        p_rays.total()
+    );
+    assert!(ea < 0.01, "adaptive: relative RMSE {ea} against exact");
+    assert!(ea <= ep, "adaptive {ea} vs plain {ep} at equal rays");
+}
+
+#[test]
+fn russian_roulette_keeps_the_expected_image() {
+    // Every first reflection has weight 0.009 < RR_WEIGHT: roulette continues 90 % of the
+    // paths at weight 0.01. The physical model's bright light makes the reflected part large,
+    // so dropping paths without reweighting (a biased rule) would show.
+    let mut scene = seed_scene();
+    for m in &mut scene.materials {
+        m.ks = 0.009;
+    }
+    scene.ambient = 0.0;
+    let mut s = RenderSettings::from_scene(&scene);
+    (s.width, s.height) = (48, 36);
+    s.pixel_center = true;
+    s.model = ShadingModel::Physical;
+    s.light_samples = 4;
+    s.spp = 64;
+    s.max_depth = 1;
+    let total = |img: Vec<Vec3>| img.iter().map(|p| p.element_sum() as f64).sum::<f64>();
+    let (full, full_rays) = render_counted(&scene, &s);
+    s.russian_roulette = true;
+    let (rr, rr_rays) = render_counted(&scene, &s);
+    s.russian_roulette = false;
+    s.max_depth = 0;
+    let (direct, _) = render_counted(&scene, &s);
+    let (full, rr, direct) = (total(full.mean()), total(rr.mean()), total(direct.mean()));
+    let reflected = full - direct;
+    assert!(
+        reflected > 0.005 * full,
+        "the test needs a visible reflection"
+    );
+    assert!(
+        (rr - full).abs() < 0.03 * reflected,
+        "roulette changed the image: {rr} vs {full} (reflected part {reflected})"
+    );
+    let tried = rr_rays.reflection + rr_rays.reflection_skipped;
+    assert_eq!(tried, full_rays.reflection);
+    let skipped = rr_rays.reflection_skipped as f64 / tried as f64;
+    assert!(
+        (0.08..0.12).contains(&skipped),
+        "skipped {skipped} of the reflections"
+    );
+}
+
+#[test]
+fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
+    use crate::integrator::{ShadingPoint, class_bits};
+    let scene = seed_scene();
+    let mut s = RenderSettings::from_scene(&scene);
+    (s.width, s.height) = (64, 48);
+    s.pixel_center = true;
+    s.spp = 1;
+    s.light_samples = 4;
+    let film = render_image(&scene, &s, 2);
+    let accel = crate::accel::Accel::new(&scene, s.light);
+    let cam = crate::camera::Camera::new(&scene.camera, s.width, s.height);
+    let mut scratch = crate::exact::ExactScratch::default();
+    let mut seen = [0usize; 3];
+    for y in 0..s.height {
+        for x in 0..s.width {
+            let ray = cam.pixel_center_ray(x, y);
+            let Some(hit) = accel
+                .bvh
+                .closest::<crate::geometry::WatertightIntersector>(&ray, f32::INFINITY)
+            else {
+                continue;
+            };
+            if !matches!(
+                accel.prims[hit.prim as usize],
+                crate::accel::Prim::Surface(_)
+            ) {
+                continue;
+            }
+            let sp = ShadingPoint::on(accel.bvh.triangle(hit.prim), hit.tri.b1, hit.tri.b2, ray.d);
+            let (mut vis, mut open) = (0.0, 0.0);
+            for lt in &accel.lights.area_tris {
+                let m = crate::exact::light_mean(
+                    &accel,
+                    &sp,
+                    hit.prim,
+                    &lt.tri,
+                    ShadingModel::Physical,
+                    &mut scratch,
+                );
+                vis += m * lt.area as f64;
+                open += crate::shadow::unoccluded_irradiance(sp.p, sp.n, &lt.tri);
+            }
+            if open <= 0.0 {
+                continue;
+            }
+            let f = vis / open;
+            let c = film.class(x, y);
+            if c == class_bits::LIT {
+                seen[0] += 1;
+                assert!(f > 1.0 - 1e-4, "({x}, {y}) classed lit, {f} visible");
+            }
+            if c == class_bits::UMBRA {
+                seen[2] += 1;
+                assert!(f < 1e-4, "({x}, {y}) classed umbra, {f} visible");
+            }
+            if f > 0.02 && f < 0.98 {
+                seen[1] += 1;
+                assert!(
+                    c & class_bits::PENUMBRA != 0,
+                    "({x}, {y}): {f} visible, class {c}"
+                );
+            }
+        }
+    }
+    assert!(
+        seen.iter().all(|&k| k > 20),
+        "lit/penumbra/umbra pixels seen: {seen:?}"
+    );
 }

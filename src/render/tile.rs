@@ -1,6 +1,7 @@
 use super::RenderSettings;
 use crate::accel::Accel;
 use crate::camera::Camera;
+use crate::exact::LightIntegrator;
 use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
 use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
 use crate::sampling::{hash, pixel_sample};
@@ -95,6 +96,8 @@ pub struct TileResult {
     pub sum_lum2: Vec<f32>,
     /// Per pixel: number of samples added.
     pub n: Vec<u32>,
+    /// Per pixel: the [`crate::integrator::class_bits`] of its samples' first hits, or-ed.
+    pub class: Vec<u8>,
     /// Rays traced.
     pub rays: RayCounts,
     /// Samples dropped because they were not finite (the framebuffer guard).
@@ -108,29 +111,30 @@ pub fn luminance(c: Vec3) -> f32 {
 }
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
-/// triangle. `cancelled` is polled once per row; a cancelled tile returns `None`.
+/// triangle; with `active` (one flag per pixel of the tile, row-major) only the active pixels.
+/// `cancelled` is polled once per row; a cancelled tile returns `None`.
 pub fn render_tile(
     ctx: &RenderContext,
     tile: Tile,
     samples: std::ops::Range<u32>,
     light_samples: u32,
+    active: Option<&[bool]>,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
+    let args = (tile, samples, light_samples, active);
     match ctx.settings.intersector {
-        IntersectorKind::Seed => {
-            render_tile_with::<SeedIntersector>(ctx, tile, samples, light_samples, cancelled)
-        }
+        IntersectorKind::Seed => render_tile_with::<SeedIntersector>(ctx, args, cancelled),
         IntersectorKind::Watertight => {
-            render_tile_with::<WatertightIntersector>(ctx, tile, samples, light_samples, cancelled)
+            render_tile_with::<WatertightIntersector>(ctx, args, cancelled)
         }
     }
 }
 
+type TileArgs<'a> = (Tile, std::ops::Range<u32>, u32, Option<&'a [bool]>);
+
 fn render_tile_with<I: Intersector>(
     ctx: &RenderContext,
-    tile: Tile,
-    samples: std::ops::Range<u32>,
-    light_samples: u32,
+    (tile, samples, light_samples, active): TileArgs,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let s = &ctx.settings;
@@ -143,6 +147,7 @@ fn render_tile_with<I: Intersector>(
             max_depth: s.max_depth,
             classify_shadows: s.classify_shadows,
             light_integrator: s.light_integrator,
+            russian_roulette: s.russian_roulette && s.light_integrator == LightIntegrator::Sampled,
         },
     };
     let npx = (tile.w * tile.h) as usize;
@@ -153,6 +158,7 @@ fn render_tile_with<I: Intersector>(
         sum: vec![Vec3::ZERO; npx],
         sum_lum2: vec![0.0; npx],
         n: vec![0; npx],
+        class: vec![0; npx],
         rays: RayCounts::default(),
         nonfinite: 0,
     };
@@ -166,6 +172,10 @@ fn render_tile_with<I: Intersector>(
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
             let pixel = hash(&[s.seed, px as u64, py as u64]);
             let k = (ty * tile.w + tx) as usize;
+            if active.is_some_and(|a| !a[k]) {
+                out.rays.samples_skipped += samples.len() as u64;
+                continue;
+            }
             for sample in samples.clone() {
                 let off = if s.pixel_center {
                     glam::Vec2::splat(0.5)
@@ -190,6 +200,7 @@ fn render_tile_with<I: Intersector>(
                 let l = luminance(c);
                 out.sum_lum2[k] += l * l;
                 out.n[k] += 1;
+                out.class[k] |= scratch.primary_class;
             }
         }
     }
