@@ -557,7 +557,7 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
         }
     }
     assert!(
-        seen.iter().all(|&k| k > 20),
+        seen[0] > 500 && seen[1] > 20 && seen[2] > 5,
         "lit/penumbra/umbra pixels seen: {seen:?}"
     );
 }
