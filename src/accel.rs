@@ -38,8 +38,6 @@ pub struct Accel {
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
-    /// Per area light: the bounds of its triangles, slightly padded.
-    pub area_light_bounds: Vec<(Vec3, Vec3)>,
 }
 
 /// The triangles that may block one light from some point of the scene, with their own small
@@ -137,23 +135,8 @@ impl Accel {
             .iter()
             .map(|l| Occluders::new(&tris, scene_box, &[l.p]))
             .collect();
-        let area_light_bounds = (0..lights.areas.len())
-            .map(|li| {
-                let (lo, hi) = lights
-                    .area_tris
-                    .iter()
-                    .filter(|t| t.light == li as u32)
-                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), t| {
-                        let (a, b) = t.tri.bounds();
-                        (lo.min(a), hi.max(b))
-                    });
-                let pad = (lo.abs().max(hi.abs()).max_element() * 1e-6).max(f32::MIN_POSITIVE);
-                (lo - pad, hi + pad)
-            })
-            .collect();
         Accel {
             origin,
-            area_light_bounds,
             all_occluders: std::sync::OnceLock::new(),
             bvh: Bvh::new(tris),
             prims,

@@ -306,11 +306,33 @@ impl Bvh {
         mut keep: impl FnMut(u32, &Triangle) -> bool,
         out: &mut Vec<u32>,
     ) {
+        let overlaps = |lo: Vec3, hi: Vec3| lo.cmple(max).all() && hi.cmpge(min).all();
+        self.query(
+            overlaps,
+            |k, t| {
+                let (lo, hi) = t.bounds();
+                overlaps(lo, hi) && keep(k, t)
+            },
+            out,
+        );
+    }
+
+    /// Input indices of the triangles that pass `keep`, visiting only the subtrees whose boxes
+    /// pass `node_test(min, max)` (which must accept every box that holds a kept triangle).
+    pub fn query(
+        &self,
+        node_test: impl Fn(Vec3, Vec3) -> bool,
+        mut keep: impl FnMut(u32, &Triangle) -> bool,
+        out: &mut Vec<u32>,
+    ) {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = vec![0u32];
-        while let Some(cur) = stack.pop() {
+        let mut stack = [0u32; STACK];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let cur = stack[sp];
             if cur & LEAF != 0 {
                 let first = ((cur & !LEAF) >> 4) as usize;
                 for p in first..=first + (cur & 15) as usize {
@@ -320,9 +342,7 @@ impl Bvh {
                         if lane > 0 && ids[lane] == ids[0] {
                             break;
                         }
-                        let t = &self.tris[p][lane];
-                        let (tmin, tmax) = t.bounds();
-                        if tmin.cmple(max).all() && tmax.cmpge(min).all() && keep(ids[lane], t) {
+                        if keep(ids[lane], &self.tris[p][lane]) {
                             out.push(ids[lane]);
                         }
                     }
@@ -332,10 +352,16 @@ impl Bvh {
             let n = &self.nodes[cur as usize];
             let b = n.b.map(|h| h.map(F4::to_array));
             for i in 0..WIDTH {
+                if n.child[i] == EMPTY {
+                    continue;
+                }
                 let (h, l) = (&b[i / 4], i % 4);
-                let overlap = (0..3).all(|a| h[a][l] <= max[a] && h[3 + a][l] >= min[a]);
-                if n.child[i] != EMPTY && overlap {
-                    stack.push(n.child[i]);
+                let lo = Vec3::new(h[0][l], h[1][l], h[2][l]);
+                let hi = Vec3::new(h[3][l], h[4][l], h[5][l]);
+                if node_test(lo, hi) {
+                    // A wide tree of depth d needs at most 7 d + 1 entries; STACK covers d = 27.
+                    stack[sp] = n.child[i];
+                    sp += 1;
                 }
             }
         }

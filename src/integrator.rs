@@ -135,7 +135,6 @@ pub struct Scratch {
     classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
-    pool: Vec<u32>,
     exact: ExactScratch,
 }
 
@@ -255,8 +254,6 @@ impl Integrator<'_> {
             return total;
         }
         scratch.points.resize(n, Vec2::ZERO);
-        let light_bounds = &self.accel.area_light_bounds;
-        let mut pool_light = None;
         for (li, lt) in lights.area_tris.iter().enumerate() {
             let tri = &lt.tri;
             // Behind the emitting side, or the whole light below the horizon: nothing arrives.
@@ -282,21 +279,11 @@ impl Integrator<'_> {
             let o = sp.spawn(sp.n);
             let light = &lights.areas[lt.light as usize];
             let class = if self.settings.classify_shadows {
-                // One box query per light and shading point, shared by the light's triangles.
-                if pool_light != Some(lt.light) {
-                    pool_light = Some(lt.light);
-                    let occ = &self.accel.area_occluders[lt.light as usize];
-                    let (lo, hi) = light_bounds[lt.light as usize];
-                    scratch.pool.clear();
-                    occ.bvh
-                        .query_box(sp.p.min(lo), sp.p.max(hi), |_, _| true, &mut scratch.pool);
-                    for c in scratch.pool.iter_mut() {
-                        *c = occ.prims[*c as usize];
-                    }
-                }
-                shadow::classify_among(
+                // BVH traversal of the light's occluders with the shadow volume itself as the
+                // node test: only boxes the volume can reach are opened.
+                shadow::classify(
                     self.accel,
-                    &scratch.pool,
+                    &self.accel.area_occluders[lt.light as usize],
                     sp,
                     self_prim,
                     tri,

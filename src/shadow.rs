@@ -91,6 +91,29 @@ impl ShadowVolume {
         (self.min, self.max)
     }
 
+    /// Whether the box `[lo, hi]` may hold part of the volume (false only when it is wholly
+    /// outside the volume's box, below the tangent plane, behind the light's plane or outside
+    /// a side face, with the same margins as [`ShadowVolume::may_block`]): the BVH node test.
+    #[inline]
+    pub fn may_touch_box(&self, lo: Vec3, hi: Vec3) -> bool {
+        if lo.cmpgt(self.max).any() || hi.cmplt(self.min).any() {
+            return false;
+        }
+        let c = ((lo + hi) * 0.5).as_dvec3();
+        let e = ((hi - lo) * 0.5).as_dvec3();
+        // The box's extreme values of m.x are m.c +- |m|.e.
+        if self.n.dot(c - self.p) + self.n.abs().dot(e) <= self.tangent_tol {
+            return false;
+        }
+        if self.ln.dot(c) + self.ln.abs().dot(e) - self.light_d <= self.light_tol {
+            return false;
+        }
+        !self
+            .sides
+            .iter()
+            .any(|(m, d)| *m != DVec3::ZERO && m.dot(c) - m.abs().dot(e) - d > self.side_tol)
+    }
+
     /// Whether scene triangle `prim` may block some segment from the point to the light.
     #[inline]
     pub fn may_block(&self, prim: u32, tri: &Triangle) -> bool {
@@ -136,10 +159,8 @@ pub fn occluder_candidates(
 ) {
     out.clear();
     let sv = ShadowVolume::new(sp, self_prim, light);
-    let (min, max) = sv.bounds();
-    occ.bvh.query_box(
-        min,
-        max,
+    occ.bvh.query(
+        |lo, hi| sv.may_touch_box(lo, hi),
         |k, tri| sv.may_block(occ.prims[k as usize], tri),
         out,
     );
@@ -173,29 +194,6 @@ pub fn covers(p: Vec3, light: &Triangle, occluder: &Triangle) -> bool {
         let m = 1e-4;
         b1 > m && b2 > m && b1 + b2 < 1.0 - m && t > m && t < 1.0 - m
     })
-}
-
-/// Classifies `light` as seen from `sp` against `pool` (scene triangles that may block the
-/// light, e.g. from a box query shared by all the light's triangles), filling `candidates` with
-/// the possible occluders.
-pub fn classify_among(
-    accel: &Accel,
-    pool: &[u32],
-    sp: &ShadingPoint,
-    self_prim: u32,
-    light: &Triangle,
-    candidates: &mut Vec<u32>,
-) -> ShadowClass {
-    candidates.clear();
-    if !pool.is_empty() {
-        let sv = ShadowVolume::new(sp, self_prim, light);
-        candidates.extend(
-            pool.iter()
-                .copied()
-                .filter(|&c| sv.may_block(c, accel.bvh.triangle(c))),
-        );
-    }
-    class_of(accel, sp.p, light, candidates)
 }
 
 /// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
@@ -387,6 +385,53 @@ mod tests {
             lit > 1000 && shadowed > 50,
             "lit {lit} shadowed {shadowed}: the test must exercise both"
         );
+    }
+
+    #[test]
+    fn volume_traversal_finds_what_testing_every_occluder_finds() {
+        // The BVH node test (box vs shadow volume) may only prune subtrees without candidates:
+        // the candidates equal those of may_block over every occluder, on the many-occluder
+        // grid scene and on random points and normals (grazing ones included).
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/grid.toml"))
+                .expect("scenes/grid.toml");
+        let scene = crate::scene::parse_scene(&text, "grid.toml").expect("grid scene");
+        let accel = Accel::new(&scene, LightMode::Area);
+        let mut r = Rng::new(11);
+        let (mut cand, mut nonempty) = (Vec::new(), 0);
+        for k in 0..3000 {
+            let p = accel.to_local(glam::DVec3::new(
+                (r.uniform() as f64 - 0.5) * 3.8,
+                r.uniform() as f64 * 0.8,
+                (r.uniform() as f64 - 0.5) * 5.8,
+            ));
+            let up = if k % 3 == 0 {
+                Vec3::Y
+            } else {
+                Vec3::new(r.uniform() - 0.5, 0.05 * r.uniform(), r.uniform() - 0.5)
+            };
+            let sp = ShadingPoint {
+                p,
+                err: Vec3::splat(1e-6),
+                n: up.normalize(),
+            };
+            for lt in &accel.lights.area_tris {
+                let occ = accel.occluders_for(&lt.tri);
+                occluder_candidates(occ, &sp, u32::MAX, &lt.tri, &mut cand);
+                let sv = ShadowVolume::new(&sp, u32::MAX, &lt.tri);
+                let mut brute: Vec<u32> = occ
+                    .prims
+                    .iter()
+                    .copied()
+                    .filter(|&c| sv.may_block(c, accel.bvh.triangle(c)))
+                    .collect();
+                cand.sort_unstable();
+                brute.sort_unstable();
+                assert_eq!(cand, brute, "point {p:?} normal {:?}", sp.n);
+                nonempty += (!cand.is_empty()) as usize;
+            }
+        }
+        assert!(nonempty > 1000, "only {nonempty} volumes held occluders");
     }
 
     #[test]
