@@ -48,6 +48,8 @@ pub struct BenchRow {
     pub rel_rmse: f64,
     /// Relative RMSE over the penumbra pixels (NaN when the image has none).
     pub penumbra_rel_rmse: f64,
+    /// Rendered without skipping (every shadow ray through the BVH; `--naive`).
+    pub naive: bool,
 }
 
 /// What the bench does.
@@ -64,6 +66,8 @@ pub struct BenchConfig {
     pub budget: f64,
     /// Worker threads (0: one per core).
     pub threads: usize,
+    /// Also measure every line without skipping (naive), for the naive-vs-skipping report.
+    pub naive_too: bool,
 }
 
 impl BenchConfig {
@@ -189,50 +193,61 @@ pub fn run(
     let lines = (cfg.samplers.len() * cfg.intersectors.len()).max(1);
     let share = cfg.budget / lines as f64;
     let mut rows = Vec::new();
+    let modes: &[bool] = if cfg.naive_too {
+        &[false, true]
+    } else {
+        &[false]
+    };
     for &sampler in &cfg.samplers {
         for &intersector in &cfg.intersectors {
-            let mut used = 0.0;
-            for (k, &(spp, ls)) in cfg.ladder.iter().enumerate() {
-                if k >= 2 && used >= share {
-                    break;
+            for &naive in modes {
+                let mut used = 0.0;
+                for (k, &(spp, ls)) in cfg.ladder.iter().enumerate() {
+                    if k >= 2 && used >= share {
+                        break;
+                    }
+                    let mut s = base.clone();
+                    s.light_integrator = LightIntegrator::Sampled;
+                    s.sampler = sampler;
+                    s.intersector = intersector;
+                    s.spp = spp;
+                    s.light_samples = ls;
+                    s.classify_shadows = !naive;
+                    progress(BenchEvent::Start(
+                        format!(
+                            "{} {}{} spp={spp} light={ls}",
+                            sampler_name(sampler),
+                            intersector.name(),
+                            if naive { " naive" } else { "" }
+                        ),
+                        ntiles,
+                    ));
+                    let (film, rays, seconds) =
+                        render_timed(scene, &s, &accel, cfg.threads, progress);
+                    used += seconds;
+                    let img = film.mean();
+                    let all = metric(&img, &exact, None).map_or(f64::NAN, |m| m.rel_rmse);
+                    let pen = if penumbra_pixels > 0 {
+                        metric(&img, &exact, Some(&mask)).map_or(f64::NAN, |m| m.rel_rmse)
+                    } else {
+                        f64::NAN
+                    };
+                    let row = BenchRow {
+                        scene: scene.name.clone(),
+                        model: model.clone(),
+                        sampler,
+                        intersector,
+                        spp,
+                        light_samples: ls,
+                        seconds,
+                        rays: rays.total(),
+                        rel_rmse: all,
+                        penumbra_rel_rmse: pen,
+                        naive,
+                    };
+                    progress(BenchEvent::Done(row.clone()));
+                    rows.push(row);
                 }
-                let mut s = base.clone();
-                s.light_integrator = LightIntegrator::Sampled;
-                s.sampler = sampler;
-                s.intersector = intersector;
-                s.spp = spp;
-                s.light_samples = ls;
-                progress(BenchEvent::Start(
-                    format!(
-                        "{} {} spp={spp} light={ls}",
-                        sampler_name(sampler),
-                        intersector.name()
-                    ),
-                    ntiles,
-                ));
-                let (film, rays, seconds) = render_timed(scene, &s, &accel, cfg.threads, progress);
-                used += seconds;
-                let img = film.mean();
-                let all = metric(&img, &exact, None).map_or(f64::NAN, |m| m.rel_rmse);
-                let pen = if penumbra_pixels > 0 {
-                    metric(&img, &exact, Some(&mask)).map_or(f64::NAN, |m| m.rel_rmse)
-                } else {
-                    f64::NAN
-                };
-                let row = BenchRow {
-                    scene: scene.name.clone(),
-                    model: model.clone(),
-                    sampler,
-                    intersector,
-                    spp,
-                    light_samples: ls,
-                    seconds,
-                    rays: rays.total(),
-                    rel_rmse: all,
-                    penumbra_rel_rmse: pen,
-                };
-                progress(BenchEvent::Done(row.clone()));
-                rows.push(row);
             }
         }
     }
@@ -279,11 +294,39 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     if sxx == 0.0 { f64::NAN } else { sxy / sxx }
 }
 
-/// Rows of one line: a sampler with one intersector.
+/// Rows of one line: a sampler with one intersector, with skipping.
 fn line(rows: &[BenchRow], s: SamplerKind, i: IntersectorKind) -> Vec<&BenchRow> {
     rows.iter()
-        .filter(|r| r.sampler == s && r.intersector == i)
+        .filter(|r| r.sampler == s && r.intersector == i && !r.naive)
         .collect()
+}
+
+/// Where a line (sampler, intersector, naive or not) first reaches `target` relative RMSE:
+/// `(seconds, rays)` interpolated log-log between the two rungs around it. `None` when no rung
+/// reaches it; the first rung's figures when it already does (an upper bound).
+pub fn time_to(
+    rows: &[BenchRow],
+    target: f64,
+    s: SamplerKind,
+    i: IntersectorKind,
+    naive: bool,
+) -> Option<(f64, f64)> {
+    let l: Vec<&BenchRow> = rows
+        .iter()
+        .filter(|r| r.sampler == s && r.intersector == i && r.naive == naive)
+        .collect();
+    let k = l.iter().position(|r| r.rel_rmse <= target)?;
+    if k == 0 {
+        return Some((l[0].seconds, l[0].rays as f64));
+    }
+    let (a, b) = (l[k - 1], l[k]);
+    // Error falls as a power of the cost between two rungs: interpolate in log-log.
+    let f = (target.ln() - a.rel_rmse.ln()) / (b.rel_rmse.ln() - a.rel_rmse.ln());
+    let lerp = |x: f64, y: f64| (x.ln() + f * (y.ln() - x.ln())).exp();
+    Some((
+        lerp(a.seconds, b.seconds),
+        lerp(a.rays as f64, b.rays as f64),
+    ))
 }
 
 /// Fitted slopes of one line: (rel_rmse vs seconds, rel_rmse vs samples, penumbra vs samples).
@@ -309,13 +352,13 @@ pub fn slopes(rows: &[BenchRow], s: SamplerKind, i: IntersectorKind) -> (f64, f6
 /// plus the penumbra column).
 pub fn csv(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse,penumbra_rel_rmse\n",
+        "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse,penumbra_rel_rmse,mode\n",
     );
     for r in rows {
         // Scene names are free text: quote them the CSV way.
         let name = format!("\"{}\"", r.scene.replace('"', "\"\""));
         s += &format!(
-            "{name},{},{},{},{},{},{:.6},{},{:.6e},{:.6e}\n",
+            "{name},{},{},{},{},{},{:.6},{},{:.6e},{:.6e},{}\n",
             r.model,
             sampler_name(r.sampler),
             r.intersector.name(),
@@ -324,7 +367,8 @@ pub fn csv(rows: &[BenchRow]) -> String {
             r.seconds,
             r.rays,
             r.rel_rmse,
-            r.penumbra_rel_rmse
+            r.penumbra_rel_rmse,
+            if r.naive { "naive" } else { "skipping" }
         );
     }
     s
@@ -379,6 +423,7 @@ pub fn parse_csv(text: &str) -> Result<Vec<BenchRow>, String> {
             rays: num(6)? as u64,
             rel_rmse: num(7)?,
             penumbra_rel_rmse: if f.len() > 8 { num(8)? } else { f64::NAN },
+            naive: f.get(9).is_some_and(|m| m.trim() == "naive"),
         });
     }
     Ok(rows)
@@ -387,14 +432,15 @@ pub fn parse_csv(text: &str) -> Result<Vec<BenchRow>, String> {
 /// The table printed by the command.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = format!(
-        "{:<11} {:<11} {:>4} {:>6} {:>9} {:>12} {:>10} {:>10}\n",
-        "sampler", "intersector", "spp", "light", "seconds", "rays", "rel_rmse", "penumbra"
+        "{:<11} {:<11} {:<8} {:>4} {:>6} {:>9} {:>12} {:>10} {:>10}\n",
+        "sampler", "intersector", "mode", "spp", "light", "seconds", "rays", "rel_rmse", "penumbra"
     );
     for r in rows {
         s += &format!(
-            "{:<11} {:<11} {:>4} {:>6} {:>9.3} {:>12} {:>10.3e} {:>10.3e}\n",
+            "{:<11} {:<11} {:<8} {:>4} {:>6} {:>9.3} {:>12} {:>10.3e} {:>10.3e}\n",
             sampler_name(r.sampler),
             r.intersector.name(),
+            if r.naive { "naive" } else { "skipping" },
             r.spp,
             r.light_samples,
             r.seconds,
@@ -582,6 +628,7 @@ mod tests {
             ladder: vec![(1, 1), (1, 4), (1, 16)],
             budget: 60.0,
             threads: 2,
+            naive_too: false,
         };
         let mut tiles = 0;
         let res = run(&scene, &s, &cfg, &mut |e| {
@@ -618,5 +665,96 @@ mod tests {
         );
         let png = std::fs::read(dir.path().join("bench.png")).expect("png");
         assert_eq!(&png[1..4], b"PNG");
+    }
+
+    fn row(seconds: f64, rays: u64, rel_rmse: f64, naive: bool) -> BenchRow {
+        BenchRow {
+            scene: "t".into(),
+            model: "physical".into(),
+            sampler: SamplerKind::Halton,
+            intersector: IntersectorKind::Watertight,
+            spp: 1,
+            light_samples: 1,
+            seconds,
+            rays,
+            rel_rmse,
+            penumbra_rel_rmse: f64::NAN,
+            naive,
+        }
+    }
+
+    #[test]
+    fn time_to_a_target_interpolates_a_power_law() {
+        // e = 0.04 t^-1.5 (and rays = 1000 t): 1 % at t = 4^(2/3).
+        let rows = vec![
+            row(1.0, 1000, 0.04, false),
+            row(4.0, 4000, 0.04 * 4f64.powf(-1.5), false),
+            row(1.0, 1000, 0.5, true),
+        ];
+        let (t, n) = time_to(
+            &rows,
+            0.01,
+            SamplerKind::Halton,
+            IntersectorKind::Watertight,
+            false,
+        )
+        .expect("reached");
+        assert!((t - 4f64.powf(2.0 / 3.0)).abs() < 1e-9, "{t}");
+        assert!((n - 1000.0 * 4f64.powf(2.0 / 3.0)).abs() < 1e-6, "{n}");
+        // The naive line never gets there; the first rung already beats a loose target.
+        assert_eq!(
+            time_to(
+                &rows,
+                0.01,
+                SamplerKind::Halton,
+                IntersectorKind::Watertight,
+                true
+            ),
+            None
+        );
+        assert_eq!(
+            time_to(
+                &rows,
+                0.1,
+                SamplerKind::Halton,
+                IntersectorKind::Watertight,
+                false
+            ),
+            Some((1.0, 1000.0))
+        );
+    }
+
+    #[test]
+    fn skipping_spends_fewer_rays_for_no_more_error_than_naive() {
+        let scene = crate::scene::seed_scene();
+        let mut s = RenderSettings::from_scene(&scene);
+        s.width = 40;
+        s.height = 30;
+        s.model = crate::scene::ShadingModel::Physical;
+        let cfg = BenchConfig {
+            samplers: vec![SamplerKind::Halton],
+            intersectors: vec![IntersectorKind::Watertight],
+            ladder: vec![(1, 2), (1, 8), (1, 32)],
+            budget: 60.0,
+            threads: 2,
+            naive_too: true,
+        };
+        let res = run(&scene, &s, &cfg, &mut |_| {});
+        assert_eq!(res.rows.len(), 6);
+        let (skip, naive) = res.rows.split_at(3);
+        for (a, b) in skip.iter().zip(naive) {
+            assert!(!a.naive && b.naive);
+            assert_eq!(a.light_samples, b.light_samples);
+            assert!(
+                a.rays < b.rays,
+                "skipping {} rays vs naive {}",
+                a.rays,
+                b.rays
+            );
+            // Lit points are exact when skipping, so the error can only shrink (within noise).
+            assert!(a.rel_rmse <= 1.1 * b.rel_rmse, "{a:?} vs {b:?}");
+        }
+        let csv_rows = parse_csv(&csv(&res.rows)).expect("parses");
+        assert_eq!(csv_rows.iter().filter(|r| r.naive).count(), 3);
     }
 }

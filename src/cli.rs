@@ -191,6 +191,11 @@ pub struct BenchArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Measure skipping against naive tracing (every shadow ray through the BVH) and report the
+    /// time and rays to reach 1 % relative RMSE for each (one sampler, halton unless
+    /// --samplers is given; the watertight intersector).
+    #[arg(long)]
+    pub naive_vs_skipping: bool,
     #[command(flatten)]
     pub opts: SceneOptions,
 }
@@ -646,12 +651,18 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         l.dedup();
         l.into_iter().map(|n| (1, n)).collect()
     };
+    let (samplers, intersectors) = if a.naive_vs_skipping {
+        (vec![samplers[0]], vec![IntersectorKind::Watertight])
+    } else {
+        (samplers, IntersectorKind::ALL.to_vec())
+    };
     let cfg = BenchConfig {
         samplers: samplers.clone(),
-        intersectors: IntersectorKind::ALL.to_vec(),
+        intersectors: intersectors.clone(),
         ladder,
         budget: a.budget,
         threads: a.threads,
+        naive_too: a.naive_vs_skipping,
     };
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         indicatif::ProgressBar::new(1)
@@ -689,9 +700,32 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         res.penumbra_pixels
     );
     print!("{}", penumbra::bench::table(&res.rows));
+    if a.naive_vs_skipping {
+        let npx = (settings.width * settings.height) as f64;
+        let (s, i) = (samplers[0], IntersectorKind::Watertight);
+        let fmt = |x: Option<(f64, f64)>| match x {
+            Some((t, n)) => format!("{t:.3} s, {:.1} rays per pixel", n / npx),
+            None => "not reached".to_string(),
+        };
+        let skip = penumbra::bench::time_to(&res.rows, 0.01, s, i, false);
+        let naive = penumbra::bench::time_to(&res.rows, 0.01, s, i, true);
+        outln!(
+            "time to 1 % relative RMSE: skipping {}; naive {}",
+            fmt(skip),
+            fmt(naive)
+        );
+        if let (Some((ts, ns)), Some((tn, nn))) = (skip, naive) {
+            outln!(
+                "skipping: {:.1}x less time, {:.1}x fewer rays ({:.1} rays per pixel saved)",
+                tn / ts,
+                nn / ns,
+                (nn - ns) / npx
+            );
+        }
+    }
     outln!("fitted log-log slopes (rel_rmse vs seconds; vs samples; penumbra vs samples):");
     for s in &samplers {
-        for i in IntersectorKind::ALL {
+        for &i in &intersectors {
             let (t, n, p) = slopes(&res.rows, *s, i);
             outln!(
                 "  {:<11} {:<11} {:>7.3} {:>7.3} {:>7.3}",
