@@ -71,6 +71,8 @@ pub struct Bvh {
     prim_ids: Vec<[u32; 4]>,
     /// Where input triangle `i` is stored: packet * 4 + lane.
     slots: Vec<u32>,
+    /// Bounds of all triangles (empty box when there are none).
+    bounds: (Vec3, Vec3),
 }
 
 /// A closest hit: which input triangle and where.
@@ -139,6 +141,12 @@ impl Bvh {
             tris: Vec::new(),
             prim_ids: Vec::new(),
             slots: vec![0; tris.len()],
+            bounds: tris
+                .iter()
+                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), t| {
+                    let (a, b) = t.bounds();
+                    (lo.min(a), hi.max(b))
+                }),
         };
         if !bin.is_empty() {
             let c = Collapse {
@@ -166,6 +174,11 @@ impl Bvh {
     /// Whether the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
         self.slots.is_empty()
+    }
+
+    /// Bounds of all the triangles (an empty box, min > max, when there are none).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.bounds
     }
 
     /// Number of (8-wide) nodes.

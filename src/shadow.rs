@@ -158,6 +158,17 @@ pub fn occluder_candidates(
     out: &mut Vec<u32>,
 ) {
     out.clear();
+    // Cheap first: the volume lies in the box of the point and the light (padded as
+    // ShadowVolume pads it); no occluder in reach, no volume to build.
+    let (lo, hi) = occ.bvh.bounds();
+    let (vlo, vhi) = light
+        .v
+        .iter()
+        .fold((sp.p, sp.p), |(a, b), v| (a.min(*v), b.max(*v)));
+    let pad = Vec3::splat(1e-5 * vlo.abs().max(vhi.abs()).max_element());
+    if lo.cmpgt(vhi + pad).any() || hi.cmplt(vlo - pad).any() {
+        return;
+    }
     let sv = ShadowVolume::new(sp, self_prim, light);
     occ.bvh.query(
         |lo, hi| sv.may_touch_box(lo, hi),
