@@ -77,8 +77,7 @@ fn bad_num(extra: &[&str]) -> Vec<String> {
 fn bad_vec3(extra: &[&str]) -> Vec<String> {
     let mut v = s(&[
         "[1.0, 2.0]",
-        // "[1.0, 2.0, 3.0, 4.0]" is accepted (the 4th value dropped): see
-        // `four_component_vectors_are_rejected` below, ignored until the loader checks lengths.
+        "[1.0, 2.0, 3.0, 4.0]",
         "[nan, 0.0, 0.0]",
         "[0.0, inf, 0.0]",
         "[0.0, 0.0, -inf]",
@@ -98,6 +97,8 @@ fn bad_tri() -> Vec<String> {
         "[[0.0, 0.0, nan], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]",
         "[[0.0, 0.0, 0.0], [1e308, 0.0, 0.0], [0.0, inf, 0.0]]",
         "[[0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]",
+        "[[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]",
+        "[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]",
         "[0.0, 1.0, 2.0]",
     ])
 }
@@ -439,11 +440,30 @@ proptest! {
     }
 }
 
-/// Found by the fuzz above: toml's serde accepts a 4-element array for a `[f64; 3]` field and
-/// silently drops the 4th value (also for triangles with 4 vertices). The loader should refuse it.
+/// Found by the fuzz above: toml's serde accepted a 4-element array for a `[f64; 3]` field and
+/// silently dropped the 4th value (also for triangles with 4 vertices). The loader refuses it,
+/// naming the file, line and column of the array.
 #[test]
-#[ignore = "known loader bug: over-long vectors are truncated silently"]
 fn four_component_vectors_are_rejected() {
-    let text = penumbra::scene::SEED_SCENE_TOML.replacen("eye = [", "eye = [9.0, ", 1);
-    assert!(parse_scene(&text, "seed.toml").is_err());
+    let seed = penumbra::scene::SEED_SCENE_TOML;
+    for (key, extra) in [
+        ("eye = [", "9.0, "),
+        ("albedo = [", "0.5, "),
+        ("v = [", "[0.0, 0.0, 0.0], "),
+        ("v = [[", "0.0, "),
+    ] {
+        let at = seed.find(key).expect("the seed scene has the key") + key.len();
+        let text = format!("{}{extra}{}", &seed[..at], &seed[at..]);
+        let e = parse_scene(&text, "seed.toml").expect_err(&format!("{key}{extra}... accepted"));
+        // The over-long array (for a vertex, its own) opens just before the inserted value.
+        let line = seed[..at].matches('\n').count() + 1;
+        let col = at - seed[..at].rfind('\n').map_or(0, |i| i + 1);
+        assert_eq!(e.location, Some((line, col)), "{e}");
+        assert!(e.message.contains("invalid length 4"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with(&format!("seed.toml:{line}:{col}: ")),
+            "{e}"
+        );
+    }
 }

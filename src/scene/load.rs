@@ -73,6 +73,51 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
     })
 }
 
+/// A TOML array of exactly `N` values. serde's `[T; N]` takes the first `N` elements and toml
+/// never checks for more, so `[1, 2, 3, 4]` would load as `[1, 2, 3]`; this refuses it (with
+/// the array's span, like any other type error).
+#[derive(Clone, Copy, Debug)]
+struct Exact<T, const N: usize>([T; N]);
+
+impl<'de, T: Deserialize<'de>, const N: usize> Deserialize<'de> for Exact<T, N> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T, const N: usize>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>, const N: usize> serde::de::Visitor<'de> for V<T, N> {
+            type Value = Exact<T, N>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "an array of length {N}")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Self::Value, A::Error> {
+                use serde::de::{Error, IgnoredAny};
+                let mut out = Vec::with_capacity(N);
+                while out.len() < N {
+                    match a.next_element()? {
+                        Some(x) => out.push(x),
+                        None => return Err(A::Error::invalid_length(out.len(), &self)),
+                    }
+                }
+                let mut len = N;
+                while a.next_element::<IgnoredAny>()?.is_some() {
+                    len += 1;
+                }
+                if len != N {
+                    return Err(A::Error::invalid_length(len, &self));
+                }
+                Ok(Exact(out.try_into().unwrap_or_else(|_| unreachable!())))
+            }
+        }
+        d.deserialize_seq(V::<T, N>(std::marker::PhantomData))
+    }
+}
+
+/// A 3-vector in the file.
+type V3<T> = Exact<T, 3>;
+/// A triangle in the file: three 3-vectors.
+type Tri3 = Exact<V3<f64>, 3>;
+
 fn line_col_bytes(bytes: &[u8], offset: usize) -> (usize, usize) {
     let before = &bytes[..offset.min(bytes.len())];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
@@ -105,17 +150,17 @@ struct RawScene {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCamera {
-    eye: Spanned<[f64; 3]>,
-    look_at: Spanned<[f64; 3]>,
+    eye: Spanned<V3<f64>>,
+    look_at: Spanned<V3<f64>>,
     #[serde(default = "default_up")]
-    up: Spanned<[f64; 3]>,
+    up: Spanned<V3<f64>>,
     vfov_deg: Spanned<f64>,
     width: Spanned<i64>,
     height: Spanned<i64>,
 }
 
-fn default_up() -> Spanned<[f64; 3]> {
-    Spanned::new(0..0, [0.0, 1.0, 0.0])
+fn default_up() -> Spanned<V3<f64>> {
+    Spanned::new(0..0, Exact([0.0, 1.0, 0.0]))
 }
 
 #[derive(Deserialize)]
@@ -132,7 +177,7 @@ struct RawRender {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawMaterial {
-    albedo: Spanned<[f32; 3]>,
+    albedo: Spanned<V3<f32>>,
     #[serde(default)]
     ks: Option<Spanned<f32>>,
 }
@@ -140,16 +185,16 @@ struct RawMaterial {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawTriangle {
-    v: Spanned<[[f64; 3]; 3]>,
+    v: Spanned<Tri3>,
     material: Spanned<String>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPointLight {
-    position: Spanned<[f64; 3]>,
+    position: Spanned<V3<f64>>,
     #[serde(default = "white")]
-    color: Spanned<[f32; 3]>,
+    color: Spanned<V3<f32>>,
     #[serde(default)]
     intensity: Option<Spanned<f32>>,
 }
@@ -157,15 +202,15 @@ struct RawPointLight {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawAreaLight {
-    triangles: Spanned<Vec<Spanned<[[f64; 3]; 3]>>>,
+    triangles: Spanned<Vec<Spanned<Tri3>>>,
     #[serde(default = "white")]
-    color: Spanned<[f32; 3]>,
+    color: Spanned<V3<f32>>,
     #[serde(default)]
     radiance: Option<Spanned<f32>>,
 }
 
-fn white() -> Spanned<[f32; 3]> {
-    Spanned::new(0..0, [1.0; 3])
+fn white() -> Spanned<V3<f32>> {
+    Spanned::new(0..0, Exact([1.0; 3]))
 }
 
 struct Ctx<'a> {
@@ -402,8 +447,8 @@ fn known_list(names: &[&str]) -> String {
     }
 }
 
-fn finite_vec(cx: &Ctx, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3, SceneError> {
-    let a = *v.get_ref();
+fn finite_vec(cx: &Ctx, v: &Spanned<V3<f64>>, what: &str) -> Result<DVec3, SceneError> {
+    let a = v.get_ref().0;
     if a.iter().any(|x| !x.is_finite()) {
         return Err(cx.at(
             v.span(),
@@ -413,8 +458,8 @@ fn finite_vec(cx: &Ctx, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3, Scen
     Ok(DVec3::from_array(a))
 }
 
-fn triangle(cx: &Ctx, v: &Spanned<[[f64; 3]; 3]>, what: &str) -> Result<[DVec3; 3], SceneError> {
-    let a = *v.get_ref();
+fn triangle(cx: &Ctx, v: &Spanned<Tri3>, what: &str) -> Result<[DVec3; 3], SceneError> {
+    let a = v.get_ref().0.map(|p| p.0);
     if a.iter().flatten().any(|x| !x.is_finite()) {
         return Err(cx.at(v.span(), format!("{what} has a non-finite coordinate")));
     }
@@ -429,8 +474,8 @@ fn triangle(cx: &Ctx, v: &Spanned<[[f64; 3]; 3]>, what: &str) -> Result<[DVec3; 
     Ok(p)
 }
 
-fn color(cx: &Ctx, v: &Spanned<[f32; 3]>, what: &str) -> Result<Vec3, SceneError> {
-    let a = *v.get_ref();
+fn color(cx: &Ctx, v: &Spanned<V3<f32>>, what: &str) -> Result<Vec3, SceneError> {
+    let a = v.get_ref().0;
     if a.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
         return Err(cx.at(
             v.span(),
@@ -449,7 +494,7 @@ fn nonneg(cx: &Ctx, v: &Spanned<f32>, what: &str) -> Result<f32, SceneError> {
 }
 
 fn material_values(cx: &Ctx, m: &RawMaterial, what: &str) -> Result<(Vec3, f32), SceneError> {
-    let a = *m.albedo.get_ref();
+    let a = m.albedo.get_ref().0;
     if a.iter()
         .any(|x| !(x.is_finite() && (0.0..=1.0).contains(x)))
     {
