@@ -17,6 +17,7 @@ use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightI
 use crate::sampling::hash;
 use meshes::{Placed, meshes, placements};
 use rayon::prelude::*;
+pub use rays::AcneCase;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -155,10 +156,10 @@ fn chunked(total: u64, chunk: u64) -> impl Iterator<Item = (u64, u64)> {
     (0..total.div_ceil(chunk)).map(move |i| (i, chunk.min(total - i * chunk)))
 }
 
-fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
-    let meshes = meshes(cfg.seed);
+/// Every mesh at every placement whose `f32` coordinates resolve it.
+fn place_all(meshes: &[meshes::Mesh]) -> Vec<Placed<'_>> {
     let places = placements();
-    let placed: Vec<Placed> = meshes
+    meshes
         .iter()
         .flat_map(|m| {
             places
@@ -166,22 +167,103 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
                 .filter(|p| m.resolved_at(p))
                 .map(move |p| Placed::new(m, p.clone()))
         })
-        .collect();
-    let np = placed.len() as u64;
-    const CHUNK: u64 = 1 << 14;
+        .collect()
+}
 
-    // Watertightness.
-    let per = cfg.rays.div_ceil(np);
+const CHUNK: u64 = 1 << 14;
+
+/// The watertightness test on every placed mesh, by placement index.
+fn leak_stage<I: Intersector>(
+    cfg: &StressConfig,
+    placed: &[Placed],
+) -> Vec<(usize, rays::LeakCounts)> {
+    let per = cfg.rays.div_ceil(placed.len() as u64);
     let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
         .flat_map(|i| chunked(per, CHUNK).map(move |(c, n)| (i, c, n)))
         .collect();
-    let leak: Vec<(usize, rays::LeakCounts)> = jobs
-        .par_iter()
+    jobs.par_iter()
         .map(|&(i, c, n)| {
             let s = hash(&[cfg.seed, 1, i as u64, c]);
             (i, rays::leaks::<I>(&placed[i], n, s))
         })
+        .collect()
+}
+
+/// The rays of the watertightness test that leaked (the first of each chunk), with their
+/// mesh and placement label, exactly as a run with `cfg` traces them: to reproduce a leak.
+pub fn find_leaks<I: Intersector>(
+    cfg: &StressConfig,
+) -> Vec<(String, String, crate::geometry::Ray)> {
+    let meshes = meshes(cfg.seed);
+    let placed = place_all(&meshes);
+    leak_stage::<I>(cfg, &placed)
+        .into_iter()
+        .filter_map(|(i, c)| {
+            let pm = &placed[i];
+            c.first_leak
+                .map(|r| (pm.mesh.name.to_string(), pm.place.label(), r))
+        })
+        .collect()
+}
+
+/// The self-intersection test on every placed mesh, by chunk.
+fn acne_stage<I: Intersector>(
+    cfg: &StressConfig,
+    placed: &[Placed],
+) -> Vec<(usize, rays::AcneCounts)> {
+    let per = cfg.acne_samples().div_ceil(placed.len() as u64);
+    let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
+        .flat_map(|i| chunked(per, CHUNK).map(move |(c, n)| (i, c, n)))
         .collect();
+    jobs.par_iter()
+        .map(|&(i, c, n)| {
+            let s = hash(&[cfg.seed, 2, i as u64, c]);
+            (i, rays::acne::<I>(&placed[i], n, s))
+        })
+        .collect()
+}
+
+/// The thin-wall test on every placed mesh, by chunk.
+fn near_stage<I: Intersector>(
+    cfg: &StressConfig,
+    placed: &[Placed],
+) -> Vec<(usize, rays::AcneCounts)> {
+    let per = cfg.near_samples().div_ceil(placed.len() as u64);
+    let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
+        .flat_map(|i| chunked(per, CHUNK).map(move |(c, n)| (i, c, n)))
+        .collect();
+    jobs.par_iter()
+        .map(|&(i, c, n)| {
+            let s = hash(&[cfg.seed, 3, i as u64, c]);
+            (i, rays::near_hits::<I>(&placed[i], n, s))
+        })
+        .collect()
+}
+
+/// Acne found by a run with `cfg` (self-intersection and thin-wall tests): per chunk with acne,
+/// the mesh, the placement label, the count by kind and the first case.
+pub fn find_acne<I: Intersector>(cfg: &StressConfig) -> Vec<(String, String, [u64; 4], AcneCase)> {
+    let meshes = meshes(cfg.seed);
+    let placed = place_all(&meshes);
+    let mut out = Vec::new();
+    for (i, c) in acne_stage::<I>(cfg, &placed)
+        .into_iter()
+        .chain(near_stage::<I>(cfg, &placed))
+    {
+        if let Some(a) = c.first_acne {
+            let pm = &placed[i];
+            out.push((pm.mesh.name.to_string(), pm.place.label(), c.by_kind, a));
+        }
+    }
+    out
+}
+
+fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
+    let meshes = meshes(cfg.seed);
+    let placed = place_all(&meshes);
+
+    // Watertightness.
+    let leak = leak_stage::<I>(cfg, &placed);
     for (i, c) in &leak {
         let pm = &placed[*i];
         f.leaks += c.leaks.count;
@@ -198,36 +280,14 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
             .add(&c.leaks);
     }
 
-    // Self-intersection on the meshes.
-    let per = cfg.acne_samples().div_ceil(np);
-    let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
-        .flat_map(|i| chunked(per, CHUNK).map(move |(c, n)| (i, c, n)))
-        .collect();
-    let acne = jobs
-        .par_iter()
-        .map(|&(i, c, n)| rays::acne::<I>(&placed[i], n, hash(&[cfg.seed, 2, i as u64, c])))
-        .reduce(rays::AcneCounts::default, |mut a, b| {
-            a.add(&b);
-            a
-        });
-    f.acne += acne.acne.count;
-    f.acne_rays += acne.acne.of;
-    f.nan += acne.nan;
-    f.panics += acne.panics;
-
-    // Thin walls.
-    let per = cfg.near_samples().div_ceil(np);
-    let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
-        .flat_map(|i| chunked(per, CHUNK).map(move |(c, n)| (i, c, n)))
-        .collect();
-    let near: Vec<(usize, rays::AcneCounts)> = jobs
-        .par_iter()
-        .map(|&(i, c, n)| {
-            let s = hash(&[cfg.seed, 3, i as u64, c]);
-            (i, rays::near_hits::<I>(&placed[i], n, s))
-        })
-        .collect();
-    for (i, c) in &near {
+    // Self-intersection on the meshes, and thin walls.
+    for (_, c) in acne_stage::<I>(cfg, &placed) {
+        f.acne += c.acne.count;
+        f.acne_rays += c.acne.of;
+        f.nan += c.nan;
+        f.panics += c.panics;
+    }
+    for (i, c) in &near_stage::<I>(cfg, &placed) {
         f.acne += c.acne.count;
         f.acne_rays += c.acne.of;
         f.nan += c.nan;

@@ -30,6 +30,8 @@ pub(crate) struct LeakCounts {
     pub leaks: Tally,
     pub nan: u64,
     pub panics: u64,
+    /// The first ray that leaked, to reproduce it ([`super::find_leaks`]).
+    pub first_leak: Option<Ray>,
 }
 
 /// Rays from strictly inside the closed mesh, aimed exactly at one of its vertices, at a
@@ -53,7 +55,10 @@ pub(crate) fn leaks<I: Intersector>(pm: &Placed, rays: u64, seed: u64) -> LeakCo
         let ray = Ray::new(o, target - o);
         c.leaks.of += 1;
         match guarded(&mut c.panics, || bvh.closest::<I>(&ray, f32::INFINITY)) {
-            Some(None) => c.leaks.count += 1,
+            Some(None) => {
+                c.leaks.count += 1;
+                c.first_leak.get_or_insert(ray);
+            }
             Some(Some(h)) if !hit_finite(&h.tri) => c.nan += 1,
             _ => {}
         }
@@ -77,18 +82,22 @@ pub(crate) struct AcneCounts {
     /// Acne by ray kind: mirror, shadow to a point, shadow to another triangle hitting the
     /// origin triangle, the same hitting the target triangle.
     pub by_kind: [u64; 4],
+    /// The first acne ray, to reproduce it ([`super::find_acne`]).
+    pub first_acne: Option<AcneCase>,
 }
 
-impl AcneCounts {
-    pub fn add(&mut self, o: &AcneCounts) {
-        self.acne.add(&o.acne);
-        self.missed.add(&o.missed);
-        self.nan += o.nan;
-        self.panics += o.panics;
-        for (a, b) in self.by_kind.iter_mut().zip(o.by_kind) {
-            *a += b;
-        }
-    }
+/// One false self-hit: the ray, its `t_max`, its kind (index into `by_kind`; 4 for the thin
+/// wall test) and the triangle it hit.
+#[derive(Clone, Copy, Debug)]
+pub struct AcneCase {
+    /// The spawned ray.
+    pub ray: Ray,
+    /// Its `t_max`.
+    pub t_max: f32,
+    /// Its kind.
+    pub kind: usize,
+    /// The triangle it hit (its own, or the one it ends on).
+    pub tri: Triangle,
 }
 
 /// From real hit points on the mesh (rays from inside or outside, exactly as the renderer's
@@ -184,6 +193,12 @@ fn check_self<I: Intersector>(
             c.acne.count += 1;
             let k = kind + (own.len() > 1 && h.prim == own[1]) as usize;
             c.by_kind[k] += 1;
+            c.first_acne.get_or_insert(AcneCase {
+                ray: *ray,
+                t_max,
+                kind: k,
+                tri: *bvh.triangle(h.prim),
+            });
         }
         _ => {}
     }
@@ -272,6 +287,12 @@ fn thin_wall<I: Intersector>(
         Some(Some((i, _))) if i == own => {
             c.acne.count += 1;
             c.missed.count += 1;
+            c.first_acne.get_or_insert(AcneCase {
+                ray: *ray,
+                t_max,
+                kind: 4,
+                tri: tris[own],
+            });
         }
         Some(_) => c.missed.count += 1,
         None => {}

@@ -26,3 +26,88 @@ fn distance_to_triangle_hand_values() {
     let p = DVec3::new(0.5, 0.5e-6, 1e-9);
     assert!((samplers::distance_to_triangle(p, a, b, c) - 1e-9).abs() < 1e-15);
 }
+
+#[test]
+#[ignore = "locator: the full-size watertightness test, seeds from PENUMBRA_STRESS_SEEDS (0)"]
+fn locate_full_size_leaks() {
+    let seeds = std::env::var("PENUMBRA_STRESS_SEEDS").unwrap_or_else(|_| "0".into());
+    for seed in seeds.split(',').map(|s| s.trim().parse().expect("a seed")) {
+        let cfg = StressConfig {
+            seed,
+            ..Default::default()
+        };
+        let leaks = find_leaks::<WatertightIntersector>(&cfg);
+        eprintln!("seed {seed}: {} chunks leaked", leaks.len());
+        for (mesh, place, ray) in leaks {
+            eprintln!(
+                "{mesh} {place}: o = {:?} d = {:?}",
+                ray.o.to_array().map(f32::to_bits),
+                ray.d.to_array().map(f32::to_bits)
+            );
+        }
+    }
+}
+
+/// The one leak of an earlier full-size run (seed 0, before the 8-wide BVH): the sphere at
+/// x1e3, 10^6 away, camera at the origin. The ray is aimed at a vertex with the same `f32` z as
+/// its origin, so `d.z` is exactly 0; the intersector hits the sphere, the old BVH's slab test
+/// (0 x inf = NaN) culled the boxes. Reproduced bit for bit from `find_leaks`.
+#[test]
+fn axis_parallel_ray_at_1e6_does_not_leak() {
+    use crate::geometry::{Ray, WatertightIntersector};
+    use glam::Vec3;
+    let v = |b: [u32; 3]| Vec3::from_array(b.map(f32::from_bits));
+    let ray = Ray::new(
+        v([1225947920, 1226591077, 3370803200]), // (599985, 640182.3, -480000)
+        v([1145759744, 1136867328, 0]),          // (811.625, 390.4375, 0)
+    );
+    let ms = meshes::meshes(0);
+    let sphere = ms.iter().find(|m| m.name == "sphere").expect("a sphere");
+    let place = meshes::placements()
+        .into_iter()
+        .find(|p| p.label() == "x1e3 +1e6 far")
+        .expect("the placement");
+    let pm = meshes::Placed::new(sphere, place);
+    let bvh = &pm.accel.bvh;
+    let direct = (0..bvh.len() as u32).filter(|&k| {
+        let t = bvh.triangle(k);
+        WatertightIntersector::intersect(
+            t,
+            &ray,
+            &WatertightIntersector::prepare(&ray),
+            f32::INFINITY,
+        )
+        .is_some()
+    });
+    assert!(direct.count() > 0, "the intersector alone misses");
+    assert!(
+        bvh.closest::<WatertightIntersector>(&ray, f32::INFINITY)
+            .is_some()
+    );
+    assert!(bvh.any_hit::<WatertightIntersector>(&ray, f32::INFINITY));
+}
+
+#[test]
+#[ignore = "locator: the full-size self-intersection tests, seeds from PENUMBRA_STRESS_SEEDS (0)"]
+fn locate_full_size_acne() {
+    let seeds = std::env::var("PENUMBRA_STRESS_SEEDS").unwrap_or_else(|_| "0".into());
+    let bits = |v: glam::Vec3| v.to_array().map(f32::to_bits);
+    for seed in seeds.split(',').map(|s| s.trim().parse().expect("a seed")) {
+        let cfg = StressConfig {
+            seed,
+            ..Default::default()
+        };
+        let acne = find_acne::<WatertightIntersector>(&cfg);
+        eprintln!("seed {seed}: {} chunks with acne", acne.len());
+        for (mesh, place, kinds, a) in acne {
+            eprintln!(
+                "{mesh} {place} {kinds:?}: kind {} t_max {} o = {:?} d = {:?} tri = {:?}",
+                a.kind,
+                a.t_max,
+                bits(a.ray.o),
+                bits(a.ray.d),
+                a.tri.v.map(bits)
+            );
+        }
+    }
+}
