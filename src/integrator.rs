@@ -3,7 +3,9 @@
 
 use crate::accel::{Accel, Prim};
 use crate::exact::{ExactScratch, LightIntegrator};
-use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error};
+use crate::geometry::{
+    Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error, spawn_ray_to,
+};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
 use crate::scene::{SamplerKind, ShadingModel};
 use crate::shading::ShadeParams;
@@ -288,17 +290,19 @@ impl Integrator<'_> {
                     continue;
                 }
                 let cos_y = -tri.n.dot(w) * inv_len;
-                let yo = offset_ray_origin(y, point_error(&tri.v, b0, b1, b2), tri.n, -w);
-                let ray = Ray::new(o, yo - o);
+                let err = point_error(&tri.v, b0, b1, b2);
+                let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
+                    continue;
+                };
                 counts.shadow += 1;
                 let visible = if self.settings.classify_shadows {
                     // Only the possible occluders can block this segment.
                     let pre = I::prepare(&ray);
                     !candidates
                         .iter()
-                        .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, SHADOW_T_MAX).is_some())
+                        .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, t_max).is_some())
                 } else {
-                    !bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+                    !bvh.any_hit::<I>(&ray, t_max)
                 };
                 if visible {
                     sum += self.shade.area_integrand(cos_x, cos_y, dist2);

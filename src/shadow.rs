@@ -304,7 +304,7 @@ pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, offset_ray_origin, point_error};
+    use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, point_error, spawn_ray_to};
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
 
@@ -323,11 +323,13 @@ mod tests {
             if sp.n.dot(y - sp.p) <= 0.0 {
                 return false;
             }
-            let yo = offset_ray_origin(y, point_error(&light.v, b0, b1, b2), light.n, sp.p - y);
-            let ray = Ray::new(o, yo - o);
+            let err = point_error(&light.v, b0, b1, b2);
+            let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, light.n) else {
+                return false;
+            };
             (0..accel.prims.len() as u32).any(|i| {
                 IntersectorKind::Watertight
-                    .intersect(accel.bvh.triangle(i), &ray, SHADOW_T_MAX)
+                    .intersect(accel.bvh.triangle(i), &ray, t_max)
                     .is_some()
             })
         })

@@ -1,9 +1,14 @@
 //! Regressions found by `penumbra stress`: the watertight intersector's `t` error bound must not
-//! depend on the length of the ray direction (it used pbrt-v4's unit-direction assumption), and
-//! offset rays must never re-hit their own triangle whatever their direction's length.
+//! depend on the length of the ray direction (it used pbrt-v4's unit-direction assumption),
+//! offset rays must never re-hit their own triangle whatever their direction's length, walls
+//! near slivers must be hit, and shadow segments between neighbouring triangles must not hit
+//! either end.
 
 use glam::Vec3;
-use penumbra::geometry::{IntersectorKind, Ray, Triangle, offset_ray_origin, point_error};
+use penumbra::geometry::{
+    IntersectorKind, Ray, Triangle, offset_ray_origin, point_error, spawn_ray_to,
+};
+use penumbra::integrator::ShadingPoint;
 use penumbra::sampling::Rng;
 
 fn rand_vec(r: &mut Rng) -> Vec3 {
@@ -90,12 +95,10 @@ fn offset_rays_never_self_hit_whatever_the_direction_length() {
 }
 
 #[test]
-#[ignore = "known limitation: the plane-distance bound includes the f32 normal's error, ~eps x aspect"]
 fn watertight_hits_a_wall_1e_4_away_from_a_sliver() {
     // pbrt-v4's sheared-t error bound rejected these hits on slivers of aspect ~1000; the plane
-    // distance bound that replaced it still widens with the sliver's normal error, so a wall
-    // 1e-4 x scale away can be missed here (the stress suite's thin-wall test, 3.4M rays, did
-    // not see it).
+    // distance bound that replaced it widened with the sliver's normal error (~eps x aspect
+    // while the normal was computed in f32), so a wall 1e-4 x scale away could be missed.
     let mut r = Rng::new(29);
     for scale in [1e-3f32, 1.0, 1e4] {
         for _ in 0..2000 {
@@ -127,4 +130,63 @@ fn watertight_hits_a_wall_1e_4_away_from_a_sliver() {
             );
         }
     }
+}
+
+/// Two triangles sharing an edge (dihedral angles from nearly flat to sharp), 10^6 from the
+/// origin or near it: shadow segments from points of one near the shared edge to points of the
+/// other, spawned as the integrator does. Before `spawn_ray_to`, the far end was pushed off
+/// its triangle toward the unoffset point, and near the edge the two offsets could carry each
+/// end across the other triangle's plane (71 acne in the full-size stress run): the segment
+/// then really crossed a triangle it starts or ends on.
+#[test]
+fn shadow_segments_between_neighbours_never_hit_their_ends() {
+    let mut r = Rng::new(31);
+    let mut traced = 0;
+    for (far, scale) in [
+        (0.0f32, 1.0f32),
+        (1e6, 1.0),
+        (1e6, 100.0),
+        (0.0, 1e-3),
+        (1e3, 10.0),
+    ] {
+        for _ in 0..20_000 {
+            let c = Vec3::new(0.6, 0.64, -0.48) * far + rand_vec(&mut r) * scale;
+            let e = rand_vec(&mut r).normalize() * scale;
+            let u = e.any_orthonormal_vector();
+            let fold = (r.uniform() * 2.0 - 1.0).powi(3) * 3.0; // dihedral, mostly near flat
+            let w = e.normalize().cross(u);
+            let (a0, a1) = (c, c + e);
+            let pa = c + e * r.uniform() + u * (scale * (0.2 + r.uniform()));
+            let pb = c + e * r.uniform() - (u * fold.cos() + w * fold.sin()) * scale;
+            let ta = Triangle::new(a0, a1, pa);
+            let tb = Triangle::new(a1, a0, pb);
+            // Points within a few 1e-4 of the shared edge (barycentric of the third vertex).
+            let near = |r: &mut Rng| (r.uniform() * 1e-3).powi(2) * 1e2;
+            let (h, s) = (near(&mut r), r.uniform());
+            let (b1, b2) = ((1.0 - h) * s, h);
+            let sp = ShadingPoint::on(&ta, b1, b2, rand_vec(&mut r));
+            let (h, s) = (near(&mut r), r.uniform());
+            let (c1, c2) = ((1.0 - h) * s, h);
+            let y = tb.point(c1, c2);
+            if sp.n.dot(y - sp.p) <= 0.0 {
+                continue;
+            }
+            let o = sp.spawn(sp.n);
+            let err = point_error(&tb.v, 1.0 - c1 - c2, c1, c2);
+            let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tb.n) else {
+                continue;
+            };
+            traced += 1;
+            for (name, t) in [("origin", &ta), ("target", &tb)] {
+                assert!(
+                    IntersectorKind::Watertight
+                        .intersect(t, &ray, t_max)
+                        .is_none(),
+                    "hit its {name} triangle: {ray:?} t_max {t_max} far {far} scale {scale}"
+                );
+            }
+        }
+    }
+    // Most are nearly flat folds, whose segments are too close to parallel to be traced.
+    assert!(traced > 10_000, "only {traced} segments traced");
 }

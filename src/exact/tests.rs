@@ -1,5 +1,5 @@
 use super::*;
-use crate::geometry::{Ray, SHADOW_T_MAX, WatertightIntersector, offset_ray_origin, point_error};
+use crate::geometry::{Ray, WatertightIntersector, point_error, spawn_ray_to};
 use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
 use crate::sampling::{PointSetKey, Rng, hash, square_to_triangle};
 use crate::scene::{LightMode, SamplerKind, parse_scene, seed_scene};
@@ -214,10 +214,10 @@ fn mc_occluded(
         let cy = -light.n.as_dvec3().dot(w) / d2.sqrt();
         let mut f = 0.0;
         if cx > 0.0 && cy > 0.0 {
-            let yo = offset_ray_origin(y, point_error(&light.v, b0, b1, b2), light.n, -w.as_vec3());
-            if !accel
-                .bvh
-                .any_hit::<WatertightIntersector>(&Ray::new(o, yo - o), SHADOW_T_MAX)
+            let err = point_error(&light.v, b0, b1, b2);
+            let ray = spawn_ray_to(o, sp.n, y, err, light.n);
+            if let Some((ray, t_max)) = ray
+                && !accel.bvh.any_hit::<WatertightIntersector>(&ray, t_max)
             {
                 f = match model {
                     ShadingModel::Classic => cx,

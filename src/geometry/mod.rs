@@ -7,7 +7,9 @@ pub mod simd;
 mod triangle;
 mod watertight;
 
-pub use offset::{gamma, next_float_down, next_float_up, offset_ray_origin, point_error};
+pub use offset::{
+    gamma, next_float_down, next_float_up, offset_ray_origin, point_error, spawn_ray_to,
+};
 pub use packet::{Hit4, Tri4};
 pub use seed::SeedIntersector;
 pub use triangle::Triangle;

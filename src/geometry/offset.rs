@@ -3,6 +3,7 @@
 //! geometric normal just past that bound and rounded away from the surface. The offset scales
 //! with the coordinates' magnitude, so it works the same for millimetre and kilometre scenes.
 
+use super::{Ray, SHADOW_T_MAX};
 use glam::Vec3;
 
 /// `gamma(n) = n u / (1 - n u)`, with `u` the unit roundoff of `f32` (pbrt's error-bound constant).
@@ -48,4 +49,43 @@ pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
         }
     }
     po
+}
+
+/// A shadow segment from `o`, a point already spawned off its surface to the side of that
+/// surface's unit normal `n_o`, to the point `y` (error bound `err_y`) of a surface with unit
+/// normal `n_y`: the ray and its `t_max`, or `None` if the offset segment does not clearly leave
+/// the one plane and approach the other (one end lies within the other surface's error band:
+/// the cosine there is at most ~(error bound / length), and the sample adds nothing, as one
+/// below the horizon).
+///
+/// As pbrt-v4's `SpawnRayTo`, the far end is pushed off its surface toward `o`, not toward the
+/// unoffset point: near a shared edge the origin's offset can carry it across the target's
+/// plane, and the segment then really crosses the target. Two checks make both ends safe:
+/// the segment must leave `o`'s plane and approach `y`'s plane by more than the rounding of
+/// `d = yo - o` and of the dot products (`gamma(5) |d|_1` bounds `gamma(5) |n|.|d|`; the normals
+/// are exact to f32), so neither surface lies between the ends; and `t_max` stops short of
+/// `yo` by the rounding of `d` seen along `n_y` (`gamma(2) |d|_1 / |n_y.d|`: a relative margin
+/// alone is too small at grazing angles). The intersectors reject the rest: hits within their
+/// own `t` error of either end.
+#[inline]
+pub fn spawn_ray_to(o: Vec3, n_o: Vec3, y: Vec3, err_y: Vec3, n_y: Vec3) -> Option<(Ray, f32)> {
+    let to_o = o - y;
+    let yo = offset_ray_origin(y, err_y, n_y, to_o);
+    let d = yo - o;
+    let ad = d.abs();
+    let l1 = ad.x + ad.y + ad.z;
+    let leave = n_o.dot(d);
+    // `yo` was pushed to the side of `o`: the segment must arrive from there.
+    let arrive = if to_o.dot(n_y) < 0.0 { 1.0 } else { -1.0 } * n_y.dot(d);
+    if !(leave > gamma(5) * l1 && arrive > gamma(5) * l1) {
+        return None;
+    }
+    // Unless grazing, SHADOW_T_MAX's 16 eps already exceeds gamma(2) |d|_1 / |n_y.d|: this
+    // spares most segments a division.
+    let t_max = if arrive * 8.0 >= l1 {
+        SHADOW_T_MAX
+    } else {
+        SHADOW_T_MAX - gamma(2) * l1 / arrive
+    };
+    Some((Ray::new(o, d), t_max))
 }

@@ -29,11 +29,12 @@ impl Intersector for SeedIntersector {
         let no = tri.n.dot(ray.o);
         let t = (tri.plane_d - no) / denom;
         // t must exceed a conservative bound of its own rounding error (the numerator is a
-        // difference of two dot products), so a ray leaving a surface cannot re-hit it.
+        // difference of two dot products), so a ray leaving a surface cannot re-hit it; and lie
+        // that far before t_max, so a shadow segment cannot hit the surface it ends on.
         let t_err = (gamma(5) * (tri.plane_d.abs() + tri.n.abs().dot(ray.o.abs()) + no.abs())
             + tri.plane_err)
             / denom.abs();
-        if !(t > t_err && t < t_max) {
+        if !(t > t_err && t + t_err < t_max) {
             return None;
         }
         let p = (ray.o + ray.d * t).to_array();
@@ -76,7 +77,7 @@ impl Intersector for SeedIntersector {
         let t_err = (F4::splat(gamma(5)) * (p.plane_d.abs() + dot(&p.n_abs, &oa) + no.abs())
             + p.plane_err)
             / denom.abs();
-        ok = ok & t.gt(t_err) & t.lt(F4::splat(t_max));
+        ok = ok & t.gt(t_err) & (t + t_err).lt(F4::splat(t_max));
         let hit_pt = [0, 1, 2].map(|a| o[a] + d[a] * t);
         let [px, py, pz] = hit_pt;
         // Per lane, the two coordinates the triangle's projection keeps.

@@ -5,7 +5,8 @@ use glam::Vec3;
 pub struct Triangle {
     /// Vertices.
     pub v: [Vec3; 3],
-    /// Unit geometric normal `normalize((v1 - v0) x (v2 - v0))`.
+    /// Unit geometric normal `normalize((v1 - v0) x (v2 - v0))`, computed in `f64` from the
+    /// `f32` vertices and rounded: each component is within about half an ulp of the exact one.
     pub n: Vec3,
     /// Plane offset `n . v0` (seed intersector).
     pub plane_d: f32,
@@ -19,7 +20,13 @@ pub struct Triangle {
 impl Triangle {
     /// Builds a triangle; the caller guarantees a non-degenerate triangle.
     pub fn new(v0: Vec3, v1: Vec3, v2: Vec3) -> Self {
-        let n = (v1 - v0).cross(v2 - v0).normalize_or_zero();
+        // In f32 the cross product of a sliver's two long, nearly parallel edges loses about
+        // log2(aspect) bits, so its direction was off by ~eps x aspect, and the intersectors'
+        // plane-distance bounds (which include the vertices' distance from the stored plane)
+        // grew with the aspect ratio: walls 1e-4 x size from a sliver were missed. In f64
+        // (where products of f32 values are exact) it is exact to f32 precision.
+        let (p0, p1, p2) = (v0.as_dvec3(), v1.as_dvec3(), v2.as_dvec3());
+        let n = (p1 - p0).cross(p2 - p0).normalize_or_zero().as_vec3();
         let a = n.abs();
         let drop = if a.x >= a.y && a.x >= a.z {
             0

@@ -105,7 +105,7 @@ impl Intersector for WatertightIntersector {
             let t_err = (g4 * dot(p.n_abs, to_v0.map(|x| x.abs())) + dev(1).max(dev(2)))
                 * F4::splat(1.0 + gamma(3))
                 / denom.abs();
-            ok = ok & t_plane.gt(t_err) & t_plane.lt(F4::splat(t_max));
+            ok = ok & t_plane.gt(t_err) & (t_plane + t_err).lt(F4::splat(t_max));
             hits = Hit4 {
                 mask: ok.bits() & !on_edge,
                 t,
@@ -187,9 +187,10 @@ impl Intersector for WatertightIntersector {
         let t_err = (gamma(4) * na.dot(to_v0.abs()) + dev(tri.v[1]).max(dev(tri.v[2])))
             * (1.0 + gamma(3))
             / denom.abs();
-        // The far end too: a shadow segment aimed just short of a light sample must not reach
-        // the light's plane (on grazing slivers the sheared `t` is less accurate there).
-        if !(t_plane > t_err && t_plane < t_max) {
+        // The far end too, with the same bound: a hit within the error of `t_max` may be the
+        // surface a shadow segment ends on (grazing, `t_plane` is only known to `t_err`), and a
+        // closest-hit query loses nothing by keeping the hit it already has there.
+        if !(t_plane > t_err && t_plane + t_err < t_max) {
             return None;
         }
         Some(TriHit {

@@ -104,6 +104,10 @@ pub struct Figures {
     pub acne: u64,
     /// Spawned rays checked for self-hits.
     pub acne_rays: u64,
+    /// Shadow segments to a point on another triangle not traced (and not in `acne_rays`):
+    /// they run within the error band of an end's plane, so the integrator counts the sample
+    /// as below the horizon.
+    pub acne_grazing: u64,
     /// Rays toward a parallel surface at 1e-4 x scale that missed it (camera near the geometry,
     /// as when rendering).
     pub missed_near_hits: u64,
@@ -282,6 +286,7 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
 
     // Self-intersection on the meshes, and thin walls.
     for (_, c) in acne_stage::<I>(cfg, &placed) {
+        f.acne_grazing += c.grazing;
         f.acne += c.acne.count;
         f.acne_rays += c.acne.of;
         f.nan += c.nan;
@@ -452,6 +457,9 @@ impl StressReport {
             }
         }
         row("acne (false self-hits)", &|f| frac(f.acne, f.acne_rays));
+        row("  grazing, not traced (info)", &|f| {
+            f.acne_grazing.to_string()
+        });
         row("missed_near_hits", &|f| {
             frac(f.missed_near_hits, f.near_hit_rays)
         });

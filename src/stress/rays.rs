@@ -5,7 +5,7 @@ use super::Tally;
 use super::meshes::{Placed, Placement, index, rand_ball, rand_box};
 use crate::bvh::Bvh;
 use crate::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, offset_ray_origin, point_error,
+    Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, point_error, spawn_ray_to,
 };
 use crate::integrator::ShadingPoint;
 use crate::sampling::{Rng, square_to_triangle};
@@ -84,6 +84,8 @@ pub(crate) struct AcneCounts {
     pub by_kind: [u64; 4],
     /// The first acne ray, to reproduce it ([`super::find_acne`]).
     pub first_acne: Option<AcneCase>,
+    /// Shadow segments not traced because they run within the error band of an end's plane.
+    pub grazing: u64,
 }
 
 /// One false self-hit: the ray, its `t_max`, its kind (index into `by_kind`; 4 for the thin
@@ -161,17 +163,16 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
             let [c0, c1, c2] = square_to_triangle(r.uniform(), r.uniform());
             let y = lt.point(c1, c2);
             let w = y - sp.p;
+            // As the integrator spawns a shadow ray to an area-light sample.
             if sp.n.dot(w) > 0.0 {
-                let yo = offset_ray_origin(y, point_error(&lt.v, c0, c1, c2), lt.n, -w);
                 let o = sp.spawn(w);
-                check_self::<I>(
-                    &mut c,
-                    bvh,
-                    &Ray::new(o, yo - o),
-                    SHADOW_T_MAX,
-                    &[hit.prim, j],
-                    2,
-                );
+                let err = point_error(&lt.v, c0, c1, c2);
+                match spawn_ray_to(o, sp.n, y, err, lt.n) {
+                    Some((ray, t_max)) => {
+                        check_self::<I>(&mut c, bvh, &ray, t_max, &[hit.prim, j], 2)
+                    }
+                    None => c.grazing += 1,
+                }
             }
         }
     }
