@@ -5,7 +5,7 @@ use super::Tally;
 use super::meshes::{Placed, Placement, index, rand_ball, rand_box};
 use crate::bvh::Bvh;
 use crate::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, offset_ray_origin, point_error,
+    Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, point_error, spawn_ray_to,
 };
 use crate::integrator::ShadingPoint;
 use crate::sampling::{Rng, square_to_triangle};
@@ -30,6 +30,8 @@ pub(crate) struct LeakCounts {
     pub leaks: Tally,
     pub nan: u64,
     pub panics: u64,
+    /// The first ray that leaked, to reproduce it ([`super::find_leaks`]).
+    pub first_leak: Option<Ray>,
 }
 
 /// Rays from strictly inside the closed mesh, aimed exactly at one of its vertices, at a
@@ -53,7 +55,10 @@ pub(crate) fn leaks<I: Intersector>(pm: &Placed, rays: u64, seed: u64) -> LeakCo
         let ray = Ray::new(o, target - o);
         c.leaks.of += 1;
         match guarded(&mut c.panics, || bvh.closest::<I>(&ray, f32::INFINITY)) {
-            Some(None) => c.leaks.count += 1,
+            Some(None) => {
+                c.leaks.count += 1;
+                c.first_leak.get_or_insert(ray);
+            }
             Some(Some(h)) if !hit_finite(&h.tri) => c.nan += 1,
             _ => {}
         }
@@ -77,18 +82,24 @@ pub(crate) struct AcneCounts {
     /// Acne by ray kind: mirror, shadow to a point, shadow to another triangle hitting the
     /// origin triangle, the same hitting the target triangle.
     pub by_kind: [u64; 4],
+    /// The first acne ray, to reproduce it ([`super::find_acne`]).
+    pub first_acne: Option<AcneCase>,
+    /// Shadow segments not traced because they run within the error band of an end's plane.
+    pub grazing: u64,
 }
 
-impl AcneCounts {
-    pub fn add(&mut self, o: &AcneCounts) {
-        self.acne.add(&o.acne);
-        self.missed.add(&o.missed);
-        self.nan += o.nan;
-        self.panics += o.panics;
-        for (a, b) in self.by_kind.iter_mut().zip(o.by_kind) {
-            *a += b;
-        }
-    }
+/// One false self-hit: the ray, its `t_max`, its kind (index into `by_kind`; 4 for the thin
+/// wall test) and the triangle it hit.
+#[derive(Clone, Copy, Debug)]
+pub struct AcneCase {
+    /// The spawned ray.
+    pub ray: Ray,
+    /// Its `t_max`.
+    pub t_max: f32,
+    /// Its kind.
+    pub kind: usize,
+    /// The triangle it hit (its own, or the one it ends on).
+    pub tri: Triangle,
 }
 
 /// From real hit points on the mesh (rays from inside or outside, exactly as the renderer's
@@ -152,17 +163,16 @@ pub(crate) fn acne<I: Intersector>(pm: &Placed, samples: u64, seed: u64) -> Acne
             let [c0, c1, c2] = square_to_triangle(r.uniform(), r.uniform());
             let y = lt.point(c1, c2);
             let w = y - sp.p;
+            // As the integrator spawns a shadow ray to an area-light sample.
             if sp.n.dot(w) > 0.0 {
-                let yo = offset_ray_origin(y, point_error(&lt.v, c0, c1, c2), lt.n, -w);
                 let o = sp.spawn(w);
-                check_self::<I>(
-                    &mut c,
-                    bvh,
-                    &Ray::new(o, yo - o),
-                    SHADOW_T_MAX,
-                    &[hit.prim, j],
-                    2,
-                );
+                let err = point_error(&lt.v, c0, c1, c2);
+                match spawn_ray_to(o, sp.n, y, err, lt.n) {
+                    Some((ray, t_max)) => {
+                        check_self::<I>(&mut c, bvh, &ray, t_max, &[hit.prim, j], 2)
+                    }
+                    None => c.grazing += 1,
+                }
             }
         }
     }
@@ -184,6 +194,12 @@ fn check_self<I: Intersector>(
             c.acne.count += 1;
             let k = kind + (own.len() > 1 && h.prim == own[1]) as usize;
             c.by_kind[k] += 1;
+            c.first_acne.get_or_insert(AcneCase {
+                ray: *ray,
+                t_max,
+                kind: k,
+                tri: *bvh.triangle(h.prim),
+            });
         }
         _ => {}
     }
@@ -272,6 +288,12 @@ fn thin_wall<I: Intersector>(
         Some(Some((i, _))) if i == own => {
             c.acne.count += 1;
             c.missed.count += 1;
+            c.first_acne.get_or_insert(AcneCase {
+                ray: *ray,
+                t_max,
+                kind: 4,
+                tri: tris[own],
+            });
         }
         Some(_) => c.missed.count += 1,
         None => {}
