@@ -3,6 +3,7 @@
 # Needs: xvfb xauth imagemagick x11-apps libx11-6 libxcursor1 libxi6 libxkbcommon-x11-0 libgl1
 # libegl1 libgl1-mesa-dri. The state of each shot is set with the previewer's PENUMBRA_* hooks
 # (README, "Previewer"); the script waits for the app's "render finished" log line.
+# SHOTS="previewer-spp previewer-class" makes only the named shots.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/penumbra-target}"
@@ -32,6 +33,9 @@ export DISPLAY="$DISPLAY_NUM"
 shot() {
   local name=$1 timeout=$2
   shift 2
+  if [ -n "${SHOTS:-}" ] && [[ " $SHOTS " != *" $name "* ]]; then
+    return 0
+  fi
   local log
   log=$(mktemp)
   env PENUMBRA_FRESH=1 PENUMBRA_THREADS="${PENUMBRA_THREADS:-2}" PENUMBRA_NO_DIALOG=1 PENUMBRA_WINDOW_WIDTH=$W PENUMBRA_WINDOW_HEIGHT=$H \
@@ -62,3 +66,8 @@ shot previewer-point 300 PENUMBRA_LIGHT=point
 # Mid-convergence: stop after the preview and the first two real passes (2 of 16 spp).
 shot previewer-mid 600 PENUMBRA_MAX_PASSES=3
 shot previewer-dusk 900 PENUMBRA_SPP=4 PENUMBRA_SCHEME=dusk
+# The false-color view modes (display only; the render is the one the image mode would show).
+# Samples per pixel at the scene's 16 spp with the previewer's default noise threshold (0.01,
+# at least 4 samples): converged pixels stop early, the penumbrae and edges go on to 16.
+shot previewer-spp 900 PENUMBRA_VIEW=samples
+shot previewer-class 900 PENUMBRA_SPP=4 PENUMBRA_VIEW=class

@@ -6,6 +6,9 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use penumbra::app::PenumbraApp;
 use penumbra::app::files::DialogMode;
+use penumbra::app::status::{StatusBar, count};
+use penumbra::app::view::{CLASSES, ViewMode, class_color, heat};
+use penumbra::render::{PassPlan, RenderContext};
 use penumbra::scene::{LightMode, Scene, seed_scene};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -314,5 +317,193 @@ fn exact_soft_shadows_toggle_renders_the_exact_image() {
     assert!(
         exact_rays > 0 && exact_rays < sampled_rays,
         "{exact_rays} vs {sampled_rays}"
+    );
+}
+
+/// The small seed with adaptive supersampling able to act: 8 samples at most, 4 at least, at
+/// the previewer's default noise threshold.
+fn adaptive_seed() -> Scene {
+    let mut s = small_seed();
+    s.defaults.spp = 8;
+    s
+}
+
+#[test]
+fn noise_threshold_slider_starts_a_new_generation_whose_job_carries_it() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.noise_threshold),
+        Some(penumbra::app::PREVIEW_NOISE_THRESHOLD),
+        "the previewer starts adaptive"
+    );
+    let g0 = h.state().bridge.generation();
+    h.get_by_role_and_label(egui::Role::Slider, "Noise threshold")
+        .set_value_accesskit(0.05);
+    h.step();
+    h.step();
+    let app = h.state();
+    assert!((app.model.settings.noise_threshold - 0.05).abs() < 1e-6);
+    assert!(app.bridge.generation() > g0, "a new generation started");
+    let job = app.bridge.job_settings().expect("a job runs");
+    assert!((job.noise_threshold - 0.05).abs() < 1e-6, "{job:?}");
+    // Off again: the slider's far left.
+    h.get_by_role_and_label(egui::Role::Slider, "Noise threshold")
+        .set_value_accesskit(0.0);
+    h.step();
+    h.step();
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.noise_threshold),
+        Some(0.0)
+    );
+}
+
+#[test]
+fn russian_roulette_checkbox_reaches_the_job() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.russian_roulette),
+        Some(false),
+        "off by default"
+    );
+    h.get_by_label("Russian roulette").click();
+    h.step();
+    h.step();
+    assert!(h.state().bridge.generation() > g0);
+    assert_eq!(
+        h.state().bridge.job_settings().map(|s| s.russian_roulette),
+        Some(true)
+    );
+}
+
+/// The view-mode button `label` (a button, not the slider of the same name).
+fn view_mode(h: &mut Harness<'_, PenumbraApp>, label: &str) {
+    h.get_by_role_and_label(egui::Role::Button, label).click();
+    h.step();
+    h.step();
+}
+
+#[test]
+fn samples_per_pixel_view_shows_the_heatmap_without_a_new_generation() {
+    let mut h = harness(PenumbraApp::new(adaptive_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    let image = h.state().view.shown.clone();
+    view_mode(&mut h, "Samples per pixel");
+    let app = h.state();
+    assert_eq!(app.bridge.generation(), g0, "display only: no restart");
+    assert_eq!(app.view.mode, ViewMode::Samples);
+    assert_ne!(app.view.shown, image, "the displayed pixels changed");
+    // Every pixel shows its own sample count on the 0..target scale.
+    let spp = app.bridge.stats.spp_target;
+    assert_eq!(spp, 8);
+    for (i, &n) in app.bridge.samples().iter().enumerate() {
+        assert_eq!(
+            app.view.shown[i * 3..i * 3 + 3],
+            heat(n as f32 / spp as f32),
+            "{i}"
+        );
+    }
+    // Adaptive supersampling stopped some pixels at the minimum, others went on to the target.
+    let l = &app.view.legend;
+    assert_eq!((l.min_samples, l.max_samples), (4, 8), "{l:?}");
+    assert!(l.mean_samples > 4.0 && l.mean_samples < 8.0, "{l:?}");
+    assert!(
+        h.query_by_label_contains("taken 4–8").is_some(),
+        "the legend shows the range"
+    );
+    // And back: the image as it was, still no restart.
+    view_mode(&mut h, "Image");
+    assert_eq!(h.state().view.shown, image);
+    assert_eq!(h.state().bridge.generation(), g0);
+}
+
+#[test]
+fn shadow_class_view_of_the_seed_shows_lit_penumbra_and_umbra() {
+    // Twice the small size, 1 sample: the seed's umbra is only a few pixels at 64x48.
+    let mut scene = small_seed();
+    scene.camera.width = 128;
+    scene.camera.height = 96;
+    scene.defaults.spp = 1;
+    let mut h = harness(PenumbraApp::new(scene, None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    view_mode(&mut h, "Shadow class");
+    let app = h.state();
+    assert_eq!(app.bridge.generation(), g0, "display only: no restart");
+    let count = |name: &str| {
+        let (_, c) = CLASSES.iter().find(|(n, _)| *n == name).unwrap();
+        app.view.shown.chunks(3).filter(|p| p == c).count()
+    };
+    let (lit, pen, umbra) = (count("lit"), count("penumbra"), count("umbra"));
+    assert!(lit > 0 && pen > 0 && umbra > 0, "{lit} {pen} {umbra}");
+    assert_eq!(
+        lit + pen + umbra + count("none"),
+        128 * 96,
+        "every pixel has a class color"
+    );
+    // The colors are those of the film's class bits.
+    for (i, &c) in app.bridge.classes().iter().enumerate() {
+        assert_eq!(app.view.shown[i * 3..i * 3 + 3], class_color(c), "{i}");
+    }
+    assert!(h.query_by_label_contains("penumbra ").is_some(), "legend");
+}
+
+#[test]
+fn reduced_resolution_jobs_paint_false_color_blocks() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    view_mode(&mut h, "Shadow class");
+    // What camera motion starts: one pass at 1 sample, a quarter of the resolution, shown as
+    // 4x4 blocks (started here directly, as sync_job would, so that no timing is involved).
+    let app = h.state_mut();
+    let mut s = app.model.settings.clone();
+    s.width = 16;
+    s.height = 12;
+    s.spp = 1;
+    let ctx = std::sync::Arc::new(RenderContext::new(&app.model.scene, &s));
+    app.bridge.start(ctx, vec![PassPlan::full(&s)], 4, (64, 48));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.bridge.stats.scale, 4);
+    assert!(app.bridge.samples().iter().all(|&n| n == 1));
+    let px = |x: usize, y: usize| &app.view.shown[(y * 64 + x) * 3..(y * 64 + x) * 3 + 3];
+    for y in 0..48 {
+        for x in 0..64 {
+            assert_eq!(px(x, y), px(x / 4 * 4, y / 4 * 4), "({x}, {y})");
+        }
+    }
+    view_mode(&mut h, "Samples per pixel");
+    let top = heat(1.0);
+    assert!(
+        h.state().view.shown.chunks(3).all(|p| p == top),
+        "1 of 1 samples everywhere"
+    );
+}
+
+#[test]
+fn status_bar_shows_rays_spent_and_skipped() {
+    let mut h = harness(PenumbraApp::new(adaptive_seed(), None, 1));
+    settle(&mut h);
+    let stats = h.state().bridge.stats.clone();
+    let c = stats.counts;
+    assert!(
+        c.shadow_skipped > 0,
+        "lit and umbra points skip shadow rays"
+    );
+    assert!(c.samples_skipped > 0, "converged pixels skip samples");
+    assert_eq!(stats.rays, c.total());
+    let text = StatusBar::text(&stats);
+    let rays = format!("{} rays", count(stats.rays));
+    let shadow = format!("skipped {} shadow", count(c.shadow_skipped));
+    let samples = format!("{} samples", count(c.samples_skipped));
+    for part in [&rays, &shadow, &samples] {
+        assert!(text.contains(part.as_str()), "{part:?} not in {text:?}");
+    }
+    assert!(
+        h.query_by_label_contains(&shadow).is_some(),
+        "shown in the window"
     );
 }

@@ -2,10 +2,14 @@
 //! tiles arrive on, keeps the generation of the job on screen, drops tiles of any older
 //! generation on arrival (MandelbRust's scheme), and turns tiles into a display buffer.
 //!
+//! Besides the linear image it keeps, per display pixel, the samples taken and the shadow
+//! classes seen (for the view's false-color modes); all three are painted from the same tiles.
+//!
 //! The display buffer always has the full image size. A job may render at a reduced resolution
 //! (while the camera moves); its pixels are painted as blocks. Nothing is cleared when a job
 //! starts, so the old image stays on screen until new tiles cover it.
 
+use crate::integrator::RayCounts;
 use crate::render::{Film, PassPlan, RenderContext, RenderEvent, Renderer, Tile, TileResult};
 use crossbeam_channel::{Receiver, Sender};
 use glam::Vec3;
@@ -36,8 +40,11 @@ pub struct JobStats {
     pub spp_done: u32,
     /// Samples per pixel the job aims for.
     pub spp_target: u32,
-    /// Rays traced so far by this job.
+    /// Rays traced so far by this job (`counts.total()`).
     pub rays: u64,
+    /// Rays traced and work skipped so far by this job, by kind (summed over its tiles,
+    /// the preview's included).
+    pub counts: RayCounts,
     /// Tiles received for this job.
     pub tiles: u64,
     /// When the job started.
@@ -104,6 +111,8 @@ pub struct Bridge {
     width: u32,
     height: u32,
     display: Vec<Vec3>,
+    samples: Vec<u32>,
+    classes: Vec<u8>,
     dirty: Vec<PixelRect>,
     /// Progress of the current job.
     pub stats: JobStats,
@@ -123,6 +132,8 @@ impl Bridge {
             width: 0,
             height: 0,
             display: Vec::new(),
+            samples: Vec::new(),
+            classes: Vec::new(),
             dirty: Vec::new(),
             stats: JobStats::default(),
             dropped_stale: 0,
@@ -149,6 +160,18 @@ impl Bridge {
         &self.display
     }
 
+    /// Samples taken per display pixel (of the estimate on screen; a preview pixel shows the
+    /// preview's own), row-major from the top, `size()` pixels.
+    pub fn samples(&self) -> &[u32] {
+        &self.samples
+    }
+
+    /// The [`crate::integrator::class_bits`] seen by each display pixel's samples (or-ed),
+    /// row-major from the top, `size()` pixels.
+    pub fn classes(&self) -> &[u8] {
+        &self.classes
+    }
+
     /// Starts a job (cancelling the one running). `ctx.settings` has the job's (possibly
     /// reduced) size, `full` the display size, a multiple of it by `scale` (rounded up).
     pub fn start(
@@ -162,7 +185,10 @@ impl Bridge {
             // A new image size: nothing of the old image can stay.
             self.width = full.0;
             self.height = full.1;
-            self.display = vec![Vec3::ZERO; (full.0 * full.1) as usize];
+            let n = (full.0 * full.1) as usize;
+            self.display = vec![Vec3::ZERO; n];
+            self.samples = vec![0; n];
+            self.classes = vec![0; n];
             self.dirty.push(PixelRect {
                 x0: 0,
                 y0: 0,
@@ -258,6 +284,7 @@ impl Bridge {
         let preview = job.plan.get(t.pass as usize).is_some_and(|p| p.preview);
         self.stats.tiles += 1;
         self.stats.rays += t.rays.total();
+        self.stats.counts.add(&t.rays);
         self.stats.first_tile.get_or_insert_with(Instant::now);
         if !preview {
             job.film.merge(t);
@@ -268,15 +295,20 @@ impl Bridge {
         for ty in 0..h {
             for tx in 0..w {
                 // A preview shows its own samples; a real pass shows the running mean.
-                let c = if preview {
+                let (c, n, class) = if preview {
                     let k = (ty * w + tx) as usize;
                     let n = t.n[k];
                     if n == 0 {
                         continue;
                     }
-                    t.sum[k] / n as f32
+                    (t.sum[k] / n as f32, n, t.class[k])
                 } else {
-                    job.film.pixel(x0 + tx, y0 + ty)
+                    let (x, y) = (x0 + tx, y0 + ty);
+                    (
+                        job.film.pixel(x, y),
+                        job.film.samples(x, y),
+                        job.film.class(x, y),
+                    )
                 };
                 for sy in 0..s {
                     let y = (y0 + ty) * s + sy;
@@ -288,7 +320,10 @@ impl Bridge {
                         if x >= dw {
                             break;
                         }
-                        self.display[(y * dw + x) as usize] = c;
+                        let i = (y * dw + x) as usize;
+                        self.display[i] = c;
+                        self.samples[i] = n;
+                        self.classes[i] = class;
                     }
                 }
             }
@@ -434,8 +469,41 @@ mod tests {
                 let i = y * 16 + x;
                 assert_eq!(d[i], d[i + 1]);
                 assert_eq!(d[i], d[i + 16]);
+                // The false-color buffers are painted as the same blocks.
+                assert_eq!(b.samples()[i], b.samples()[i + 17]);
+                assert_eq!(b.classes()[i], b.classes()[i + 17]);
             }
         }
         assert!(!b.stats.converged(), "a reduced job is never 'converged'");
+    }
+
+    #[test]
+    fn samples_classes_and_ray_counts_follow_the_tiles() {
+        let (scene, s) = small();
+        let mut b = Bridge::new(1);
+        let ctx = Arc::new(RenderContext::new(&scene, &s));
+        let g = b.start(ctx, pass_plan(&s), 1, (16, 12));
+        wait_finished(&mut b);
+        assert!(b.samples().iter().all(|&n| n == 1), "1 spp everywhere");
+        assert!(
+            b.classes().iter().any(|&c| c != 0),
+            "the seed's floor sees the light"
+        );
+        assert_eq!(b.stats.rays, b.stats.counts.total());
+        assert_eq!(b.stats.counts.primary, 16 * 12);
+        let before = b.stats.counts;
+        let RenderEvent::Tile(mut t) = fake_tile(g, 0.5) else {
+            unreachable!("fake_tile makes a tile")
+        };
+        t.n = vec![3; 4];
+        t.class = vec![crate::integrator::class_bits::UMBRA; 4];
+        t.rays.shadow_skipped = 5;
+        t.rays.samples_skipped = 2;
+        b.sender().send(RenderEvent::Tile(t)).unwrap();
+        assert_eq!(b.poll(Duration::from_secs(1)).tiles, 1);
+        assert_eq!(b.samples()[0], 4, "the film's count: 1 + 3");
+        assert_ne!(b.classes()[0] & crate::integrator::class_bits::UMBRA, 0);
+        assert_eq!(b.stats.counts.shadow_skipped, before.shadow_skipped + 5);
+        assert_eq!(b.stats.counts.samples_skipped, before.samples_skipped + 2);
     }
 }

@@ -3,6 +3,7 @@
 
 use super::{Action, Model};
 use crate::exact::LightIntegrator;
+use crate::integrator::RR_WEIGHT;
 use crate::scene::{LightMode, SamplerKind, ShadingModel};
 use egui::Rgba;
 
@@ -67,7 +68,35 @@ impl ControlsPanel {
             )
             .on_hover_text(
                 "Supersampling target: rays per pixel, spread over the pixel. Passes add \
-                 samples until this is reached.",
+                 samples until this is reached. With a noise threshold this is the maximum: \
+                 converged pixels stop earlier.",
+            );
+            ui.add(
+                egui::Slider::new(&mut m.settings.noise_threshold, 0.0..=0.1)
+                    .logarithmic(true)
+                    .smallest_positive(0.001)
+                    .custom_formatter(|v, _| noise_label(v))
+                    .custom_parser(parse_noise)
+                    .text("Noise threshold"),
+            )
+            .on_hover_text(
+                "Adaptive supersampling. Every pixel takes at least the minimum samples; after \
+                 that a pixel whose estimated relative standard error (of its mean luminance, \
+                 from its running variance) is below this threshold stops, and later passes \
+                 spend their samples on the pixels still noisy. Samples per pixel becomes the \
+                 maximum. Far left: off, every pixel takes every sample. 0.01 = 1 % error.",
+            );
+            let adaptive = m.settings.noise_threshold > 0.0;
+            ui.add_enabled(
+                adaptive,
+                egui::Slider::new(&mut m.settings.min_spp, 2..=64)
+                    .logarithmic(true)
+                    .text("Min samples"),
+            )
+            .on_hover_text(
+                "Samples every pixel takes before the noise threshold may stop it (the error \
+                 estimate needs a few samples to be trusted). At or above samples per pixel, \
+                 adaptive supersampling is off.",
             );
             egui::ComboBox::from_label("Sampler")
                 .selected_text(format!("{:?}", m.settings.sampler))
@@ -87,6 +116,20 @@ impl ControlsPanel {
                 })
                 .response
                 .on_hover_text("How light samples are placed on each light triangle.");
+
+            let exact_on = m.settings.light_integrator == LightIntegrator::Exact;
+            ui.add_enabled(
+                !exact_on,
+                egui::Checkbox::new(&mut m.settings.russian_roulette, "Russian roulette"),
+            )
+            .on_hover_text(format!(
+                "Mirror paths whose weight (product of the ks so far) falls below {} continue \
+                 at random, with probability weight/{}, and survivors are boosted to match: \
+                 unbiased (same mean), fewer reflection rays. The cost: a dim reflection of a \
+                 bright light becomes rare bright pixels (fireflies) that need many samples to \
+                 average out. Only with sampled soft shadows.",
+                RR_WEIGHT, RR_WEIGHT
+            ));
 
             ui.heading("Shading");
             ui.horizontal(|ui| {
@@ -185,5 +228,48 @@ impl ControlsPanel {
             });
         });
         action
+    }
+}
+
+/// The noise threshold as the slider shows it: "off" at 0, else the fraction.
+fn noise_label(v: f64) -> String {
+    if v <= 0.0 {
+        "off".into()
+    } else if v < 0.01 {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// What may be typed into the noise threshold: "off", a fraction ("0.02") or a percentage
+/// ("2%"). Anything else is refused (the value stays).
+fn parse_noise(s: &str) -> Option<f64> {
+    let s = s.trim();
+    if s.eq_ignore_ascii_case("off") {
+        return Some(0.0);
+    }
+    let v = match s.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().ok()? / 100.0,
+        None => s.parse::<f64>().ok()?,
+    };
+    (v.is_finite() && v >= 0.0).then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_threshold_reads_and_parses_off_fractions_and_percentages() {
+        assert_eq!(noise_label(0.0), "off");
+        assert_eq!(noise_label(0.01), "0.010");
+        assert_eq!(noise_label(0.0025), "0.0025");
+        assert_eq!(parse_noise(" off "), Some(0.0));
+        assert_eq!(parse_noise("0.02"), Some(0.02));
+        assert_eq!(parse_noise("2 %"), Some(0.02));
+        assert_eq!(parse_noise("-1"), None);
+        assert_eq!(parse_noise("NaN"), None);
+        assert_eq!(parse_noise("lots"), None);
     }
 }

@@ -7,8 +7,10 @@
 //! Hooks (environment variables, for the screenshot script and measurements):
 //! `PENUMBRA_SCHEME=NAME` applies a color scheme at start, `PENUMBRA_LIGHT=point|area` picks the
 //! lights, `PENUMBRA_SPP=N` and `PENUMBRA_LIGHT_SAMPLES=N` override those settings,
-//! `PENUMBRA_MAX_PASSES=N` stops after N passes (a mid-convergence state), `PENUMBRA_FRESH=1`
-//! ignores and does not write the saved state, `PENUMBRA_THREADS=N` sets the tracing threads,
+//! `PENUMBRA_NOISE_THRESHOLD=T` sets the noise threshold (0: off),
+//! `PENUMBRA_VIEW=image|samples|class` picks the view mode, `PENUMBRA_MAX_PASSES=N` stops after
+//! N passes (a mid-convergence state), `PENUMBRA_FRESH=1` ignores and does not write the saved
+//! state, `PENUMBRA_THREADS=N` sets the tracing threads,
 //! `PENUMBRA_TRACE_TIMING=1` logs frame times and latencies to stderr, `PENUMBRA_TIMING_SCRIPT=1`
 //! makes a few timed changes and quits (for measurements), `PENUMBRA_NO_DIALOG=1` always uses
 //! the in-window path field instead of the system file dialog.
@@ -50,10 +52,19 @@ pub struct Model {
     pub scheme: Option<String>,
 }
 
+/// The previewer's noise threshold on first run, on reset and for a newly opened scene. The
+/// core's default is off (every pixel takes every sample, as the command line's final renders
+/// do); the previewer is for converging fast, and at 1 % relative error per pixel the image is
+/// visually converged while flat lit and umbra regions stop at the minimum samples.
+pub const PREVIEW_NOISE_THRESHOLD: f32 = 0.01;
+
 impl Model {
     fn new(scene: Scene, path: Option<PathBuf>) -> Model {
         Model {
-            settings: RenderSettings::from_scene(&scene),
+            settings: RenderSettings {
+                noise_threshold: PREVIEW_NOISE_THRESHOLD,
+                ..RenderSettings::from_scene(&scene)
+            },
             original: scene.clone(),
             scene,
             path,
@@ -85,9 +96,13 @@ struct JobKey {
     scene_version: u64,
 }
 
-/// Saved across runs (eframe persistence).
+/// Saved across runs (eframe persistence). Fields added later carry `#[serde(default)]` so that
+/// the state an older build saved still loads.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Persisted {
+    /// [`PERSISTED_VERSION`] of the build that saved it (0: saved before versions existed).
+    #[serde(default)]
+    version: u32,
     last_scene: Option<PathBuf>,
     /// Which scene the controls below belong to (a path, or "<seed>").
     scene_key: String,
@@ -98,7 +113,14 @@ struct Persisted {
     show_plot: bool,
     one_to_one: bool,
     outline_tiles: bool,
+    #[serde(default)]
+    view_mode: view::ViewMode,
 }
+
+/// 1: the settings hold the noise threshold, minimum samples and Russian roulette. Settings
+/// saved before (version 0) read the core's defaults for them, noise threshold off; they get
+/// the previewer's default instead, since the user never chose "off".
+const PERSISTED_VERSION: u32 = 1;
 
 const STORAGE_KEY: &str = "penumbra";
 
@@ -108,6 +130,13 @@ fn env_flag(name: &str) -> bool {
 
 fn env_u32(name: &str) -> Option<u32> {
     std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
+}
+
+fn env_f32(name: &str) -> Option<f32> {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.trim().parse::<f32>().ok())
+        .filter(|v| v.is_finite())
 }
 
 /// Tracing threads: one per core but one, so the UI thread always has a core (measured: with
@@ -226,6 +255,7 @@ impl PenumbraApp {
         self.status.show_plot = p.show_plot;
         self.view.one_to_one = p.one_to_one;
         self.view.outline_tiles = p.outline_tiles;
+        self.view.mode = p.view_mode;
         if p.scene_key != self.scene_key() {
             return; // the controls belong to another scene
         }
@@ -235,6 +265,15 @@ impl PenumbraApp {
             if !self.model.scene.has_lights(s.light) {
                 s.light = self.model.settings.light;
             }
+            if p.version < 1 {
+                s.noise_threshold = PREVIEW_NOISE_THRESHOLD;
+            }
+            // Whatever was saved, keep it within what the controls offer.
+            s.noise_threshold = if s.noise_threshold.is_finite() {
+                s.noise_threshold.clamp(0.0, 0.1)
+            } else {
+                PREVIEW_NOISE_THRESHOLD
+            };
             self.model.settings = s;
         }
         for (name, albedo, ks) in p.materials {
@@ -251,6 +290,7 @@ impl PenumbraApp {
 
     fn persisted(&self) -> Persisted {
         Persisted {
+            version: PERSISTED_VERSION,
             last_scene: self.model.path.clone().or_else(|| self.recent.clone()),
             scene_key: self.scene_key(),
             settings: Some(self.model.settings.clone()),
@@ -266,6 +306,7 @@ impl PenumbraApp {
             show_plot: self.status.show_plot,
             one_to_one: self.view.one_to_one,
             outline_tiles: self.view.outline_tiles,
+            view_mode: self.view.mode,
         }
     }
 
@@ -287,6 +328,20 @@ impl PenumbraApp {
         }
         if let Some(n) = env_u32("PENUMBRA_LIGHT_SAMPLES") {
             self.model.settings.light_samples = n.clamp(1, 256);
+        }
+        if let Some(t) = env_f32("PENUMBRA_NOISE_THRESHOLD") {
+            self.model.settings.noise_threshold = t.clamp(0.0, 0.1);
+        }
+        match std::env::var("PENUMBRA_VIEW").as_deref() {
+            Ok("image") => self.view.mode = view::ViewMode::Image,
+            Ok("samples") => self.view.mode = view::ViewMode::Samples,
+            Ok("class") => self.view.mode = view::ViewMode::Class,
+            Ok(other) => {
+                self.error = Some(format!(
+                    "PENUMBRA_VIEW: \"{other}\" is not one of image, samples, class"
+                ))
+            }
+            Err(_) => {}
         }
         self.max_passes = env_u32("PENUMBRA_MAX_PASSES");
         self.timing.enabled = env_flag("PENUMBRA_TRACE_TIMING");
@@ -778,4 +833,120 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
         Box::new(move |cc| Ok(Box::new(PenumbraApp::from_env(path, cc.storage)))),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the previewer window: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::DEFAULT_MIN_SPP;
+    use std::collections::HashMap;
+
+    #[derive(Default)]
+    struct MemStorage(HashMap<String, String>);
+
+    impl eframe::Storage for MemStorage {
+        fn get_string(&self, key: &str) -> Option<String> {
+            self.0.get(key).cloned()
+        }
+        fn set_string(&mut self, key: &str, value: String) {
+            self.0.insert(key.to_string(), value);
+        }
+        fn remove_string(&mut self, key: &str) {
+            self.0.remove(key);
+        }
+        fn flush(&mut self) {}
+    }
+
+    /// `ron` without the struct fields `names` (compact RON, as eframe writes it).
+    fn without_fields(ron: &str, names: &[&str]) -> String {
+        let mut s = ron.to_string();
+        for name in names {
+            let pat = format!("{name}:");
+            let at = s
+                .match_indices(&pat)
+                .map(|(i, _)| i)
+                .find(|&i| i > 0 && matches!(&s[i - 1..i], "(" | ","))
+                .unwrap_or_else(|| panic!("no field {name} in {s}"));
+            let mut depth = 0i32;
+            let mut end = s.len();
+            for (k, c) in s[at..].char_indices() {
+                match c {
+                    '(' | '[' | '{' => depth += 1,
+                    ')' | ']' | '}' if depth == 0 => {
+                        end = at + k;
+                        break;
+                    }
+                    ')' | ']' | '}' => depth -= 1,
+                    ',' if depth == 0 => {
+                        end = at + k + 1; // the field and its comma
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            let mut start = at;
+            if s[end - 1..end] != *"," && s[start - 1..start] == *"," {
+                start -= 1; // the last field: drop the comma before it instead
+            }
+            s.replace_range(start..end, "");
+        }
+        s
+    }
+
+    #[test]
+    fn state_saved_before_the_noise_threshold_existed_loads_with_the_previewer_default() {
+        let mut app = PenumbraApp::new(scene::seed_scene(), None, 1);
+        app.model.settings.light_samples = 9;
+        app.model.settings.noise_threshold = 0.0;
+        app.view.outline_tiles = false;
+        let mut st = MemStorage::default();
+        eframe::set_value(&mut st, STORAGE_KEY, &app.persisted());
+        let new = st.0[STORAGE_KEY].clone();
+        // What the build before the adaptive settings wrote: no version, no view mode, and
+        // settings without the noise threshold, minimum samples and Russian roulette.
+        let old = without_fields(
+            &new,
+            &[
+                "version",
+                "view_mode",
+                "noise_threshold",
+                "min_spp",
+                "russian_roulette",
+            ],
+        );
+        assert!(!old.contains("noise_threshold") && old.contains("light_samples:9"));
+        let mut old_st = MemStorage::default();
+        old_st.0.insert(STORAGE_KEY.to_string(), old.clone());
+        let p = eframe::get_value::<Persisted>(&old_st, STORAGE_KEY)
+            .unwrap_or_else(|| panic!("the old state does not load: {old}"));
+        let mut back = PenumbraApp::new(scene::seed_scene(), None, 1);
+        back.restore(p);
+        let s = &back.model.settings;
+        assert_eq!(s.light_samples, 9, "the old settings were restored");
+        assert!(!back.view.outline_tiles);
+        assert_eq!(s.noise_threshold, PREVIEW_NOISE_THRESHOLD);
+        assert_eq!(s.min_spp, DEFAULT_MIN_SPP);
+        assert!(!s.russian_roulette);
+        assert_eq!(back.view.mode, view::ViewMode::Image);
+
+        // The current format keeps the user's choices, "off" included.
+        app.view.mode = view::ViewMode::Class;
+        app.model.settings.russian_roulette = true;
+        eframe::set_value(&mut st, STORAGE_KEY, &app.persisted());
+        let p = eframe::get_value::<Persisted>(&st, STORAGE_KEY).expect("the state loads");
+        let mut back = PenumbraApp::new(scene::seed_scene(), None, 1);
+        back.restore(p);
+        assert_eq!(back.model.settings.noise_threshold, 0.0);
+        assert!(back.model.settings.russian_roulette);
+        assert_eq!(back.view.mode, view::ViewMode::Class);
+    }
+
+    #[test]
+    fn a_new_model_starts_adaptive_and_reset_keeps_it_so() {
+        let mut app = PenumbraApp::new(scene::seed_scene(), None, 1);
+        assert_eq!(app.model.settings.noise_threshold, PREVIEW_NOISE_THRESHOLD);
+        app.model.settings.noise_threshold = 0.05;
+        app.do_action(Action::Reset);
+        assert_eq!(app.model.settings.noise_threshold, PREVIEW_NOISE_THRESHOLD);
+    }
 }

@@ -1,4 +1,5 @@
-//! The status bar: pass, samples, elapsed time, rays/s, noise, and a plot of noise vs time.
+//! The status bar: pass, samples, elapsed time, rays/s, noise, rays spent and skipped, and a
+//! plot of noise vs time.
 
 use super::bridge::JobStats;
 
@@ -34,7 +35,7 @@ impl StatusBar {
             None => "–".to_string(),
         };
         format!(
-            "pass {}/{} · {}/{} spp · {:.1} s · {:.2} Mrays/s · noise {} · {}",
+            "pass {}/{} · {}/{} spp · {:.1} s · {:.2} Mrays/s · noise {} · {} rays · {} · {}",
             (stats.pass + 1).min(stats.passes.max(1)),
             stats.passes,
             stats.spp_done,
@@ -42,8 +43,30 @@ impl StatusBar {
             secs,
             rate,
             noise,
+            count(stats.rays),
+            Self::skipped(stats),
             state
         )
+    }
+
+    /// The work skipped so far: "skipped 40.1 M shadow, 0.2 M samples" (kinds with none left
+    /// out), or "nothing skipped".
+    pub fn skipped(stats: &JobStats) -> String {
+        let c = &stats.counts;
+        let parts: Vec<String> = [
+            (c.shadow_skipped, "shadow"),
+            (c.reflection_skipped, "reflection"),
+            (c.samples_skipped, "samples"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{} {what}", count(*n)))
+        .collect();
+        if parts.is_empty() {
+            "nothing skipped".into()
+        } else {
+            format!("skipped {}", parts.join(", "))
+        }
     }
 
     /// Draws the bar.
@@ -51,7 +74,11 @@ impl StatusBar {
         ui.horizontal(|ui| {
             ui.label(Self::text(stats)).on_hover_text(
                 "noise: RMS over pixels of the relative standard error of each pixel's mean \
-                 (from its running variance); 'converged' once the target spp is done.",
+                 (from its running variance); 'converged' once the target spp is done.\n\
+                 rays: camera, shadow and mirror rays traced by this render.\n\
+                 skipped: shadow rays not traced because the point was classified fully lit \
+                 or in umbra; reflection rays ended by Russian roulette; pixel samples not \
+                 taken because adaptive supersampling had stopped the pixel.",
             );
             ui.toggle_value(&mut self.show_plot, "noise plot")
                 .on_hover_text("Plot the noise figure against time");
@@ -72,5 +99,47 @@ impl StatusBar {
                     p.line(egui_plot::Line::new("noise %", pts));
                 });
         }
+    }
+}
+
+/// A count for the status bar: "950", "12.3 k", "40.1 M", "1.20 G".
+pub fn count(n: u64) -> String {
+    let x = n as f64;
+    if n < 1_000 {
+        n.to_string()
+    } else if n < 1_000_000 {
+        format!("{:.1} k", x / 1e3)
+    } else if n < 1_000_000_000 {
+        format!("{:.1} M", x / 1e6)
+    } else {
+        format!("{:.2} G", x / 1e9)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_and_skipped_work_read_as_in_the_issue() {
+        assert_eq!(count(950), "950");
+        assert_eq!(count(12_345), "12.3 k");
+        assert_eq!(count(40_100_000), "40.1 M");
+        assert_eq!(count(1_204_000_000), "1.20 G");
+        let mut s = JobStats::default();
+        assert_eq!(StatusBar::skipped(&s), "nothing skipped");
+        s.rays = 12_300_000;
+        s.counts.shadow_skipped = 40_100_000;
+        s.counts.samples_skipped = 200_000;
+        assert_eq!(
+            StatusBar::skipped(&s),
+            "skipped 40.1 M shadow, 200.0 k samples"
+        );
+        s.counts.reflection_skipped = 7;
+        assert_eq!(
+            StatusBar::skipped(&s),
+            "skipped 40.1 M shadow, 7 reflection, 200.0 k samples"
+        );
+        assert!(StatusBar::text(&s).contains("12.3 M rays · skipped 40.1 M shadow"));
     }
 }

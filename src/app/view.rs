@@ -1,11 +1,16 @@
 //! The progressive view: the display buffer as a texture, updated per finished tile with
 //! `set_partial`, fit to the window (keeping the aspect) or shown 1:1, with the tiles being
 //! traced outlined; and the camera controls (orbit, pan, dolly) on the image.
+//!
+//! Three view modes show the same tiles differently: the image, a false-color heatmap of the
+//! samples each pixel took, and the shadow class of each pixel's first hits. They are display
+//! only (the bridge keeps all three per pixel), so switching never restarts the render.
 
 use super::Model;
 use super::bridge::{Bridge, PixelRect};
 use super::camera;
 use crate::image_io::to_srgb8;
+use crate::integrator::class_bits;
 use egui::{Color32, ColorImage, TextureOptions};
 
 // Nearest when magnified, so 1:1 and reduced-resolution blocks stay crisp.
@@ -23,32 +28,197 @@ pub struct ViewResponse {
     pub uploaded: usize,
 }
 
+/// What the central panel shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum ViewMode {
+    /// The running mean, exposed and sRGB-encoded.
+    #[default]
+    Image,
+    /// Samples taken per pixel, as a heatmap from 0 to the job's target spp.
+    Samples,
+    /// The shadow class of each pixel's first hits: lit, penumbra, umbra or none.
+    Class,
+}
+
+/// The heatmap of [`ViewMode::Samples`]: viridis (dark blue-violet at 0, yellow at 1),
+/// perceptually even, so that twice the samples looks about twice as far along.
+pub fn heat(t: f32) -> [u8; 3] {
+    const STOPS: [[f32; 3]; 9] = [
+        [68.0, 1.0, 84.0],
+        [72.0, 40.0, 120.0],
+        [62.0, 74.0, 137.0],
+        [49.0, 104.0, 142.0],
+        [38.0, 130.0, 142.0],
+        [31.0, 158.0, 137.0],
+        [53.0, 183.0, 121.0],
+        [110.0, 206.0, 88.0],
+        [253.0, 231.0, 37.0],
+    ];
+    // NaN (a 0/0 scale) shows as the bottom of the scale.
+    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+    let x = t * (STOPS.len() - 1) as f32;
+    let i = (x as usize).min(STOPS.len() - 2);
+    let f = x - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    std::array::from_fn(|c| (a[c] + (b[c] - a[c]) * f + 0.5) as u8)
+}
+
+/// The classes [`ViewMode::Class`] tells apart, with their legend names and colors.
+pub const CLASSES: [(&str, [u8; 3]); 4] = [
+    ("lit", [245, 210, 70]),
+    ("penumbra", [225, 60, 150]),
+    ("umbra", [40, 80, 210]),
+    ("none", [55, 55, 55]),
+];
+
+/// Index into [`CLASSES`] of a pixel's or-ed [`class_bits`]: a pixel whose samples saw a light
+/// partly hidden, or saw it fully visible and wholly hidden (a shadow edge crossing the pixel,
+/// or one light triangle lit and another not), is in the penumbra.
+pub fn class_index(bits: u8) -> usize {
+    let lit = bits & class_bits::LIT != 0;
+    let umbra = bits & class_bits::UMBRA != 0;
+    if bits & class_bits::PENUMBRA != 0 || (lit && umbra) {
+        1
+    } else if lit {
+        0
+    } else if umbra {
+        2
+    } else {
+        3
+    }
+}
+
+/// The color [`ViewMode::Class`] shows for a pixel's or-ed [`class_bits`].
+pub fn class_color(bits: u8) -> [u8; 3] {
+    CLASSES[class_index(bits)].1
+}
+
+/// How the texture was last colored; a change re-colors the whole image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Look {
+    mode: ViewMode,
+    /// Display exposure (image mode only, else 0).
+    exposure: f32,
+    /// Samples per pixel at the top of the heatmap (samples mode only, else 0).
+    spp_scale: u32,
+}
+
+impl Look {
+    fn new(mode: ViewMode, exposure: f32, spp_target: u32) -> Look {
+        Look {
+            mode,
+            exposure: if mode == ViewMode::Image {
+                exposure
+            } else {
+                0.0
+            },
+            spp_scale: if mode == ViewMode::Samples {
+                spp_target.max(1)
+            } else {
+                0
+            },
+        }
+    }
+
+    /// sRGB bytes of display pixels `range` (row-major indices).
+    fn colorize(&self, bridge: &Bridge, range: std::ops::Range<usize>) -> Vec<u8> {
+        match self.mode {
+            ViewMode::Image => to_srgb8(&bridge.display()[range], self.exposure),
+            ViewMode::Samples => {
+                let k = 1.0 / self.spp_scale.max(1) as f32;
+                bridge.samples()[range]
+                    .iter()
+                    .flat_map(|&n| heat(n as f32 * k))
+                    .collect()
+            }
+            ViewMode::Class => bridge.classes()[range]
+                .iter()
+                .flat_map(|&c| class_color(c))
+                .collect(),
+        }
+    }
+}
+
+/// Figures for the legend of the false-color modes, over the whole display.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Legend {
+    /// Fewest samples of any pixel.
+    pub min_samples: u32,
+    /// Most samples of any pixel.
+    pub max_samples: u32,
+    /// Mean samples per pixel.
+    pub mean_samples: f64,
+    /// Share of the pixels in each of [`CLASSES`].
+    pub class_share: [f64; 4],
+}
+
+impl Legend {
+    fn of(mode: ViewMode, bridge: &Bridge) -> Legend {
+        let mut l = Legend::default();
+        match mode {
+            ViewMode::Image => {}
+            ViewMode::Samples => {
+                let s = bridge.samples();
+                l.min_samples = s.iter().copied().min().unwrap_or(0);
+                l.max_samples = s.iter().copied().max().unwrap_or(0);
+                l.mean_samples = s.iter().map(|&n| n as f64).sum::<f64>() / (s.len().max(1) as f64);
+            }
+            ViewMode::Class => {
+                let c = bridge.classes();
+                let mut counts = [0u64; 4];
+                for &b in c {
+                    counts[class_index(b)] += 1;
+                }
+                let n = c.len().max(1) as f64;
+                l.class_share = counts.map(|k| k as f64 / n);
+            }
+        }
+        l
+    }
+}
+
+/// A share as a legend percentage; a small but nonzero share never shows as 0 %.
+fn percent(share: f64) -> String {
+    if share > 0.0 && share < 0.01 {
+        "<1%".into()
+    } else {
+        format!("{:.0}%", share * 100.0)
+    }
+}
+
 /// The central panel.
 pub struct ViewPanel {
     texture: Option<egui::TextureHandle>,
-    exposure: f32,
+    look: Look,
     /// Show the image at one image pixel per screen pixel instead of fitting it.
     pub one_to_one: bool,
     /// Outline the tiles being traced.
     pub outline_tiles: bool,
+    /// What to show: the image or one of the false-color modes.
+    pub mode: ViewMode,
     /// The sRGB bytes last uploaded, for tests ("the displayed image changed").
     pub shown: Vec<u8>,
+    /// The legend figures of the false-color mode shown (updated with the texture).
+    pub legend: Legend,
 }
 
 impl Default for ViewPanel {
     fn default() -> Self {
         ViewPanel {
             texture: None,
-            exposure: 1.0,
+            look: Look::new(ViewMode::Image, 1.0, 1),
             one_to_one: false,
             outline_tiles: true,
+            mode: ViewMode::Image,
             shown: Vec::new(),
+            legend: Legend::default(),
         }
     }
 }
 
 impl ViewPanel {
-    /// Uploads what changed in the bridge's display buffer to the texture.
+    /// Uploads what changed in the bridge's display buffers to the texture, colored for the
+    /// view mode; a new mode, exposure or heatmap scale re-colors everything.
     pub fn upload(&mut self, ctx: &egui::Context, bridge: &mut Bridge, exposure: f32) -> usize {
         let (w, h) = bridge.size();
         let dirty = bridge.take_dirty();
@@ -56,13 +226,17 @@ impl ViewPanel {
             return 0;
         }
         let size = [w as usize, h as usize];
+        let look = Look::new(self.mode, exposure, bridge.stats.spp_target);
         let full = match &self.texture {
             None => true,
-            Some(t) => t.size() != size || self.exposure != exposure,
+            Some(t) => t.size() != size || self.look != look,
         };
+        if full || !dirty.is_empty() {
+            self.legend = Legend::of(self.mode, bridge);
+        }
         if full {
-            self.exposure = exposure;
-            self.shown = to_srgb8(bridge.display(), exposure);
+            self.look = look;
+            self.shown = look.colorize(bridge, 0..(w * h) as usize);
             let img = ColorImage::from_rgb(size, &self.shown);
             match &mut self.texture {
                 Some(t) if t.size() == size => t.set(img, TEX_OPTIONS),
@@ -73,20 +247,78 @@ impl ViewPanel {
         let Some(tex) = &mut self.texture else {
             return 0;
         };
-        let disp = bridge.display();
         for r in &dirty {
             let mut rgb = Vec::with_capacity((r.w * r.h * 3) as usize);
             for y in r.y0..r.y0 + r.h {
-                let row = &disp[(y * w + r.x0) as usize..(y * w + r.x0 + r.w) as usize];
-                let bytes = to_srgb8(row, exposure);
-                let off = ((y * w + r.x0) * 3) as usize;
-                self.shown[off..off + bytes.len()].copy_from_slice(&bytes);
+                let i = (y * w + r.x0) as usize;
+                let bytes = look.colorize(bridge, i..i + r.w as usize);
+                self.shown[i * 3..i * 3 + bytes.len()].copy_from_slice(&bytes);
                 rgb.extend_from_slice(&bytes);
             }
             let img = ColorImage::from_rgb([r.w as usize, r.h as usize], &rgb);
             tex.set_partial([r.x0 as usize, r.y0 as usize], img, TEX_OPTIONS);
         }
         dirty.len()
+    }
+
+    /// The view-mode buttons and the legend of the false-color modes.
+    fn mode_bar(&mut self, ui: &mut egui::Ui, spp_target: u32) {
+        ui.horizontal(|ui| {
+            ui.label("View:");
+            ui.selectable_value(&mut self.mode, ViewMode::Image, "Image")
+                .on_hover_text("The rendered image (running mean of the samples so far)");
+            ui.selectable_value(&mut self.mode, ViewMode::Samples, "Samples per pixel")
+                .on_hover_text(
+                    "False color: samples each pixel has taken, from 0 (dark) to the target \
+                     samples per pixel (yellow). With a noise threshold, pixels that converged \
+                     early stop below the target. Display only: no retrace.",
+                );
+            ui.selectable_value(&mut self.mode, ViewMode::Class, "Shadow class")
+                .on_hover_text(
+                    "False color: what the lights look like from the surface each pixel sees \
+                     (or-ed over its samples). Lit: fully visible. Umbra: wholly hidden. For \
+                     area lights both are proven without shadow rays; only penumbra points, \
+                     where a light is partly hidden, trace them. A pixel that a shadow edge \
+                     crosses also counts as penumbra. A point light is lit or umbra by its one \
+                     shadow ray. None: no light reaches the surface, or the pixel sees a light \
+                     or nothing. Display only: no retrace.",
+                );
+            ui.separator();
+            let l = &self.legend;
+            match self.mode {
+                ViewMode::Image => {}
+                ViewMode::Samples => {
+                    ui.label("0");
+                    let (rect, _) =
+                        ui.allocate_exact_size(egui::vec2(120.0, 12.0), egui::Sense::hover());
+                    let steps = 24;
+                    for i in 0..steps {
+                        let x0 = rect.left() + rect.width() * i as f32 / steps as f32;
+                        let x1 = rect.left() + rect.width() * (i + 1) as f32 / steps as f32;
+                        let [r, g, b] = heat((i as f32 + 0.5) / steps as f32);
+                        ui.painter().rect_filled(
+                            egui::Rect::from_x_y_ranges(x0..=x1, rect.y_range()),
+                            0.0,
+                            Color32::from_rgb(r, g, b),
+                        );
+                    }
+                    ui.label(format!("{} spp (target)", spp_target.max(1)));
+                    ui.label(format!(
+                        "· taken {}–{}, mean {:.1}",
+                        l.min_samples, l.max_samples, l.mean_samples
+                    ));
+                }
+                ViewMode::Class => {
+                    for (i, (name, [r, g, b])) in CLASSES.iter().enumerate() {
+                        let (rect, _) =
+                            ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+                        ui.painter()
+                            .rect_filled(rect, 2.0, Color32::from_rgb(*r, *g, *b));
+                        ui.label(format!("{name} {}", percent(l.class_share[i])));
+                    }
+                }
+            }
+        });
     }
 
     /// Draws the image and handles camera input.
@@ -101,6 +333,7 @@ impl ViewPanel {
                 .on_hover_text("Outline the tiles being traced right now");
             ui.label("· drag: orbit · right/middle drag: pan · wheel: dolly · Home: reset");
         });
+        self.mode_bar(ui, bridge.stats.spp_target);
         let (resp, painter) =
             ui.allocate_painter(ui.available_size(), egui::Sense::click_and_drag());
         let area = resp.rect;
