@@ -507,3 +507,59 @@ fn status_bar_shows_rays_spent_and_skipped() {
         "shown in the window"
     );
 }
+
+#[test]
+fn dragging_the_camera_in_a_false_color_mode_renders_reduced_then_full() {
+    let mut h = harness(PenumbraApp::new(adaptive_seed(), None, 1));
+    settle(&mut h);
+    view_mode(&mut h, "Samples per pixel");
+    let eye = h.state().model.scene.camera.eye;
+    // A primary-button drag across the middle of the image.
+    let at = egui::pos2(700.0, 380.0);
+    h.input_mut().events.push(egui::Event::PointerMoved(at));
+    h.step();
+    h.input_mut().events.push(egui::Event::PointerButton {
+        pos: at,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    let mut reduced = false;
+    for k in 1..=6 {
+        let p = at + egui::vec2(10.0 * k as f32, 0.0);
+        h.input_mut().events.push(egui::Event::PointerMoved(p));
+        h.step();
+        let b = &h.state().bridge;
+        reduced |= b.stats.scale == 4 && b.job_settings().is_some_and(|s| s.width == 16);
+    }
+    h.input_mut().events.push(egui::Event::PointerButton {
+        pos: at + egui::vec2(60.0, 0.0),
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    assert_ne!(h.state().model.scene.camera.eye, eye, "the camera orbited");
+    assert!(reduced, "moving renders at a quarter of the resolution");
+    // After the motion: a full-resolution render of the new view (bounded wait).
+    for _ in 0..60_000 {
+        h.step();
+        let b = &h.state().bridge;
+        if b.stats.scale == 1 && b.stats.finished.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    h.step();
+    let app = h.state();
+    assert!(app.bridge.stats.converged(), "{:?}", app.bridge.stats);
+    assert_eq!(app.view.mode, ViewMode::Samples, "the mode stays");
+    for (i, &n) in app.bridge.samples().iter().enumerate() {
+        assert_eq!(
+            app.view.shown[i * 3..i * 3 + 3],
+            heat(n as f32 / 8.0),
+            "{i}"
+        );
+    }
+}

@@ -233,9 +233,10 @@ impl ControlsPanel {
 
 /// The noise threshold as the slider shows it: "off" at 0, else the fraction.
 fn noise_label(v: f64) -> String {
+    // The model holds an f32: compare as one, or 0.01 (0.00999999977 as f64) reads "0.0100".
     if v <= 0.0 {
         "off".into()
-    } else if v < 0.01 {
+    } else if (v as f32) < 0.01 {
         format!("{v:.4}")
     } else {
         format!("{v:.3}")
@@ -264,6 +265,7 @@ mod tests {
     fn noise_threshold_reads_and_parses_off_fractions_and_percentages() {
         assert_eq!(noise_label(0.0), "off");
         assert_eq!(noise_label(0.01), "0.010");
+        assert_eq!(noise_label(0.01f32 as f64), "0.010");
         assert_eq!(noise_label(0.0025), "0.0025");
         assert_eq!(parse_noise(" off "), Some(0.0));
         assert_eq!(parse_noise("0.02"), Some(0.02));

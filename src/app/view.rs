@@ -283,11 +283,11 @@ impl ViewPanel {
                      shadow ray. None: no light reaches the surface, or the pixel sees a light \
                      or nothing. Display only: no retrace.",
                 );
-            ui.separator();
             let l = &self.legend;
             match self.mode {
                 ViewMode::Image => {}
                 ViewMode::Samples => {
+                    ui.separator();
                     ui.label("0");
                     let (rect, _) =
                         ui.allocate_exact_size(egui::vec2(120.0, 12.0), egui::Sense::hover());
@@ -309,6 +309,7 @@ impl ViewPanel {
                     ));
                 }
                 ViewMode::Class => {
+                    ui.separator();
                     for (i, (name, [r, g, b])) in CLASSES.iter().enumerate() {
                         let (rect, _) =
                             ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
