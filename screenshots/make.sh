@@ -63,8 +63,9 @@ shot() {
 # small machine; the light samples stay at the scene's 40.
 shot previewer-area 900 PENUMBRA_SPP=4
 shot previewer-point 300 PENUMBRA_LIGHT=point
-# Mid-convergence: stop after the preview and the first two real passes (2 of 16 spp).
-shot previewer-mid 600 PENUMBRA_MAX_PASSES=3
+# Mid-convergence: stop after the two previews (blocky, then full resolution) and the first two
+# real passes (2 of 16 spp).
+shot previewer-mid 600 PENUMBRA_MAX_PASSES=4
 shot previewer-dusk 900 PENUMBRA_SPP=4 PENUMBRA_SCHEME=dusk
 # The false-color view modes (display only; the render is the one the image mode would show).
 # Samples per pixel at the scene's 16 spp with the previewer's default noise threshold (0.01,

@@ -53,6 +53,8 @@ pub struct JobStats {
     pub first_tile: Option<Instant>,
     /// When its first pass (the preview, or the first real pass) was complete.
     pub first_pass: Option<Instant>,
+    /// When its first full-resolution pass was complete.
+    pub first_full_res_pass: Option<Instant>,
     /// Whether the job ended and, if so, whether it ran to completion, and when.
     pub finished: Option<(bool, Instant)>,
     /// Latest noise figure of the estimate ([`Film::noise`]).
@@ -216,6 +218,12 @@ impl Bridge {
         generation
     }
 
+    /// Sets what the render jobs call when new results are worth a look (the window's repaint
+    /// request), so that a change's first tiles show without waiting for the next timed frame.
+    pub fn set_waker(&mut self, waker: crate::render::Waker) {
+        self.renderer.set_waker(waker);
+    }
+
     /// Cancels the running job (its tiles will be dropped).
     pub fn cancel(&mut self) {
         self.renderer.cancel();
@@ -253,6 +261,11 @@ impl Bridge {
                 self.stats.first_pass.get_or_insert_with(Instant::now);
                 let Some(job) = &self.job else { return };
                 let plan = &job.plan[pass as usize];
+                if plan.scale <= 1 {
+                    self.stats
+                        .first_full_res_pass
+                        .get_or_insert_with(Instant::now);
+                }
                 self.stats.pass = (pass + 1).min(self.stats.passes.saturating_sub(1));
                 if !plan.preview {
                     self.stats.spp_done = plan.samples.end;
@@ -286,11 +299,13 @@ impl Bridge {
         self.stats.rays += t.rays.total();
         self.stats.counts.add(&t.rays);
         self.stats.first_tile.get_or_insert_with(Instant::now);
+        // Only full-resolution real passes make the estimate (reduced passes are previews).
+        let preview = preview || t.scale > 1;
         if !preview {
             job.film.merge(t);
         }
         let Tile { x0, y0, w, h } = t.tile;
-        let s = job.scale;
+        let s = job.scale * t.scale.max(1);
         let (dw, dh) = (self.width, self.height);
         for ty in 0..h {
             for tx in 0..w {
@@ -401,6 +416,7 @@ mod tests {
                 w: 2,
                 h: 2,
             },
+            scale: 1,
             sum: vec![Vec3::splat(value); 4],
             sum_lum2: vec![value * value; 4],
             n: vec![1; 4],
@@ -475,6 +491,41 @@ mod tests {
             }
         }
         assert!(!b.stats.converged(), "a reduced job is never 'converged'");
+    }
+
+    #[test]
+    fn the_blocky_preview_covers_the_whole_image_before_any_real_sample() {
+        let (scene, mut s) = small();
+        s.width = 192;
+        s.height = 144;
+        let mut b = Bridge::new(1);
+        let ctx = Arc::new(RenderContext::new(&scene, &s));
+        let plan = pass_plan(&s);
+        assert_eq!(plan[0].scale, crate::render::PREVIEW_SCALE);
+        b.start(ctx, plan, 1, (192, 144));
+        // One event per poll, until the blocky preview's end.
+        for _ in 0..200_000 {
+            b.poll(Duration::ZERO);
+            if b.stats.first_pass.is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+        assert!(b.stats.first_pass.is_some(), "the preview did not end");
+        assert!(b.stats.first_full_res_pass.is_none());
+        // Every pixel shows the new image (the seed's ambient term lights every surface) in
+        // blocks of the preview's size, and nothing of it entered the estimate.
+        let d = b.display();
+        assert!(d.iter().all(|p| p.is_finite() && p.max_element() > 0.0));
+        for y in 0..144 {
+            for x in 0..192 {
+                assert_eq!(d[y * 192 + x], d[(y & !3) * 192 + (x & !3)]);
+            }
+        }
+        assert_eq!(b.film().map(|f| f.samples(0, 0)), Some(0));
+        wait_finished(&mut b);
+        assert!(b.stats.first_full_res_pass.is_some());
+        assert_eq!(b.film().map(|f| f.samples(0, 0)), Some(1));
     }
 
     #[test]

@@ -159,7 +159,9 @@ struct Timing {
     interval_max: Duration,
     last_frame: Option<Instant>,
     last_report: Option<Instant>,
-    change: Option<(u64, Instant, bool)>,
+    /// The last change: its generation, when, and whether its first tiles, resp. its first
+    /// pass, were logged.
+    change: Option<(u64, Instant, bool, bool)>,
     script_start: Option<Instant>,
     script_step: u32,
 }
@@ -584,7 +586,7 @@ impl PenumbraApp {
         };
         let ctx = Arc::new(RenderContext::with_accel(&self.model.scene, &s, accel));
         let generation = self.bridge.start(ctx, plan, scale, full);
-        self.timing.change = Some((generation, now, false));
+        self.timing.change = Some((generation, now, false, false));
         self.running = Some(key);
     }
 
@@ -734,7 +736,7 @@ impl PenumbraApp {
     fn log_latency(&mut self, uploaded: usize, finished: bool) {
         let generation = self.bridge.generation();
         let stats = &self.bridge.stats;
-        if let Some((g, at, first_seen)) = &mut self.timing.change
+        if let Some((g, at, first_seen, pass_seen)) = &mut self.timing.change
             && *g == generation
         {
             if self.timing.enabled && !*first_seen && uploaded > 0 && stats.first_tile.is_some() {
@@ -744,10 +746,17 @@ impl PenumbraApp {
                     at.elapsed().as_secs_f64() * 1e3
                 );
             }
-            // The first pass's tiles are uploaded in the frame that polled its end.
-            if self.timing.enabled && stats.first_pass.is_some() && *first_seen {
+            // A pass's tiles are uploaded in the frame that polled its end.
+            if self.timing.enabled && stats.first_pass.is_some() && *first_seen && !*pass_seen {
+                *pass_seen = true;
                 eprintln!(
                     "penumbra-timing: gen={g} change->full_first_pass_on_screen={:.1}ms",
+                    at.elapsed().as_secs_f64() * 1e3
+                );
+            }
+            if self.timing.enabled && stats.first_full_res_pass.is_some() && *pass_seen {
+                eprintln!(
+                    "penumbra-timing: gen={g} change->first_full_resolution_pass_on_screen={:.1}ms",
                     at.elapsed().as_secs_f64() * 1e3
                 );
                 self.timing.change = None;
@@ -830,7 +839,13 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
     eframe::run_native(
         "penumbra",
         options,
-        Box::new(move |cc| Ok(Box::new(PenumbraApp::from_env(path, cc.storage)))),
+        Box::new(move |cc| {
+            let mut app = PenumbraApp::from_env(path, cc.storage);
+            let ctx = cc.egui_ctx.clone();
+            app.bridge
+                .set_waker(Arc::new(move || ctx.request_repaint()));
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the previewer window: {e}"))
 }

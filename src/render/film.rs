@@ -32,8 +32,12 @@ impl Film {
         }
     }
 
-    /// Adds a tile's samples.
+    /// Adds a tile's samples. A tile of a reduced-resolution pass (a preview) is not part of
+    /// the estimate and is ignored.
     pub fn merge(&mut self, t: &TileResult) {
+        if t.scale > 1 {
+            return;
+        }
         for ty in 0..t.tile.h {
             for tx in 0..t.tile.w {
                 let k = (ty * t.tile.w + tx) as usize;

@@ -4,11 +4,11 @@
 //! tile row, and receivers drop results tagged with an old generation.
 
 use super::RenderSettings;
-use super::tile::{RenderContext, Tile, TileResult, luminance, render_tile, tiles};
+use super::tile::{RenderContext, TILE_SIZE, Tile, TileResult, luminance, render_tile, tiles};
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -21,6 +21,9 @@ pub struct PassPlan {
     pub light_samples: u32,
     /// Whether the pass is a throw-away preview (its samples are not part of the estimate).
     pub preview: bool,
+    /// Resolution divisor: 1 traces every pixel; `s > 1` traces one sample per `s` x `s` block
+    /// of pixels (previews only, so a change shows over the whole image at once).
+    pub scale: u32,
 }
 
 impl PassPlan {
@@ -30,19 +33,36 @@ impl PassPlan {
             samples: 0..settings.spp,
             light_samples: settings.light_samples,
             preview: false,
+            scale: 1,
         }
     }
 }
 
-/// The progressive schedule: a cheap preview (1 sample, at most 4 light samples) when it is much
-/// cheaper than the first real pass, then the passes of [`final_plan`].
+/// Resolution divisor of the first, blocky preview of [`pass_plan`].
+pub const PREVIEW_SCALE: u32 = 4;
+
+/// The progressive schedule: on an image of more than a few tiles, a blocky preview (one sample
+/// per [`PREVIEW_SCALE`]-square block, at most 4 light samples: a sixteenth of a pass, so a
+/// color change shows over the whole image almost at once); a full-resolution preview (1
+/// sample, 4 light samples) when it is much cheaper than the first real pass; then the passes
+/// of [`final_plan`].
 pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
     let mut out = Vec::new();
+    let big = settings.width as u64 * settings.height as u64 > 4 * (TILE_SIZE as u64).pow(2);
+    if big {
+        out.push(PassPlan {
+            samples: 0..1,
+            light_samples: settings.light_samples.min(4),
+            preview: true,
+            scale: PREVIEW_SCALE,
+        });
+    }
     if settings.light_samples > 8 {
         out.push(PassPlan {
             samples: 0..1,
             light_samples: 4,
             preview: true,
+            scale: 1,
         });
     }
     out.extend(progressive_passes(settings));
@@ -65,6 +85,7 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
             samples: done..end,
             light_samples: settings.light_samples,
             preview: false,
+            scale: 1,
         });
         done = end;
         if done >= 2 {
@@ -140,12 +161,16 @@ pub enum RenderEvent {
     },
 }
 
+/// Called by a job when a receiver should look at the channel soon (a viewer's "repaint").
+pub type Waker = Arc<dyn Fn() + Send + Sync>;
+
 /// Starts and cancels render jobs on its own thread pool.
 pub struct Renderer {
     pool: Arc<rayon::ThreadPool>,
     current: Arc<AtomicU64>,
     // Tiles being traced right now, with their generation, so that a viewer can outline them.
     in_flight: Arc<Mutex<Vec<(u64, Tile)>>>,
+    waker: Option<Waker>,
 }
 
 impl Renderer {
@@ -160,7 +185,16 @@ impl Renderer {
             pool: Arc::new(pool),
             current: Arc::new(AtomicU64::new(0)),
             in_flight: Arc::new(Mutex::new(Vec::new())),
+            waker: None,
         }
+    }
+
+    /// Sets what jobs started from now on call when the first tile of a pass, a pass end or the
+    /// job's end is sent (not per tile: a viewer that repaints on every tile would steal the
+    /// tracer's cores). A viewer that polls on a timer then shows a change's first tiles
+    /// without waiting for its next frame.
+    pub fn set_waker(&mut self, waker: Waker) {
+        self.waker = Some(waker);
     }
 
     /// The generation of the newest job.
@@ -168,8 +202,9 @@ impl Renderer {
         self.current.load(Ordering::Acquire)
     }
 
-    /// The tiles of the newest generation that workers are tracing right now (for display only:
-    /// the list may be a moment out of date).
+    /// The tiles of the newest generation that workers are tracing right now, in the job's
+    /// image pixels (a reduced-resolution pass's tiles scaled up), for display only: the list
+    /// may be a moment out of date.
     pub fn tiles_in_flight(&self) -> Vec<Tile> {
         let generation = self.generation();
         match self.in_flight.lock() {
@@ -199,9 +234,18 @@ impl Renderer {
         let current = self.current.clone();
         let pool = self.pool.clone();
         let in_flight = self.in_flight.clone();
+        let waker = self.waker.clone();
         std::thread::Builder::new()
             .name("penumbra-render-driver".into())
-            .spawn(move || run(ctx, plan, tx, pool, current, in_flight, generation))
+            .spawn(move || {
+                let shared = Shared {
+                    pool,
+                    current,
+                    in_flight,
+                    waker,
+                };
+                run(ctx, plan, tx, shared, generation)
+            })
             .expect("spawning the render driver thread");
         generation
     }
@@ -213,15 +257,32 @@ impl Drop for Renderer {
     }
 }
 
+/// What a job shares with its [`Renderer`].
+struct Shared {
+    pool: Arc<rayon::ThreadPool>,
+    current: Arc<AtomicU64>,
+    in_flight: Arc<Mutex<Vec<(u64, Tile)>>>,
+    waker: Option<Waker>,
+}
+
 fn run(
     ctx: Arc<RenderContext>,
     plan: Vec<PassPlan>,
     tx: Sender<RenderEvent>,
-    pool: Arc<rayon::ThreadPool>,
-    current: Arc<AtomicU64>,
-    in_flight: Arc<Mutex<Vec<(u64, Tile)>>>,
+    shared: Shared,
     generation: u64,
 ) {
+    let Shared {
+        pool,
+        current,
+        in_flight,
+        waker,
+    } = shared;
+    let wake = || {
+        if let Some(w) = &waker {
+            w()
+        }
+    };
     let start = Instant::now();
     let cancelled = || current.load(Ordering::Acquire) != generation;
     let all = tiles(ctx.settings.width, ctx.settings.height);
@@ -240,9 +301,21 @@ fn run(
     let mut rays = RayCounts::default();
     let mut completed = true;
     for (pi, pass) in plan.iter().enumerate() {
-        let adaptive = !stats.is_empty() && !pass.preview;
+        let scale = pass.scale.max(1);
+        // A reduced pass (a preview) has tiles of its own; adaptive statistics are per pixel of
+        // the full image, so only full-resolution passes take part.
+        let reduced;
+        let pass_tiles = if scale > 1 {
+            reduced = tiles(s.width.div_ceil(scale), s.height.div_ceil(scale));
+            &reduced
+        } else {
+            &all
+        };
+        let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
+        let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
-            all.par_iter()
+            pass_tiles
+                .par_iter()
                 .enumerate()
                 .map(|(ti, &tile)| {
                     if cancelled() {
@@ -257,16 +330,18 @@ fn run(
                             .map(|p| p.active(s.min_spp, s.noise_threshold))
                             .collect()
                     });
-                    mark(&in_flight, generation, tile, true);
+                    let shown = scaled_tile(tile, scale, s.width, s.height);
+                    mark(&in_flight, generation, shown, true);
                     let result = render_tile(
                         &ctx,
                         tile,
                         pass.samples.clone(),
                         pass.light_samples,
+                        scale,
                         active.as_deref(),
                         &cancelled,
                     );
-                    mark(&in_flight, generation, tile, false);
+                    mark(&in_flight, generation, shown, false);
                     if let (Some(st), Some(r)) = (tile_stats.as_mut(), result.as_ref()) {
                         for (k, p) in st.iter_mut().enumerate() {
                             p.n += r.n[k];
@@ -280,6 +355,9 @@ fn run(
                             r.pass = pi as u32;
                             let counts = r.rays;
                             let _ = tx.send(RenderEvent::Tile(Box::new(r)));
+                            if !woken.swap(true, Ordering::AcqRel) {
+                                wake();
+                            }
                             counts
                         }
                         None => RayCounts::default(),
@@ -305,6 +383,7 @@ fn run(
             completed = false;
             break;
         }
+        wake();
     }
     let _ = tx.send(RenderEvent::Finished {
         generation,
@@ -312,6 +391,18 @@ fn run(
         rays,
         elapsed: start.elapsed(),
     });
+    wake();
+}
+
+/// The pixels of the `width` x `height` image that `tile` of a pass at `scale` covers.
+fn scaled_tile(tile: Tile, scale: u32, width: u32, height: u32) -> Tile {
+    let (x0, y0) = (tile.x0 * scale, tile.y0 * scale);
+    Tile {
+        x0,
+        y0,
+        w: (tile.w * scale).min(width.saturating_sub(x0)),
+        h: (tile.h * scale).min(height.saturating_sub(y0)),
+    }
 }
 
 fn mark(in_flight: &Mutex<Vec<(u64, Tile)>>, generation: u64, tile: Tile, started: bool) {

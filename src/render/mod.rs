@@ -6,7 +6,7 @@ mod job;
 mod tile;
 
 pub use film::Film;
-pub use job::{PassPlan, RenderEvent, Renderer, final_plan, pass_plan};
+pub use job::{PREVIEW_SCALE, PassPlan, RenderEvent, Renderer, Waker, final_plan, pass_plan};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
 use crate::exact::LightIntegrator;

@@ -237,7 +237,130 @@ fn pass_plan_covers_every_sample_once() {
             next = p.samples.end;
         }
         assert_eq!(next, spp);
+        // The first pass of a big image is a blocky preview; reduced passes are only previews.
+        assert_eq!(plan[0].scale, PREVIEW_SCALE);
+        assert!(plan.iter().all(|p| p.scale == 1 || p.preview));
     }
+    // A small image needs no blocky preview.
+    s.width = 40;
+    s.height = 30;
+    assert!(pass_plan(&s).iter().all(|p| p.scale == 1));
+}
+
+/// Runs `plan` and returns the tiles it sent and the number of waker calls.
+fn run_plan(
+    scene: &Scene,
+    s: &RenderSettings,
+    plan: Vec<PassPlan>,
+) -> (Vec<crate::render::TileResult>, usize) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let ctx = Arc::new(RenderContext::new(scene, s));
+    let mut renderer = Renderer::new(2);
+    let wakes = Arc::new(AtomicUsize::new(0));
+    let w = wakes.clone();
+    renderer.set_waker(Arc::new(move || {
+        w.fetch_add(1, Ordering::Relaxed);
+    }));
+    let (tx, rx) = crossbeam_channel::unbounded();
+    renderer.start(ctx, plan, tx);
+    let mut out = Vec::new();
+    for ev in rx {
+        if let RenderEvent::Tile(t) = ev {
+            out.push(*t);
+        }
+    }
+    // The driver wakes after sending Finished; the channel closes when it returns.
+    (out, wakes.load(Ordering::Relaxed))
+}
+
+#[test]
+fn a_reduced_pass_traces_one_ray_through_the_centre_of_each_block() {
+    // A scale-2 pass through block centres sees exactly what a half-size image sees through its
+    // pixel centres (a point light: no random light samples). The blocks of an odd size clip at
+    // the image's edge and still cover it.
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.light = crate::scene::LightMode::Point;
+    s.pixel_center = true;
+    s.spp = 1;
+    let plan = vec![PassPlan {
+        samples: 0..1,
+        light_samples: 1,
+        preview: true,
+        scale: 2,
+    }];
+    let (tiles, _) = run_plan(&scene, &s, plan);
+    let mut half = s.clone();
+    half.width /= 2;
+    half.height /= 2;
+    let reference = render_image(&scene, &half, 1);
+    let mut covered = 0;
+    for t in &tiles {
+        assert_eq!(t.scale, 2);
+        for ty in 0..t.tile.h {
+            for tx in 0..t.tile.w {
+                let k = (ty * t.tile.w + tx) as usize;
+                assert_eq!(t.n[k], 1);
+                let want = reference.pixel(t.tile.x0 + tx, t.tile.y0 + ty);
+                assert!(
+                    (t.sum[k] - want).abs().max_element() <= 1e-6 * (1.0 + want.max_element()),
+                    "block ({}, {}): {} vs {want}",
+                    t.tile.x0 + tx,
+                    t.tile.y0 + ty,
+                    t.sum[k]
+                );
+                covered += 1;
+            }
+        }
+    }
+    assert_eq!(covered, half.width * half.height);
+    // Odd sizes: the blocks still cover every pixel once, and every ray stays in the image.
+    s.width = 97;
+    s.height = 71;
+    s.pixel_center = false;
+    let plan = vec![PassPlan {
+        samples: 0..1,
+        light_samples: 1,
+        preview: true,
+        scale: 4,
+    }];
+    let (tiles, _) = run_plan(&scene, &s, plan);
+    let mut hits = vec![0u32; (s.width * s.height) as usize];
+    for t in &tiles {
+        for ty in 0..t.tile.h {
+            for tx in 0..t.tile.w {
+                assert!(t.sum[(ty * t.tile.w + tx) as usize].is_finite());
+                for y in ((t.tile.y0 + ty) * 4..(t.tile.y0 + ty + 1) * 4).filter(|y| *y < s.height)
+                {
+                    for x in
+                        ((t.tile.x0 + tx) * 4..(t.tile.x0 + tx + 1) * 4).filter(|x| *x < s.width)
+                    {
+                        hits[(y * s.width + x) as usize] += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(hits.iter().all(|&h| h == 1));
+    // And a film ignores them: previews are not part of the estimate.
+    let mut film = Film::new(s.width, s.height);
+    for t in &tiles {
+        film.merge(t);
+    }
+    assert_eq!(film.samples(0, 0), 0);
+}
+
+#[test]
+fn the_waker_is_called_per_pass_not_per_tile() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.spp = 4;
+    let plan = pass_plan(&s);
+    let passes = plan.len();
+    let (tiles, wakes) = run_plan(&scene, &s, plan);
+    // First tile and end of every pass, and the job's end.
+    assert_eq!(wakes, 2 * passes + 1);
+    assert!(tiles.len() > wakes, "{} tiles, {wakes} wakes", tiles.len());
 }
 
 #[test]

@@ -88,8 +88,11 @@ pub struct TileResult {
     pub generation: u64,
     /// Pass index.
     pub pass: u32,
-    /// Where.
+    /// Where, in the pass's pixels.
     pub tile: Tile,
+    /// The pass's resolution divisor ([`crate::render::PassPlan::scale`]): each pixel of the
+    /// tile stands for a `scale` x `scale` block of the image.
+    pub scale: u32,
     /// Per pixel (row-major in the tile): sum of the samples' RGB.
     pub sum: Vec<Vec3>,
     /// Per pixel: sum of the squared luminance of the samples (for the running variance).
@@ -112,16 +115,19 @@ pub fn luminance(c: Vec3) -> f32 {
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
 /// triangle; with `active` (one flag per pixel of the tile, row-major) only the active pixels.
+/// At `scale` > 1 the tile is one of the image reduced by `scale` (rounded up): each of its
+/// pixels is one `scale`-square block of the image, sampled over the block.
 /// `cancelled` is polled once per row; a cancelled tile returns `None`.
 pub fn render_tile(
     ctx: &RenderContext,
     tile: Tile,
     samples: std::ops::Range<u32>,
     light_samples: u32,
+    scale: u32,
     active: Option<&[bool]>,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
-    let args = (tile, samples, light_samples, active);
+    let args = (tile, samples, light_samples, scale.max(1), active);
     match ctx.settings.intersector {
         IntersectorKind::Seed => render_tile_with::<SeedIntersector>(ctx, args, cancelled),
         IntersectorKind::Watertight => {
@@ -130,11 +136,11 @@ pub fn render_tile(
     }
 }
 
-type TileArgs<'a> = (Tile, std::ops::Range<u32>, u32, Option<&'a [bool]>);
+type TileArgs<'a> = (Tile, std::ops::Range<u32>, u32, u32, Option<&'a [bool]>);
 
 fn render_tile_with<I: Intersector>(
     ctx: &RenderContext,
-    (tile, samples, light_samples, active): TileArgs,
+    (tile, samples, light_samples, scale, active): TileArgs,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let s = &ctx.settings;
@@ -155,6 +161,7 @@ fn render_tile_with<I: Intersector>(
         generation: 0,
         pass: 0,
         tile,
+        scale,
         sum: vec![Vec3::ZERO; npx],
         sum_lum2: vec![0.0; npx],
         n: vec![0; npx],
@@ -163,14 +170,24 @@ fn render_tile_with<I: Intersector>(
         nonfinite: 0,
     };
     let mut scratch = Scratch::default();
-    let (w, h) = (ctx.camera.width as f32, ctx.camera.height as f32);
+    let (fw, fh) = (ctx.camera.width, ctx.camera.height);
+    let (w, h) = (fw as f32, fh as f32);
     for ty in 0..tile.h {
         if cancelled() {
             return None;
         }
         for tx in 0..tile.w {
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
-            let pixel = hash(&[s.seed, px as u64, py as u64]);
+            // A block of a reduced pass: its first image pixel and its size (clipped at the
+            // image's edge). At scale 1 this is the pixel itself, bit for bit.
+            let (bx, by) = (px * scale, py * scale);
+            let bw = scale.min(fw.saturating_sub(bx)).max(1) as f32;
+            let bh = scale.min(fh.saturating_sub(by)).max(1) as f32;
+            let pixel = if scale == 1 {
+                hash(&[s.seed, px as u64, py as u64])
+            } else {
+                hash(&[s.seed, px as u64, py as u64, scale as u64])
+            };
             let k = (ty * tile.w + tx) as usize;
             if active.is_some_and(|a| !a[k]) {
                 out.rays.samples_skipped += samples.len() as u64;
@@ -184,7 +201,7 @@ fn render_tile_with<I: Intersector>(
                 };
                 let ray = ctx
                     .camera
-                    .ray((px as f32 + off.x) / w, (py as f32 + off.y) / h);
+                    .ray((bx as f32 + off.x * bw) / w, (by as f32 + off.y * bh) / h);
                 let c = integrator.radiance::<I>(
                     ray,
                     pixel,
