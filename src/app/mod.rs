@@ -157,6 +157,11 @@ struct Timing {
     cpu_max: Duration,
     interval_sum: Duration,
     interval_max: Duration,
+    /// eframe's whole-frame CPU time of the previous frame (UI code, tessellation and
+    /// painting; without waiting for vsync), summed and maximum, in seconds.
+    frame_cpu_sum: f64,
+    frame_cpu_max: f64,
+    frame_cpu_n: u32,
     last_frame: Option<Instant>,
     last_report: Option<Instant>,
     /// The last change: its generation, when, and whether its first tiles, resp. its first
@@ -713,10 +718,12 @@ impl PenumbraApp {
         let last = *t.last_report.get_or_insert(now);
         if now - last >= Duration::from_secs(2) && t.frames > 1 {
             eprintln!(
-                "penumbra-timing: frames={} ui_cpu_mean={:.2}ms ui_cpu_max={:.2}ms frame_interval_mean={:.2}ms frame_interval_max={:.2}ms tracing={}",
+                "penumbra-timing: frames={} ui_cpu_mean={:.2}ms ui_cpu_max={:.2}ms frame_cpu_mean={:.2}ms frame_cpu_max={:.2}ms frame_interval_mean={:.2}ms frame_interval_max={:.2}ms tracing={}",
                 t.frames,
                 t.cpu_sum.as_secs_f64() * 1e3 / t.frames as f64,
                 t.cpu_max.as_secs_f64() * 1e3,
+                t.frame_cpu_sum * 1e3 / t.frame_cpu_n.max(1) as f64,
+                t.frame_cpu_max * 1e3,
                 t.interval_sum.as_secs_f64() * 1e3 / (t.frames - 1) as f64,
                 t.interval_max.as_secs_f64() * 1e3,
                 self.bridge.stats.finished.is_none()
@@ -808,7 +815,15 @@ impl PenumbraApp {
 }
 
 impl eframe::App for PenumbraApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if self.timing.enabled
+            && let Some(c) = frame.info().cpu_usage
+        {
+            let t = &mut self.timing;
+            t.frame_cpu_sum += c as f64;
+            t.frame_cpu_max = t.frame_cpu_max.max(c as f64);
+            t.frame_cpu_n += 1;
+        }
         PenumbraApp::ui(self, ui);
     }
 
