@@ -44,6 +44,18 @@ mod imp {
             unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) };
             out
         }
+        /// Lanes from four consecutive `f32` (one unaligned load).
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> F4 {
+            // SAFETY: `a` holds exactly four f32; loadu has no alignment requirement.
+            F4(unsafe { _mm_loadu_ps(a.as_ptr()) })
+        }
+        /// Stores the lanes into four consecutive `f32`.
+        #[inline(always)]
+        pub fn store(self, a: &mut [f32; 4]) {
+            // SAFETY: `a` holds exactly four f32; storeu has no alignment requirement.
+            unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
+        }
         #[inline(always)]
         pub(super) fn add(self, o: F4) -> F4 {
             F4(unsafe { _mm_add_ps(self.0, o.0) })
@@ -174,6 +186,16 @@ mod imp {
         #[inline(always)]
         pub fn to_array(self) -> [f32; 4] {
             self.0
+        }
+        /// Lanes from four consecutive `f32`.
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> F4 {
+            F4(*a)
+        }
+        /// Stores the lanes into four consecutive `f32`.
+        #[inline(always)]
+        pub fn store(self, a: &mut [f32; 4]) {
+            *a = self.0;
         }
         #[inline(always)]
         pub(super) fn add(self, o: F4) -> F4 {
