@@ -35,6 +35,11 @@ pub struct Accel {
     pub area_occluders: Vec<Occluders>,
     /// Per point light: the triangles that can ever block it.
     pub point_occluders: Vec<Occluders>,
+    /// Per area light: its triangles, as a range of [`Lights::area_tris`].
+    pub area_ranges: Vec<std::ops::Range<usize>>,
+    /// Per area light: its outline when its triangles are coplanar and tile a convex polygon of
+    /// at most [`MAX_POLYGON`] vertices, so that one shadow volume serves them all.
+    pub area_polygons: Vec<Option<LightPolygon>>,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -43,7 +48,9 @@ pub struct Accel {
 /// The triangles that may block one light from some point of the scene, with their own small
 /// BVH. A triangle is left out when its plane has the light strictly on one side and the whole
 /// scene's bounding box on that same (closed) side: a wall of a room, say, can never stand
-/// between a point of the room and a light inside it.
+/// between a point of the room and a light inside it. A flat light's own triangles (coplanar,
+/// facing the same way) are left out too: a segment from a point in front of the light to a
+/// point of it meets the light's plane only at its end (and the shadow rays stop short of it).
 #[derive(Debug)]
 pub struct Occluders {
     /// BVH over the occluders; its input index `k` is scene primitive `prims[k]`.
@@ -52,8 +59,120 @@ pub struct Occluders {
     pub prims: Vec<u32>,
 }
 
+/// The most vertices a [`LightPolygon`] may have.
+pub const MAX_POLYGON: usize = 6;
+
+/// The outline of a flat area light whose triangles tile a convex polygon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightPolygon {
+    /// The convex polygon's vertices (3 to [`MAX_POLYGON`], in order around it; each is a vertex
+    /// of one of the light's triangles, so the polygon holds every triangle).
+    pub verts: Vec<Vec3>,
+    /// The emitting side's unit normal (that of the light's first triangle).
+    pub n: Vec3,
+}
+
+impl LightPolygon {
+    /// The polygon of `tris` (all of one light) if they are flat, face the same way and tile a
+    /// convex polygon of at most [`MAX_POLYGON`] vertices.
+    pub fn new(tris: &[Triangle]) -> Option<LightPolygon> {
+        if !flat(tris) {
+            return None;
+        }
+        let n = tris[0].n;
+        let nd = n.as_dvec3();
+        // A frame of the plane; the hull in it (Andrew's monotone chain, collinear points
+        // dropped).
+        let e1 = (tris[0].v[1] - tris[0].v[0]).as_dvec3().normalize();
+        let e2 = nd.cross(e1);
+        let mut pts: Vec<Vec3> = tris.iter().flat_map(|t| t.v).collect();
+        let key = |v: &Vec3| (v.as_dvec3().dot(e1), v.as_dvec3().dot(e2));
+        pts.sort_by(|a, b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.total_cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        });
+        pts.dedup();
+        if pts.len() < 3 {
+            return None;
+        }
+        let cross = |o: &Vec3, a: &Vec3, b: &Vec3| {
+            let (o, a, b) = (key(o), key(a), key(b));
+            (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+        };
+        let mut hull: Vec<Vec3> = Vec::new();
+        for pass in 0..2 {
+            let start = hull.len();
+            let iter: Box<dyn Iterator<Item = &Vec3>> = if pass == 0 {
+                Box::new(pts.iter())
+            } else {
+                Box::new(pts.iter().rev())
+            };
+            for p in iter {
+                while hull.len() >= start + 2
+                    && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+                {
+                    hull.pop();
+                }
+                hull.push(*p);
+            }
+            hull.pop();
+        }
+        if !(3..=MAX_POLYGON).contains(&hull.len()) {
+            return None;
+        }
+        // The triangles must tile the hull (their areas add up to its area); otherwise the one
+        // volume would be looser than the triangles' own.
+        let tri_area: f64 = tris
+            .iter()
+            .map(|t| {
+                let v = t.v.map(|v| v.as_dvec3());
+                0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()
+            })
+            .sum();
+        let hull_area = 0.5
+            * (1..hull.len() - 1)
+                .map(|i| cross(&hull[0], &hull[i], &hull[i + 1]))
+                .sum::<f64>()
+                .abs();
+        if (tri_area - hull_area).abs() > 1e-4 * hull_area {
+            return None;
+        }
+        Some(LightPolygon { verts: hull, n })
+    }
+}
+
+/// Whether the triangles of a light are coplanar (every vertex within a few f32 roundings of
+/// every triangle's plane, as the f64 light-plane test of [`crate::shadow`] sees it) and face the
+/// same way.
+pub fn flat(tris: &[Triangle]) -> bool {
+    let Some(first) = tris.first() else {
+        return false;
+    };
+    let mag = tris
+        .iter()
+        .flat_map(|t| t.v)
+        .fold(0.0f32, |m, v| m.max(v.abs().max_element())) as f64;
+    let tol = crate::geometry::gamma(4) as f64 * mag;
+    tris.iter().all(|t| {
+        let n = t.n.as_dvec3();
+        let d = n.dot(t.v[0].as_dvec3());
+        t.n.dot(first.n) > 0.0
+            && tris
+                .iter()
+                .flat_map(|o| o.v)
+                .all(|v| (n.dot(v.as_dvec3()) - d).abs() <= tol)
+    })
+}
+
 impl Occluders {
-    fn new(tris: &[Triangle], scene_box: (DVec3, DVec3), light_points: &[Vec3]) -> Occluders {
+    /// The occluders of a light with vertices `light_points` among `tris`, leaving out the
+    /// indices in `own` (a flat light's own triangles).
+    fn new(
+        tris: &[Triangle],
+        scene_box: (DVec3, DVec3),
+        light_points: &[Vec3],
+        own: std::ops::Range<usize>,
+    ) -> Occluders {
         let (lo, hi) = scene_box;
         let corners: Vec<DVec3> = (0..8)
             .map(|i| {
@@ -84,7 +203,7 @@ impl Occluders {
             } else {
                 false
             };
-            if !boundary {
+            if !boundary && !own.contains(&i) {
                 keep_tris.push(*t);
                 prims.push(i as u32);
             }
@@ -119,21 +238,38 @@ impl Accel {
                 (lo.min(a.as_dvec3()), hi.max(b.as_dvec3()))
             },
         );
+        let area_ranges: Vec<std::ops::Range<usize>> = (0..lights.areas.len())
+            .map(|li| {
+                let start = lights.area_tris.partition_point(|t| t.light < li as u32);
+                let end = lights.area_tris.partition_point(|t| t.light <= li as u32);
+                start..end
+            })
+            .collect();
+        let light_tris = |li: usize| -> Vec<Triangle> {
+            lights.area_tris[area_ranges[li].clone()]
+                .iter()
+                .map(|t| t.tri)
+                .collect()
+        };
         let area_occluders = (0..lights.areas.len())
             .map(|li| {
-                let pts: Vec<Vec3> = lights
-                    .area_tris
-                    .iter()
-                    .filter(|t| t.light == li as u32)
-                    .flat_map(|t| t.tri.v)
-                    .collect();
-                Occluders::new(&tris, scene_box, &pts)
+                let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
+                let own = if flat(&light_tris(li)) {
+                    let first = scene.triangles.len();
+                    first + area_ranges[li].start..first + area_ranges[li].end
+                } else {
+                    0..0
+                };
+                Occluders::new(&tris, scene_box, &pts, own)
             })
+            .collect();
+        let area_polygons = (0..lights.areas.len())
+            .map(|li| LightPolygon::new(&light_tris(li)))
             .collect();
         let point_occluders = lights
             .points
             .iter()
-            .map(|l| Occluders::new(&tris, scene_box, &[l.p]))
+            .map(|l| Occluders::new(&tris, scene_box, &[l.p], 0..0))
             .collect();
         Accel {
             origin,
@@ -144,6 +280,8 @@ impl Accel {
             mode,
             area_occluders,
             point_occluders,
+            area_ranges,
+            area_polygons,
         }
     }
 

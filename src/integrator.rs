@@ -137,6 +137,7 @@ pub struct Scratch {
     classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
+    poly_candidates: Vec<u32>,
     exact: ExactScratch,
 }
 
@@ -256,115 +257,178 @@ impl Integrator<'_> {
             return total;
         }
         scratch.points.resize(n, Vec2::ZERO);
-        for (li, lt) in lights.area_tris.iter().enumerate() {
-            let tri = &lt.tri;
-            // Behind the emitting side, or the whole light below the horizon: nothing arrives.
-            if tri.n.dot(sp.p - tri.v[0]) <= 0.0 || tri.v.iter().all(|v| sp.n.dot(*v - sp.p) <= 0.0)
-            {
-                continue;
-            }
-            // Exact hook: the visible polygons replace the shadow rays (SPEC §3's integral itself).
-            if self.settings.light_integrator == LightIntegrator::Exact {
-                let m = crate::exact::light_mean(
-                    self.accel,
-                    sp,
-                    self_prim,
-                    tri,
-                    self.shade.model,
-                    &mut scratch.exact,
-                );
-                total += self.shade.area_scale(lt, &lights.areas[lt.light as usize]) * m as f32;
-                continue;
-            }
-            // Only samples above the horizon are traced, so every shadow ray leaves on the side
-            // of the normal: one origin serves them all.
-            let o = sp.spawn(sp.n);
-            let light = &lights.areas[lt.light as usize];
-            let class = if self.settings.classify_shadows {
-                // BVH traversal of the light's occluders with the shadow volume itself as the
-                // node test: only boxes the volume can reach are opened.
-                shadow::classify(
-                    self.accel,
-                    &self.accel.area_occluders[lt.light as usize],
-                    sp,
-                    self_prim,
-                    tri,
-                    &mut scratch.candidates,
-                )
-            } else {
-                ShadowClass::Penumbra
-            };
-            scratch.classes |= match class {
-                ShadowClass::Lit => class_bits::LIT,
-                ShadowClass::Penumbra => class_bits::PENUMBRA,
-                ShadowClass::Umbra => class_bits::UMBRA,
-            };
-            match class {
-                ShadowClass::Umbra => {
-                    counts.shadow_skipped += n as u64;
-                    continue;
-                }
-                ShadowClass::Lit => {
-                    // Noise-free: Lambert's formula (physical) or a quadrature of the smooth
-                    // integrand max(0, n.w) (classic) over the horizon-clipped triangle.
-                    counts.shadow_skipped += n as u64;
-                    total += match self.shade.model {
-                        ShadingModel::Physical => {
-                            light.radiance * shadow::unoccluded_irradiance_f32(sp.p, sp.n, tri)
-                        }
-                        ShadingModel::Classic => {
-                            self.shade.area_scale(lt, light) * unoccluded_classic_fast(sp, tri)
-                        }
+        // Behind the emitting side, or the whole triangle below the horizon: nothing arrives.
+        let faces = |tri: &Triangle| {
+            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
+        };
+        let exact = self.settings.light_integrator == LightIntegrator::Exact;
+        for (light, range) in self.accel.area_ranges.iter().enumerate() {
+            let occ = &self.accel.area_occluders[light];
+            let poly = self.accel.area_polygons[light]
+                .as_ref()
+                .filter(|_| self.settings.classify_shadows && !exact);
+            let Some(poly) = poly else {
+                for li in range.clone() {
+                    let lt = &lights.area_tris[li];
+                    if !faces(&lt.tri) {
+                        continue;
+                    }
+                    // Exact hook: the visible polygons replace the shadow rays (SPEC §3's
+                    // integral itself).
+                    if exact {
+                        let m = crate::exact::light_mean(
+                            self.accel,
+                            sp,
+                            self_prim,
+                            &lt.tri,
+                            self.shade.model,
+                            &mut scratch.exact,
+                        );
+                        total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
+                        continue;
+                    }
+                    let class = if self.settings.classify_shadows {
+                        // BVH traversal of the light's occluders with the shadow volume itself
+                        // as the node test: only boxes the volume can reach are opened.
+                        shadow::classify(
+                            self.accel,
+                            occ,
+                            sp,
+                            self_prim,
+                            &lt.tri,
+                            &mut scratch.candidates,
+                        )
+                    } else {
+                        ShadowClass::Penumbra
                     };
-                    continue;
+                    total += self.area_triangle::<I>(sp, li, class, key, counts, scratch);
                 }
-                _ => {}
-            }
-            let key = PointSetKey {
-                stream: key.stream * 1024 + li as u64,
-                ..key
+                continue;
             };
-            light_points(self.settings.sampler, key, &mut scratch.points);
-            let candidates = &scratch.candidates;
-            // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
-            // testing them one by one.
-            let occ_bvh = (candidates.len() > PACKET_CANDIDATES)
-                .then(|| &self.accel.area_occluders[lt.light as usize].bvh);
-            let mut sum = 0.0f32;
-            for u in &scratch.points {
-                let [b0, b1, b2] = square_to_triangle(u.x, u.y);
-                let y = tri.point(b1, b2);
-                let w = y - sp.p;
-                let dist2 = w.length_squared();
-                let inv_len = dist2.sqrt().recip();
-                let cos_x = sp.n.dot(w) * inv_len;
-                if cos_x <= 0.0 {
-                    continue;
-                }
-                let cos_y = -tri.n.dot(w) * inv_len;
-                let err = point_error(&tri.v, b0, b1, b2);
-                let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
-                    continue;
-                };
-                counts.shadow += 1;
-                let visible = if let Some(occ) = occ_bvh {
-                    !occ.any_hit::<I>(&ray, t_max)
-                } else if self.settings.classify_shadows {
-                    // Only the possible occluders can block this segment.
-                    let pre = I::prepare(&ray);
-                    !candidates
-                        .iter()
-                        .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, t_max).is_some())
-                } else {
-                    !bvh.any_hit::<I>(&ray, t_max)
-                };
-                if visible {
-                    sum += self.shade.area_integrand(cos_x, cos_y, dist2);
-                }
+            // A flat light: one volume (the pyramid over its polygon) classifies all its
+            // triangles unless it is in penumbra; then each triangle is classified among the
+            // polygon's candidates.
+            if !range.clone().any(|li| faces(&lights.area_tris[li].tri)) {
+                continue;
             }
-            total += self.shade.area_scale(lt, light) * (sum / n as f32);
+            let poly_class = shadow::classify_polygon(
+                self.accel,
+                occ,
+                sp,
+                self_prim,
+                poly,
+                &mut scratch.poly_candidates,
+            );
+            for li in range.clone() {
+                let tri = &lights.area_tris[li].tri;
+                if !faces(tri) {
+                    continue;
+                }
+                let class = match poly_class {
+                    ShadowClass::Penumbra => shadow::refine(
+                        self.accel,
+                        sp,
+                        self_prim,
+                        tri,
+                        &scratch.poly_candidates,
+                        &mut scratch.candidates,
+                    ),
+                    c => c,
+                };
+                total += self.area_triangle::<I>(sp, li, class, key, counts, scratch);
+            }
         }
         total
+    }
+
+    /// The light term of area light triangle `li` at `sp`, given its class (and, in penumbra,
+    /// its possible occluders in `scratch.candidates` when classifying).
+    fn area_triangle<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        li: usize,
+        class: ShadowClass,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let lights = &self.accel.lights;
+        let bvh = &self.accel.bvh;
+        let lt = &lights.area_tris[li];
+        let tri = &lt.tri;
+        let n = self.settings.light_samples as usize;
+        let light = &lights.areas[lt.light as usize];
+        scratch.classes |= match class {
+            ShadowClass::Lit => class_bits::LIT,
+            ShadowClass::Penumbra => class_bits::PENUMBRA,
+            ShadowClass::Umbra => class_bits::UMBRA,
+        };
+        match class {
+            ShadowClass::Umbra => {
+                counts.shadow_skipped += n as u64;
+                return Vec3::ZERO;
+            }
+            ShadowClass::Lit => {
+                // Noise-free: Lambert's formula (physical) or a quadrature of the smooth
+                // integrand max(0, n.w) (classic) over the horizon-clipped triangle.
+                counts.shadow_skipped += n as u64;
+                return match self.shade.model {
+                    ShadingModel::Physical => {
+                        light.radiance * shadow::unoccluded_irradiance_f32(sp.p, sp.n, tri)
+                    }
+                    ShadingModel::Classic => {
+                        self.shade.area_scale(lt, light) * unoccluded_classic_fast(sp, tri)
+                    }
+                };
+            }
+            ShadowClass::Penumbra => {}
+        }
+        // Only samples above the horizon are traced, so every shadow ray leaves on the side
+        // of the normal: one origin serves them all.
+        let o = sp.spawn(sp.n);
+        let key = PointSetKey {
+            stream: key.stream * 1024 + li as u64,
+            ..key
+        };
+        light_points(self.settings.sampler, key, &mut scratch.points);
+        let candidates = &scratch.candidates;
+        // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
+        // testing them one by one.
+        let occ_bvh = (candidates.len() > PACKET_CANDIDATES)
+            .then(|| &self.accel.area_occluders[lt.light as usize].bvh);
+        let mut sum = 0.0f32;
+        for u in &scratch.points {
+            let [b0, b1, b2] = square_to_triangle(u.x, u.y);
+            let y = tri.point(b1, b2);
+            let w = y - sp.p;
+            let dist2 = w.length_squared();
+            let inv_len = dist2.sqrt().recip();
+            let cos_x = sp.n.dot(w) * inv_len;
+            if cos_x <= 0.0 {
+                continue;
+            }
+            let cos_y = -tri.n.dot(w) * inv_len;
+            let err = point_error(&tri.v, b0, b1, b2);
+            let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
+                continue;
+            };
+            counts.shadow += 1;
+            let visible = if let Some(occ) = occ_bvh {
+                !occ.any_hit::<I>(&ray, t_max)
+            } else if self.settings.classify_shadows {
+                // Only the possible occluders can block this segment.
+                let pre = I::prepare(&ray);
+                !candidates
+                    .iter()
+                    .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, t_max).is_some())
+            } else {
+                !bvh.any_hit::<I>(&ray, t_max)
+            };
+            if visible {
+                sum += self.shade.area_integrand(cos_x, cos_y, dist2);
+            }
+        }
+        self.shade.area_scale(lt, light) * (sum / n as f32)
     }
 }
 

@@ -1,15 +1,23 @@
-//! Shadow classification of a shading point against one light triangle (the "shadow volume" of
-//! the point and the light, i.e. their convex hull, a tetrahedron): the BVH gathers the triangles
-//! whose boxes meet the hull's box, and exact plane tests discard those that cannot block any
-//! segment from the point to the light. No candidate left means the point is fully lit (no shadow
-//! ray is needed); one candidate covering the whole light from the point means umbra.
+//! Shadow classification of a shading point against a light (one triangle, or the convex polygon
+//! a flat area light's triangles tile): the "shadow volume" of the point and the light is their
+//! convex hull (a pyramid with apex at the point). The BVH gathers the triangles whose boxes may
+//! meet the volume, and plane tests discard those that cannot block any segment from the point to
+//! the light. No candidate left means the point is fully lit (no shadow ray is needed); one
+//! candidate covering the whole light from the point means umbra.
+//!
+//! Two stages keep this cheap and conservative. [`FastVolume`] tests boxes (four BVH children at
+//! once) and triangles in f32 SIMD against the volume's planes, with rounding bounds that only
+//! ever make it keep more. The few triangles it keeps then face [`ShadowVolume`], the same
+//! planes in f64 with margins that follow f32 rounding (tangent_tol, light_tol, side_tol), which
+//! decides.
 
-use crate::accel::{Accel, Occluders};
+use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Occluders};
+use crate::geometry::simd::{F4, M4};
 use crate::geometry::{Triangle, gamma};
 use crate::integrator::ShadingPoint;
 use glam::{DVec3, Vec3};
 
-/// What a light triangle looks like from a shading point.
+/// What a light (triangle or polygon) looks like from a shading point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ShadowClass {
     /// Nothing can block it: every shadow ray would reach the light.
@@ -20,8 +28,34 @@ pub enum ShadowClass {
     Umbra,
 }
 
-/// The shadow volume of a shading point and a light triangle: their convex hull (a tetrahedron),
-/// tested in f64 with margins that follow f32 rounding, so that it is conservative.
+/// Margins of the volume of a point and a light, shared by both stages. `mag` bounds the
+/// coordinates involved.
+struct Margins {
+    mag: f32,
+    tangent_tol: f64,
+    light_tol: f64,
+    side_tol: f64,
+}
+
+impl Margins {
+    fn new(sp: &ShadingPoint, verts: &[Vec3]) -> Margins {
+        let mag = verts.iter().fold(sp.p.abs().max_element(), |m, v| {
+            m.max(v.abs().max_element())
+        });
+        Margins {
+            mag,
+            // The shadow rays start beyond p's error bound and end just in front of the light:
+            // triangles within these distances of the two planes cannot be hit.
+            tangent_tol: sp.n.abs().dot(sp.err) as f64,
+            light_tol: gamma(8) as f64 * mag as f64,
+            // The side faces only cull; a generous margin keeps them conservative.
+            side_tol: 1e-5 * mag as f64,
+        }
+    }
+}
+
+/// The shadow volume of a shading point and a light (a triangle or a convex polygon): their
+/// convex hull, tested in f64 with margins that follow f32 rounding, so that it is conservative.
 #[derive(Clone, Debug)]
 pub struct ShadowVolume {
     p: DVec3,
@@ -30,7 +64,8 @@ pub struct ShadowVolume {
     ln: DVec3,
     light_d: f64,
     light_tol: f64,
-    sides: [(DVec3, f64); 3],
+    sides: [(DVec3, f64); MAX_POLYGON],
+    nsides: usize,
     side_tol: f64,
     self_prim: u32,
     min: Vec3,
@@ -40,18 +75,24 @@ pub struct ShadowVolume {
 impl ShadowVolume {
     /// The volume between `sp` (on scene triangle `self_prim`) and `light`.
     pub fn new(sp: &ShadingPoint, self_prim: u32, light: &Triangle) -> ShadowVolume {
+        ShadowVolume::polygon(sp, self_prim, &light.v, light.n)
+    }
+
+    /// The volume between `sp` (on scene triangle `self_prim`) and the convex polygon `verts`
+    /// (3 to [`MAX_POLYGON`] vertices in order around it, emitting toward `ln`).
+    pub fn polygon(sp: &ShadingPoint, self_prim: u32, verts: &[Vec3], ln: Vec3) -> ShadowVolume {
+        assert!((3..=MAX_POLYGON).contains(&verts.len()));
+        let tol = Margins::new(sp, verts);
         let p = sp.p.as_dvec3();
-        let lv = light.v.map(|v| v.as_dvec3());
-        let ln = light.n.as_dvec3();
-        // Scale of the coordinates involved, for margins that follow f32 rounding.
-        let mag = lv
-            .iter()
-            .fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
-        // Side faces of the tetrahedron (p, v0, v1, v2), with outward normals.
-        let centroid = (p + lv[0] + lv[1] + lv[2]) * 0.25;
-        let mut sides = [(DVec3::ZERO, 0.0f64); 3];
-        for (k, side) in sides.iter_mut().enumerate() {
-            let (a, b) = (lv[k], lv[(k + 1) % 3]);
+        let lv: [DVec3; MAX_POLYGON] =
+            std::array::from_fn(|k| verts.get(k).map_or(DVec3::ZERO, |v| v.as_dvec3()));
+        let lv = &lv[..verts.len()];
+        let ln = ln.as_dvec3();
+        // Side faces of the pyramid (p, v0, v1, ...), with outward normals.
+        let centroid = lv.iter().fold(p, |c, v| c + *v) / (lv.len() + 1) as f64;
+        let mut sides = [(DVec3::ZERO, 0.0f64); MAX_POLYGON];
+        for (k, side) in sides.iter_mut().take(lv.len()).enumerate() {
+            let (a, b) = (lv[k], lv[(k + 1) % lv.len()]);
             let m = (a - p).cross(b - p);
             let len = m.length();
             if len == 0.0 {
@@ -64,22 +105,21 @@ impl ShadowVolume {
             };
             *side = (m, m.dot(p));
         }
-        let (min, max) = lv.iter().fold((sp.p, sp.p), |(lo, hi), v| {
-            (lo.min(v.as_vec3()), hi.max(v.as_vec3()))
-        });
-        let pad = Vec3::splat((1e-6 * mag) as f32);
+        let (min, max) = verts
+            .iter()
+            .fold((sp.p, sp.p), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+        let pad = Vec3::splat(1e-6 * tol.mag);
         ShadowVolume {
             p,
             n: sp.n.as_dvec3(),
-            // The shadow rays start beyond p's error bound and end just in front of the light:
-            // triangles within these distances of the two planes cannot be hit.
-            tangent_tol: sp.n.abs().dot(sp.err) as f64,
+            tangent_tol: tol.tangent_tol,
             ln,
-            light_d: ln.dot(lv[0]),
-            light_tol: gamma(8) as f64 * mag,
+            // The plane through the lowest vertex (a flat light's vertices agree to rounding).
+            light_d: lv.iter().map(|v| ln.dot(*v)).fold(f64::INFINITY, f64::min),
+            light_tol: tol.light_tol,
             sides,
-            // The side faces only cull; a generous margin keeps them conservative.
-            side_tol: 1e-5 * mag,
+            nsides: lv.len(),
+            side_tol: tol.side_tol,
             self_prim,
             min: min - pad,
             max: max + pad,
@@ -93,7 +133,7 @@ impl ShadowVolume {
 
     /// Whether the box `[lo, hi]` may hold part of the volume (false only when it is wholly
     /// outside the volume's box, below the tangent plane, behind the light's plane or outside
-    /// a side face, with the same margins as [`ShadowVolume::may_block`]): the BVH node test.
+    /// a side face, with the same margins as [`ShadowVolume::may_block`]).
     #[inline]
     pub fn may_touch_box(&self, lo: Vec3, hi: Vec3) -> bool {
         if lo.cmpgt(self.max).any() || hi.cmplt(self.min).any() {
@@ -108,8 +148,7 @@ impl ShadowVolume {
         if self.ln.dot(c) + self.ln.abs().dot(e) - self.light_d <= self.light_tol {
             return false;
         }
-        !self
-            .sides
+        !self.sides[..self.nsides]
             .iter()
             .any(|(m, d)| *m != DVec3::ZERO && m.dot(c) - m.abs().dot(e) - d > self.side_tol)
     }
@@ -117,8 +156,8 @@ impl ShadowVolume {
     /// Whether scene triangle `prim` may block some segment from the point to the light.
     #[inline]
     pub fn may_block(&self, prim: u32, tri: &Triangle) -> bool {
-        // Other emitters do block light; the light's own (coplanar) triangles fall to the
-        // light-plane test.
+        // Other emitters do block light; a flat light's own triangles are no occluders of it
+        // (see `Occluders`), a light triangle's coplanar neighbours fall to the light-plane test.
         if prim == self.self_prim {
             return false;
         }
@@ -139,11 +178,255 @@ impl ShadowVolume {
         {
             return false;
         }
-        // Wholly outside one side face of the tetrahedron.
-        !self
-            .sides
+        // Wholly outside one side face of the pyramid.
+        !self.sides[..self.nsides]
             .iter()
             .any(|(m, d)| *m != DVec3::ZERO && v.iter().all(|v| m.dot(*v) - d > self.side_tol))
+    }
+}
+
+/// Planes of a [`FastVolume`]: the tangent plane, the light's plane and the side faces, four to
+/// a group.
+const MAX_PLANES: usize = 2 + MAX_POLYGON;
+const _: () = assert!(MAX_PLANES.is_multiple_of(4));
+
+/// The first, cheap stage of the classification: the volume of [`ShadowVolume`] as f32
+/// half-spaces `m . x <= thr` (a box, or a triangle, wholly on the far side of one of them holds
+/// no part of the volume), built and tested with SIMD, four planes (or four boxes) at a time.
+///
+/// Lane 0 is the tangent plane (`m = -n`, threshold `-n . p - tangent_tol`), lane 1 the light's
+/// plane (`m = -ln`, threshold the largest `-ln . v` over the light's vertices minus
+/// light_tol), the others the side faces (threshold the largest `m . v` over the point and the
+/// light's vertices plus side_tol: any direction `m`, however rounded, then gives a half-space
+/// that holds the whole volume). So the planes are those of [`ShadowVolume`], and conservative
+/// by construction: every f32 dot product `fl(m . x)` is within `gamma(3) |m|.|x|` of the exact
+/// one (three terms, no fused multiply-adds), and each comparison allows for that plus the
+/// rounding of the threshold itself with `gamma(8)` bounds. A box is first clipped to the
+/// volume's box, so its corners are no larger than the volume's.
+#[derive(Clone, Debug)]
+pub struct FastVolume {
+    lo: Vec3,
+    hi: Vec3,
+    lo4: [F4; 3],
+    hi4: [F4; 3],
+    /// Per plane: `m` by axis.
+    m: [[f32; MAX_PLANES]; 3],
+    /// Per plane: the box threshold (see [`FastVolume::touch_mask`]).
+    bthr: [f32; MAX_PLANES],
+    /// Per plane: the vertex threshold as `base + slope * max |coordinate|`.
+    tbase: [f32; MAX_PLANES],
+    tslope: [f32; MAX_PLANES],
+    /// Per axis: bit `j` set when plane `j` has `m[a] < 0` (the corner nearest the inside then
+    /// takes the maximum on axis `a`).
+    neg: [u32; 3],
+    /// Planes in use (unused and degenerate ones never reject).
+    nplanes: usize,
+}
+
+/// Four consecutive entries of a plane array.
+#[inline(always)]
+fn quad(a: &[f32; MAX_PLANES], g: usize) -> &[f32; 4] {
+    a[4 * g..4 * g + 4].try_into().unwrap()
+}
+
+/// [`quad`], to write.
+#[inline(always)]
+fn quad_mut(a: &mut [f32; MAX_PLANES], g: usize) -> &mut [f32; 4] {
+    (&mut a[4 * g..4 * g + 4]).try_into().unwrap()
+}
+
+impl FastVolume {
+    /// The volume between `sp` and the convex polygon `verts` (3 to [`MAX_POLYGON`] vertices in
+    /// order around it, emitting toward `ln`).
+    #[inline]
+    pub fn new(sp: &ShadingPoint, verts: &[Vec3], ln: Vec3) -> FastVolume {
+        let k = verts.len();
+        assert!((3..=MAX_POLYGON).contains(&k));
+        let p = sp.p;
+        let (mut lo, mut hi) = (p, p);
+        let mut centroid = p;
+        for v in verts {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+            centroid += *v;
+        }
+        let mag = lo.abs().max(hi.abs()).max_element();
+        let pad = Vec3::splat(1e-6 * mag);
+        lo -= pad;
+        hi += pad;
+        let centroid = centroid * (1.0 / (k + 1) as f32) - p;
+        let mut out = FastVolume {
+            lo,
+            hi,
+            lo4: [lo.x, lo.y, lo.z].map(F4::splat),
+            hi4: [hi.x, hi.y, hi.z].map(F4::splat),
+            m: [[0.0; MAX_PLANES]; 3],
+            bthr: [f32::INFINITY; MAX_PLANES],
+            tbase: [f32::INFINITY; MAX_PLANES],
+            tslope: [0.0; MAX_PLANES],
+            neg: [0; 3],
+            nplanes: 2 + k,
+        };
+        // Per plane, the margin added to the largest m . g.
+        let mut tol = [0.0f32; MAX_PLANES];
+        for (j, c) in [-sp.n, -ln].into_iter().enumerate() {
+            (out.m[0][j], out.m[1][j], out.m[2][j]) = (c.x, c.y, c.z);
+        }
+        tol[0] = -sp.n.abs().dot(sp.err);
+        tol[1] = -gamma(8) * mag;
+        let mut live = 3u32;
+        for i in 0..k {
+            let (a, b) = (verts[i] - p, verts[(i + 1) % k] - p);
+            let c = a.cross(b);
+            let len = c.length();
+            let c = (if c.dot(centroid) > 0.0 { -c } else { c }) / len;
+            // A degenerate face is left out (a looser volume).
+            if len > 0.0 && c.is_finite() {
+                let j = 2 + i;
+                (out.m[0][j], out.m[1][j], out.m[2][j]) = (c.x, c.y, c.z);
+                tol[j] = 1e-5 * mag;
+                live |= 1 << j;
+            }
+        }
+        let ax = lo.abs().max(hi.abs());
+        let (g8, zero) = (F4::splat(gamma(8)), F4::splat(0.0));
+        let (ninf, inf) = (F4::splat(f32::NEG_INFINITY), F4::splat(f32::INFINITY));
+        for g in 0..(2 + k).div_ceil(4) {
+            let mm = [0, 1, 2].map(|a| F4::load(quad(&out.m[a], g)));
+            let dot =
+                |x: Vec3| mm[0] * F4::splat(x.x) + mm[1] * F4::splat(x.y) + mm[2] * F4::splat(x.z);
+            // Largest m . g: the tangent plane over p only, the light's plane over the light's
+            // vertices only, the side faces over both.
+            let (not_p, not_v) = if g == 0 {
+                (M4::from_bits(2), M4::from_bits(1))
+            } else {
+                (M4::from_bits(0), M4::from_bits(0))
+            };
+            let mut top = not_p.select(ninf, dot(p));
+            for v in verts {
+                top = top.max(not_v.select(ninf, dot(*v)));
+            }
+            let am = [mm[0].abs(), mm[1].abs(), mm[2].abs()];
+            let ma = am[0] * F4::splat(ax.x) + am[1] * F4::splat(ax.y) + am[2] * F4::splat(ax.z);
+            let t = F4::load(quad(&tol, g));
+            let live = M4::from_bits(live >> (4 * g) & 15);
+            let thr = live.select(top + t + g8 * (ma + t.abs() + top.abs()), inf);
+            (thr + g8 * (ma + thr.abs())).store(quad_mut(&mut out.bthr, g));
+            (thr + g8 * thr.abs()).store(quad_mut(&mut out.tbase, g));
+            live.select(g8 * (am[0] + am[1] + am[2]), zero)
+                .store(quad_mut(&mut out.tslope, g));
+            for (neg, m) in out.neg.iter_mut().zip(&mm) {
+                *neg |= m.lt(zero).bits() << (4 * g);
+            }
+        }
+        out
+    }
+
+    /// A box around the volume.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        (self.lo, self.hi)
+    }
+
+    /// For four boxes in structure-of-arrays form (see [`crate::bvh::Bvh::query_wide`]): a bit
+    /// per box that may hold part of the volume.
+    #[inline]
+    pub fn touch_mask(&self, b: &[F4; 6]) -> u32 {
+        // Clip to the volume's box: the part outside holds none of the volume.
+        let lx = b[0].max(self.lo4[0]);
+        let ly = b[1].max(self.lo4[1]);
+        let lz = b[2].max(self.lo4[2]);
+        let hx = b[3].min(self.hi4[0]);
+        let hy = b[4].min(self.hi4[1]);
+        let hz = b[5].min(self.hi4[2]);
+        let mut out = lx.gt(hx) | ly.gt(hy) | lz.gt(hz);
+        for j in 0..self.nplanes {
+            // The corner nearest the inside (smallest m . x).
+            let cx = if self.neg[0] >> j & 1 != 0 { hx } else { lx };
+            let cy = if self.neg[1] >> j & 1 != 0 { hy } else { ly };
+            let cz = if self.neg[2] >> j & 1 != 0 { hz } else { lz };
+            let v = F4::splat(self.m[0][j]) * cx
+                + F4::splat(self.m[1][j]) * cy
+                + F4::splat(self.m[2][j]) * cz;
+            out = out | v.gt(F4::splat(self.bthr[j]));
+        }
+        !out.bits() & 15
+    }
+
+    /// Whether `tri` may hold part of the volume: false only when it is wholly outside the
+    /// volume's box or wholly beyond one plane, or when its box fails [`FastVolume::touch_mask`]
+    /// (so that a node test never drops what this keeps: that test is monotone, as rounding
+    /// is, and a node's box holds its triangles' boxes).
+    #[inline]
+    pub fn may_block(&self, tri: &Triangle) -> bool {
+        let (lo, hi) = tri.bounds();
+        if lo.cmpgt(self.hi).any() || hi.cmplt(self.lo).any() {
+            return false;
+        }
+        // The box, clipped to the volume's, as touch_mask sees it; its corner nearest the
+        // inside of each plane.
+        let (cl, ch) = (lo.max(self.lo), hi.min(self.hi));
+        let vmax = F4::splat(lo.abs().max(hi.abs()).max_element());
+        for g in 0..self.nplanes.div_ceil(4) {
+            let m = [0, 1, 2].map(|a| F4::load(quad(&self.m[a], g)));
+            let corner = |a: usize| {
+                let neg = M4::from_bits(self.neg[a] >> (4 * g) & 15);
+                neg.select(F4::splat(ch[a]), F4::splat(cl[a]))
+            };
+            let beyond_box = (m[0] * corner(0) + m[1] * corner(1) + m[2] * corner(2))
+                .gt(F4::load(quad(&self.bthr, g)));
+            let thr = F4::load(quad(&self.tbase, g)) + F4::load(quad(&self.tslope, g)) * vmax;
+            let beyond = |v: Vec3| -> M4 {
+                (m[0] * F4::splat(v.x) + m[1] * F4::splat(v.y) + m[2] * F4::splat(v.z)).gt(thr)
+            };
+            if (beyond_box | (beyond(tri.v[0]) & beyond(tri.v[1]) & beyond(tri.v[2]))).any() {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+/// Collects into `out` (cleared first) the scene indices of the occluders that may block some
+/// segment from `sp` to a point of the convex polygon `verts` (emitting toward `ln`), skipping
+/// `self_prim` (the triangle `sp` lies on).
+/// Conservative: a triangle that blocks any such segment is always listed.
+fn gather(
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    verts: &[Vec3],
+    ln: Vec3,
+    out: &mut Vec<u32>,
+) {
+    out.clear();
+    // Cheap first: the volume lies in the box of the point and the light (padded as
+    // ShadowVolume pads it); no occluder in reach, no volume to build.
+    let (lo, hi) = occ.bvh.bounds();
+    let (vlo, vhi) = verts
+        .iter()
+        .fold((sp.p, sp.p), |(a, b), v| (a.min(*v), b.max(*v)));
+    let pad = Vec3::splat(1e-5 * vlo.abs().max(vhi.abs()).max_element());
+    if lo.cmpgt(vhi + pad).any() || hi.cmplt(vlo - pad).any() {
+        return;
+    }
+    let fv = FastVolume::new(sp, verts, ln);
+    // The f64 volume only if some triangle passes the f32 tests.
+    let mut exact: Option<ShadowVolume> = None;
+    occ.bvh.query_wide(
+        |b| fv.touch_mask(b),
+        |k, tri| {
+            let prim = occ.prims[k as usize];
+            prim != self_prim
+                && fv.may_block(tri)
+                && exact
+                    .get_or_insert_with(|| ShadowVolume::polygon(sp, self_prim, verts, ln))
+                    .may_block(prim, tri)
+        },
+        out,
+    );
+    // Local occluder indices to scene primitives.
+    for c in out.iter_mut() {
+        *c = occ.prims[*c as usize];
     }
 }
 
@@ -157,39 +440,24 @@ pub fn occluder_candidates(
     light: &Triangle,
     out: &mut Vec<u32>,
 ) {
-    out.clear();
-    // Cheap first: the volume lies in the box of the point and the light (padded as
-    // ShadowVolume pads it); no occluder in reach, no volume to build.
-    let (lo, hi) = occ.bvh.bounds();
-    let (vlo, vhi) = light
-        .v
-        .iter()
-        .fold((sp.p, sp.p), |(a, b), v| (a.min(*v), b.max(*v)));
-    let pad = Vec3::splat(1e-5 * vlo.abs().max(vhi.abs()).max_element());
-    if lo.cmpgt(vhi + pad).any() || hi.cmplt(vlo - pad).any() {
-        return;
-    }
-    let sv = ShadowVolume::new(sp, self_prim, light);
-    occ.bvh.query(
-        |lo, hi| sv.may_touch_box(lo, hi),
-        |k, tri| sv.may_block(occ.prims[k as usize], tri),
-        out,
-    );
-    // Local occluder indices to scene primitives.
-    for c in out.iter_mut() {
-        *c = occ.prims[*c as usize];
-    }
+    gather(occ, sp, self_prim, &light.v, light.n, out);
 }
 
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
 /// vertices all cross the occluder's interior before the light (the occluder's central projection
 /// is convex, so it then covers the whole light triangle).
 pub fn covers(p: Vec3, light: &Triangle, occluder: &Triangle) -> bool {
+    covers_polygon(p, &light.v, occluder)
+}
+
+/// [`covers`] for a convex polygon (or any set of points: the occluder then hides their convex
+/// hull).
+pub fn covers_polygon(p: Vec3, verts: &[Vec3], occluder: &Triangle) -> bool {
     let p = p.as_dvec3();
     let o = occluder.v.map(|v| v.as_dvec3());
     let e1 = o[1] - o[0];
     let e2 = o[2] - o[0];
-    light.v.iter().all(|y| {
+    verts.iter().all(|y| {
         let d = y.as_dvec3() - p;
         let q = d.cross(e2);
         let det = e1.dot(q);
@@ -217,16 +485,55 @@ pub fn classify(
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
     occluder_candidates(occ, sp, self_prim, light, candidates);
-    class_of(accel, sp.p, light, candidates)
+    class_of(accel, sp.p, &light.v, candidates)
 }
 
-/// The class given the possible occluders of `light` seen from `p`.
-fn class_of(accel: &Accel, p: Vec3, light: &Triangle, candidates: &[u32]) -> ShadowClass {
+/// Classifies a flat light's polygon `poly` as seen from `sp`, filling `candidates` with the
+/// possible occluders of the whole polygon (a superset of those of each of its triangles). Lit
+/// and Umbra hold for every triangle of the light; Penumbra says nothing about a single triangle
+/// ([`refine`] it).
+pub fn classify_polygon(
+    accel: &Accel,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    poly: &LightPolygon,
+    candidates: &mut Vec<u32>,
+) -> ShadowClass {
+    gather(occ, sp, self_prim, &poly.verts, poly.n, candidates);
+    class_of(accel, sp.p, &poly.verts, candidates)
+}
+
+/// The class of one triangle `light` of a polygon classified Penumbra, given the polygon's
+/// candidates: those that pass [`classify`]'s tests for `light` itself go to `out`. At least as
+/// tight as [`classify`] (the candidates are a subset of its own).
+pub fn refine(
+    accel: &Accel,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    poly_candidates: &[u32],
+    out: &mut Vec<u32>,
+) -> ShadowClass {
+    out.clear();
+    if !poly_candidates.is_empty() {
+        let fv = FastVolume::new(sp, &light.v, light.n);
+        let sv = ShadowVolume::new(sp, self_prim, light);
+        out.extend(poly_candidates.iter().copied().filter(|&c| {
+            let tri = accel.bvh.triangle(c);
+            fv.may_block(tri) && sv.may_block(c, tri)
+        }));
+    }
+    class_of(accel, sp.p, &light.v, out)
+}
+
+/// The class given the possible occluders of the light with vertices `verts` seen from `p`.
+fn class_of(accel: &Accel, p: Vec3, verts: &[Vec3], candidates: &[u32]) -> ShadowClass {
     if candidates.is_empty() {
         ShadowClass::Lit
     } else if candidates
         .iter()
-        .any(|&c| covers(p, light, accel.bvh.triangle(c)))
+        .any(|&c| covers_polygon(p, verts, accel.bvh.triangle(c)))
     {
         ShadowClass::Umbra
     } else {
@@ -402,9 +709,10 @@ mod tests {
 
     #[test]
     fn volume_traversal_finds_what_testing_every_occluder_finds() {
-        // The BVH node test (box vs shadow volume) may only prune subtrees without candidates:
-        // the candidates equal those of may_block over every occluder, on the many-occluder
-        // grid scene and on random points and normals (grazing ones included).
+        // The BVH node test (four boxes vs the f32 shadow volume) may only prune subtrees
+        // without candidates: the candidates equal those of the triangle tests over every
+        // occluder, for light triangles and the light's polygon, on the many-occluder grid scene
+        // and on random points and normals (grazing ones included).
         let text =
             std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/grid.toml"))
                 .expect("scenes/grid.toml");
@@ -430,21 +738,272 @@ mod tests {
             };
             for lt in &accel.lights.area_tris {
                 let occ = accel.occluders_for(&lt.tri);
-                occluder_candidates(occ, &sp, u32::MAX, &lt.tri, &mut cand);
-                let sv = ShadowVolume::new(&sp, u32::MAX, &lt.tri);
-                let mut brute: Vec<u32> = occ
-                    .prims
-                    .iter()
-                    .copied()
-                    .filter(|&c| sv.may_block(c, accel.bvh.triangle(c)))
-                    .collect();
-                cand.sort_unstable();
-                brute.sort_unstable();
-                assert_eq!(cand, brute, "point {p:?} normal {:?}", sp.n);
-                nonempty += (!cand.is_empty()) as usize;
+                let poly = accel.area_polygons[lt.light as usize].as_ref().unwrap();
+                for (verts, ln) in [(&lt.tri.v[..], lt.tri.n), (&poly.verts[..], poly.n)] {
+                    gather(occ, &sp, u32::MAX, verts, ln, &mut cand);
+                    let fv = FastVolume::new(&sp, verts, ln);
+                    let sv = ShadowVolume::polygon(&sp, u32::MAX, verts, ln);
+                    let mut brute: Vec<u32> = (0..occ.prims.len())
+                        .filter(|&k| {
+                            let (c, tri) = (occ.prims[k], accel.bvh.triangle(occ.prims[k]));
+                            fv.may_block(tri) && sv.may_block(c, tri)
+                        })
+                        .map(|k| occ.prims[k])
+                        .collect();
+                    cand.sort_unstable();
+                    brute.sort_unstable();
+                    assert_eq!(cand, brute, "point {p:?} normal {:?}", sp.n);
+                    nonempty += (!cand.is_empty()) as usize;
+                }
             }
         }
-        assert!(nonempty > 1000, "only {nonempty} volumes held occluders");
+        assert!(nonempty > 2000, "only {nonempty} volumes held occluders");
+    }
+
+    /// The seed scene moved `offset` away from the camera, so that local coordinates are large.
+    fn far_seed(offset: glam::DVec3) -> crate::scene::Scene {
+        let mut scene = seed_scene();
+        for t in &mut scene.triangles {
+            t.v = t.v.map(|v| v + offset);
+        }
+        for l in &mut scene.area_lights {
+            for t in &mut l.triangles {
+                *t = t.map(|v| v + offset);
+            }
+        }
+        scene
+    }
+
+    /// Random points on random surfaces of `accel`'s scene (grazing spots next to the
+    /// hexahedron's faces included), with the scene index of their triangle.
+    fn surface_points(accel: &Accel, r: &mut Rng, n: usize) -> Vec<(u32, ShadingPoint)> {
+        let surfaces = accel
+            .prims
+            .iter()
+            .filter(|p| matches!(p, crate::accel::Prim::Surface(_)))
+            .count() as u32;
+        (0..n)
+            .map(|_| {
+                let prim = (r.uniform() * surfaces as f32) as u32 % surfaces;
+                let tri = *accel.bvh.triangle(prim);
+                let [_, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+                (prim, ShadingPoint::on(&tri, b1, b2, -tri.n))
+            })
+            .collect()
+    }
+
+    /// The polygon path (one classification for the light's polygon, [`refine`] in penumbra)
+    /// against brute-force shadow rays and against per-triangle [`classify`]: never lit where a
+    /// ray is blocked, never umbra where one gets through, and lit or umbra wherever the
+    /// per-triangle classification is; on the seed scene and on it 1e5 from the origin.
+    #[test]
+    fn polygon_classification_is_conservative_and_as_tight_as_per_triangle() {
+        for (offset, npts) in [
+            (glam::DVec3::ZERO, 6000),
+            (glam::DVec3::new(1e5, -3e4, 7e4), 3000),
+        ] {
+            let scene = far_seed(offset);
+            let accel = Accel::new(&scene, LightMode::Area);
+            let poly = accel.area_polygons[0]
+                .as_ref()
+                .expect("the seed light is a square");
+            assert_eq!(poly.verts.len(), 4);
+            let occ = &accel.area_occluders[0];
+            let mut r = Rng::new(5);
+            let (mut pc, mut c1, mut c2) = (Vec::new(), Vec::new(), Vec::new());
+            let mut tally = [[0usize; 3]; 3];
+            for (prim, sp) in surface_points(&accel, &mut r, npts) {
+                let pclass = classify_polygon(&accel, occ, &sp, prim, poly, &mut pc);
+                for lt in &accel.lights.area_tris {
+                    if lt.tri.n.dot(sp.p - lt.tri.v[0]) <= 0.0
+                        || lt.tri.v.iter().all(|v| sp.n.dot(*v - sp.p) <= 0.0)
+                    {
+                        continue;
+                    }
+                    let per_tri = classify(&accel, occ, &sp, prim, &lt.tri, &mut c1);
+                    let class = match pclass {
+                        ShadowClass::Penumbra => refine(&accel, &sp, prim, &lt.tri, &pc, &mut c2),
+                        c => c,
+                    };
+                    if class == ShadowClass::Penumbra {
+                        // Refined candidates are a subset of the per-triangle ones.
+                        assert!(c2.iter().all(|c| c1.contains(c)), "{c2:?} vs {c1:?}");
+                    }
+                    tally[per_tri as usize][class as usize] += 1;
+                    assert!(
+                        per_tri == ShadowClass::Penumbra || per_tri == class,
+                        "per-triangle {per_tri:?} but polygon path {class:?} at {:?}",
+                        sp.p
+                    );
+                    if class == ShadowClass::Lit {
+                        assert!(
+                            !brute_blocked(&accel, &sp, &lt.tri, &mut r, 48),
+                            "lit but a shadow ray is blocked at {:?} (offset {offset})",
+                            sp.p
+                        );
+                    }
+                    if class == ShadowClass::Umbra {
+                        assert!(
+                            brute_all_blocked(&accel, &sp, &lt.tri, &mut r, 16),
+                            "umbra but a shadow ray gets through at {:?}",
+                            sp.p
+                        );
+                    }
+                }
+            }
+            // Exercise every class (rows: per triangle, columns: polygon path).
+            assert!(
+                tally[0][0] > 1000 && tally[1][1] > 20 && tally[2][2] > 5,
+                "offset {offset}: {tally:?}"
+            );
+        }
+    }
+
+    /// Brute force: are all of `n` shadow rays from `sp` to `light` blocked?
+    fn brute_all_blocked(
+        accel: &Accel,
+        sp: &ShadingPoint,
+        light: &Triangle,
+        r: &mut Rng,
+        n: usize,
+    ) -> bool {
+        let o = sp.spawn(sp.n);
+        (0..n).all(|_| {
+            let [_, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+            let y = light.point(b1, b2);
+            let ray = Ray::new(o, y - o);
+            accel
+                .bvh
+                .any_hit::<crate::geometry::WatertightIntersector>(&ray, SHADOW_T_MAX)
+        })
+    }
+
+    /// Exact (f64) test: where (as a fraction of the way) the segment `a..b` crosses the
+    /// triangle, if it does.
+    fn segment_hit(a: DVec3, b: DVec3, tri: &Triangle) -> Option<f64> {
+        let o = tri.v.map(|v| v.as_dvec3());
+        let (e1, e2, d) = (o[1] - o[0], o[2] - o[0], b - a);
+        let q = d.cross(e2);
+        let det = e1.dot(q);
+        if det == 0.0 {
+            return None;
+        }
+        let s = a - o[0];
+        let (b1, r) = (s.dot(q) / det, s.cross(e1));
+        let (b2, t) = (d.dot(r) / det, e2.dot(r) / det);
+        (b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && t > 0.0 && t < 1.0).then_some(t)
+    }
+
+    /// The f32 stage never drops a triangle (nor the box around it) that some segment from the
+    /// point to the light crosses: random lights (triangles and quadrilaterals) and points, far
+    /// from the origin too, and small occluders placed right at the segments (so that many sit
+    /// on the volume's planes), judged by exact segment tests.
+    #[test]
+    fn fast_volume_is_conservative_against_exact_segments() {
+        fn ud(r: &mut Rng) -> DVec3 {
+            DVec3::new(r.uniform() as f64, r.uniform() as f64, r.uniform() as f64) * 2.0 - 1.0
+        }
+        let mut r = Rng::new(21);
+        let (mut hits, mut kept_misses) = (0usize, 0usize);
+        for case in 0..6000 {
+            let scale = [1.0f64, 1e3, 1e5][case % 3];
+            let centre = ud(&mut r) * scale;
+            let size = 0.3 + ud(&mut r).x.abs();
+            // A flat light: a parallelogram (or a triangle), at height 2 above the point.
+            let (ea, eb) = (
+                glam::DVec3::new(size, 0.0, 0.1),
+                glam::DVec3::new(0.2, 0.0, size),
+            );
+            let l0 = centre + glam::DVec3::new(0.0, 2.0, 0.0) + ud(&mut r) * 0.5;
+            let quad = case % 2 == 0;
+            let mut verts: Vec<Vec3> = if quad {
+                vec![l0, l0 + ea, l0 + ea + eb, l0 + eb]
+            } else {
+                vec![l0, l0 + ea, l0 + eb]
+            }
+            .into_iter()
+            .map(|v| v.as_vec3())
+            .collect();
+            // Emitting downward (toward the point): order the vertices clockwise seen from above.
+            let ln = (verts[1] - verts[0]).cross(verts[2] - verts[0]).normalize();
+            let ln = if ln.y > 0.0 {
+                verts.reverse();
+                -ln
+            } else {
+                ln
+            };
+            let n = (Vec3::Y + 0.9 * ud(&mut r).as_vec3()).normalize();
+            let sp = ShadingPoint {
+                p: centre.as_vec3(),
+                err: centre.abs().as_vec3() * gamma(7),
+                n,
+            };
+            let fv = FastVolume::new(&sp, &verts, ln);
+            // A small occluder around a point of a random segment, or near a vertex of the
+            // volume, in random orientation.
+            let p = sp.p.as_dvec3();
+            let mut w = [r.uniform(), r.uniform(), r.uniform(), r.uniform()];
+            // Often on the light's boundary: the occluder then sits on a side face.
+            for x in w.iter_mut().take(2) {
+                if r.uniform() < 0.3 {
+                    *x = (*x > 0.5) as u32 as f32;
+                }
+            }
+            let y = if quad {
+                let [a, b, c, d] = [0, 1, 2, 3].map(|k| verts[k].as_dvec3());
+                let (s, t) = (w[0] as f64, w[1] as f64);
+                (a * (1.0 - s) + b * s) * (1.0 - t) + (d * (1.0 - s) + c * s) * t
+            } else {
+                let (b1, b2) = if w[0] + w[1] > 1.0 {
+                    (1.0 - w[0], 1.0 - w[1])
+                } else {
+                    (w[0], w[1])
+                };
+                let v = verts.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>();
+                v[0] + (v[1] - v[0]) * b1 as f64 + (v[2] - v[0]) * b2 as f64
+            };
+            if n.as_dvec3().dot(y - p) <= 0.0 {
+                continue;
+            }
+            let along = [0.05, 0.5, 0.97, w[2] as f64][case % 4];
+            let c = p + (y - p) * along;
+            // A triangle with centroid c (so the segment crosses it), in random orientation,
+            // from 1e-1 to 1e-4 of the light's size, but well above f32 spacing.
+            let ext = (0.1 * size * 10f64.powf(-3.0 * w[3] as f64)).max(3e-6 * scale);
+            let (d1, d2) = (ud(&mut r), ud(&mut r));
+            let tri = Triangle::new(
+                (c + d1 * ext).as_vec3(),
+                (c + d2 * ext).as_vec3(),
+                (c - (d1 + d2) * ext).as_vec3(),
+            );
+            if tri.n == Vec3::ZERO {
+                continue;
+            }
+            // Blocking where the shadow rays run: beyond the bands at the tangent plane and
+            // the light's plane that the classification leaves out.
+            let tol = Margins::new(&sp, &verts);
+            let light_d = verts
+                .iter()
+                .map(|v| ln.as_dvec3().dot(v.as_dvec3()))
+                .fold(f64::INFINITY, f64::min);
+            let blocked = segment_hit(p, y, &tri).is_some_and(|t| {
+                let x = p + (y - p) * t;
+                n.as_dvec3().dot(x - p) > 2.0 * tol.tangent_tol
+                    && ln.as_dvec3().dot(x) - light_d > 2.0 * tol.light_tol
+            });
+            let (lo, hi) = tri.bounds();
+            let b = [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z].map(|x| F4::from_array([x; 4]));
+            let kept = fv.may_block(&tri) && fv.touch_mask(&b) == 15;
+            if blocked {
+                hits += 1;
+                assert!(kept, "case {case}: dropped a blocking triangle {tri:?}");
+            } else if kept {
+                kept_misses += 1;
+            }
+        }
+        assert!(hits > 3000, "only {hits} blocking occluders tested");
+        // Not absurdly loose either.
+        assert!(kept_misses < 1000, "{kept_misses} kept, {hits} blocking");
     }
 
     #[test]

@@ -436,7 +436,13 @@ fn adaptive_renders_converge_to_the_exact_image_at_least_as_well_as_plain_sampli
     s.spp = 1;
     let (_, one) = render_counted(&scene, &s);
     s.spp = (a_rays.total() as f64 / one.total() as f64).round() as u32;
-    let (plain, p_rays) = render_counted(&scene, &s);
+    let (mut plain, mut p_rays) = render_counted(&scene, &s);
+    // The first sample's ray count is only an estimate of the others' (light samples below
+    // the horizon or at grazing angles are not traced): add samples until the budgets match.
+    while (a_rays.total() as f64) > 1.05 * p_rays.total() as f64 {
+        s.spp += 1;
+        (plain, p_rays) = render_counted(&scene, &s);
+    }
     let ep = rel_rmse(&plain.mean(), &exact);
     assert!(
         a_rays.total() as f64 <= 1.05 * p_rays.total() as f64,
