@@ -70,6 +70,9 @@ pub struct LightPolygon {
     pub verts: Vec<Vec3>,
     /// The emitting side's unit normal (that of the light's first triangle).
     pub n: Vec3,
+    /// When the polygon is a parallelogram: a corner `c` and the edges `e1`, `e2` from it
+    /// (the polygon is `c + s e1 + t e2`, `s, t` in [0, 1]).
+    pub parallelogram: Option<[Vec3; 3]>,
 }
 
 impl LightPolygon {
@@ -137,7 +140,17 @@ impl LightPolygon {
         if (tri_area - hull_area).abs() > 1e-4 * hull_area {
             return None;
         }
-        Some(LightPolygon { verts: hull, n })
+        let parallelogram = (hull.len() == 4).then(|| {
+            let v = hull.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>();
+            let size = (v[2] - v[0]).length().max((v[3] - v[1]).length());
+            ((v[0] + v[2] - v[1] - v[3]).length() <= 1e-6 * size)
+                .then(|| [hull[0], hull[1] - hull[0], hull[3] - hull[0]])
+        });
+        Some(LightPolygon {
+            verts: hull,
+            n,
+            parallelogram: parallelogram.flatten(),
+        })
     }
 }
 

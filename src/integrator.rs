@@ -1,11 +1,12 @@
 //! Radiance along one camera ray: closest hit, direct light from every light that is on (with
 //! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
 
-use crate::accel::{Accel, Prim};
+use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Prim};
 use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::{
     Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error, spawn_ray_to,
 };
+use crate::lights::AreaLight;
 use crate::sampling::{PointSetKey, hash, light_points, square_to_triangle};
 use crate::scene::{SamplerKind, ShadingModel};
 use crate::shading::ShadeParams;
@@ -319,6 +320,15 @@ impl Integrator<'_> {
                 poly,
                 &mut scratch.poly_candidates,
             );
+            if poly_class == ShadowClass::Lit
+                && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
+            {
+                // The closed form over the whole polygon (every triangle faces the point).
+                scratch.classes |= class_bits::LIT;
+                counts.shadow_skipped += (n * range.len()) as u64;
+                total += v;
+                continue;
+            }
             for li in range.clone() {
                 let tri = &lights.area_tris[li].tri;
                 if !faces(tri) {
@@ -339,6 +349,41 @@ impl Integrator<'_> {
             }
         }
         total
+    }
+
+    /// The light term of a flat light seen whole and unblocked from `sp`, when the polygon
+    /// allows a closed form at least as accurate as the per-triangle ones (its triangles' terms
+    /// add up to it): wholly above the horizon, Lambert's formula over the polygon (physical),
+    /// or the 16-point Gauss rule over a parallelogram farther than its size (classic).
+    fn lit_polygon(
+        &self,
+        sp: &ShadingPoint,
+        poly: &LightPolygon,
+        light: &AreaLight,
+    ) -> Option<Vec3> {
+        let k = poly.verts.len();
+        let mut r = [Vec3::ZERO; MAX_POLYGON];
+        for (r, v) in r.iter_mut().zip(&poly.verts) {
+            *r = *v - sp.p;
+            if sp.n.dot(*r) <= 0.0 {
+                return None;
+            }
+        }
+        match self.shade.model {
+            ShadingModel::Physical => {
+                Some(light.radiance * shadow::lambert_polygon_f32(&r[..k], sp.n))
+            }
+            ShadingModel::Classic => {
+                let [c, e1, e2] = poly.parallelogram?;
+                let c = c - sp.p;
+                let near = r[..k]
+                    .iter()
+                    .map(|v| v.length())
+                    .fold(f32::INFINITY, f32::min);
+                let size = (e1 + e2).length().max((e1 - e2).length());
+                (size < near).then(|| light.color * classic_mean_parallelogram(c, e1, e2, sp.n))
+            }
+        }
     }
 
     /// The light term of area light triangle `li` at `sp`, given its class (and, in penumbra,
@@ -488,10 +533,115 @@ fn classic_mean_gauss16(r: [Vec3; 3], n: Vec3) -> f32 {
     acc.iter().sum()
 }
 
+/// The mean of `n.y / |y|` over the parallelogram `c + s e1 + t e2` (relative to the shading
+/// point; `s, t` in [0, 1]) by the 4 x 4 Gauss-Legendre product rule, in f32, expanded as in
+/// [`classic_mean_gauss16`].
+fn classic_mean_parallelogram(c: Vec3, e1: Vec3, e2: Vec3, n: Vec3) -> f32 {
+    use std::sync::OnceLock;
+    static RULE: OnceLock<[[f32; 16]; 3]> = OnceLock::new();
+    let [s, t, w] = RULE.get_or_init(|| {
+        let g = crate::exact::quadrature::gauss_legendre(4);
+        let mut out = [[0.0f32; 16]; 3];
+        for (i, &(s, ws)) in g.iter().enumerate() {
+            for (j, &(t, wt)) in g.iter().enumerate() {
+                out[0][4 * i + j] = s as f32;
+                out[1][4 * i + j] = t as f32;
+                out[2][4 * i + j] = (ws * wt) as f32;
+            }
+        }
+        out
+    });
+    let (nc, n1, n2) = (n.dot(c), n.dot(e1), n.dot(e2));
+    let (cc, c1, c2) = (c.dot(c), 2.0 * c.dot(e1), 2.0 * c.dot(e2));
+    let (e11, e12, e22) = (e1.dot(e1), 2.0 * e1.dot(e2), e2.dot(e2));
+    let mut acc = [0.0f32; 16];
+    for i in 0..16 {
+        let (a, b) = (s[i], t[i]);
+        let ny = nc + a * n1 + b * n2;
+        let yy = cc + a * c1 + b * c2 + a * a * e11 + a * b * e12 + b * b * e22;
+        acc[i] = w[i] * ny / yy.sqrt();
+    }
+    acc.iter().sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sampling::Rng;
+
+    /// The parallelogram rule of a fully lit flat light agrees with the adaptive f64
+    /// quadrature over its two triangles wherever it is used (the whole light above the
+    /// horizon, farther than its size).
+    #[test]
+    fn parallelogram_classic_lit_value_matches_the_exact_quadrature() {
+        let mut r = Rng::new(9);
+        let mut used = 0;
+        let mut worst = 0.0f64;
+        for _ in 0..4000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let c = Vec3::new(0.0, 2.5, 0.0) + u();
+            let s = 0.2 + 1.5 * u().x.abs();
+            let (e1, e2) = (u() * s, u() * s);
+            let n = (Vec3::Y + 0.7 * u()).normalize();
+            let p = u() * 0.3;
+            let verts = [c, c + e1, c + e1 + e2, c + e2];
+            let (t1, t2) = (
+                Triangle::new(verts[0], verts[1], verts[2]),
+                Triangle::new(verts[0], verts[2], verts[3]),
+            );
+            let rel = verts.map(|v| v - p);
+            let near = rel.iter().map(|v| v.length()).fold(f32::INFINITY, f32::min);
+            let size = (e1 + e2).length().max((e1 - e2).length());
+            // (The integrator never asks about a light seen from behind.)
+            if rel.iter().any(|v| n.dot(*v) <= 0.0) || size >= near || t1.n.dot(rel[0]) >= 0.0 {
+                continue;
+            }
+            used += 1;
+            let fast = classic_mean_parallelogram(c - p, e1, e2, n) as f64;
+            let (a1, a2) = (t1.area() as f64, t2.area() as f64);
+            let exact = (crate::exact::unoccluded_classic(p, n, &t1) * a1
+                + crate::exact::unoccluded_classic(p, n, &t2) * a2)
+                / (a1 + a2);
+            worst = worst.max((fast - exact).abs() / exact);
+            assert!(
+                (fast - exact).abs() <= 2e-4 * exact,
+                "fast {fast} vs exact {exact} for {verts:?} seen from {p} n {n}"
+            );
+        }
+        assert!(used > 500, "only {used} configurations took the fast path");
+        println!("worst relative error {worst:e} over {used}");
+    }
+
+    /// Lambert's formula over a flat light's polygon is the sum over its triangles.
+    #[test]
+    fn polygon_lambert_is_the_sum_over_the_triangles() {
+        let mut r = Rng::new(13);
+        for _ in 0..2000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let c = Vec3::new(0.0, 2.0, 0.0) + u();
+            let (e1, e2) = (u(), u());
+            let n = (Vec3::Y + 0.5 * u()).normalize();
+            let p = u() * 0.3;
+            let verts = [c, c + e1, c + e1 + e2, c + e2];
+            let rel = verts.map(|v| v - p);
+            if rel.iter().any(|v| n.dot(*v) <= 0.0) {
+                continue;
+            }
+            let t1 = Triangle::new(verts[0], verts[1], verts[2]);
+            let t2 = Triangle::new(verts[0], verts[2], verts[3]);
+            let sum =
+                shadow::unoccluded_irradiance(p, n, &t1) + shadow::unoccluded_irradiance(p, n, &t2);
+            // About as accurate as the two triangles' f32 values: each edge term is O(1) and
+            // rounds to ~1e-7 absolute, whatever the (here down to ~1e-3) irradiance.
+            let tris = (shadow::unoccluded_irradiance_f32(p, n, &t1)
+                + shadow::unoccluded_irradiance_f32(p, n, &t2)) as f64;
+            let poly = shadow::lambert_polygon_f32(&rel, n) as f64;
+            assert!(
+                (poly - sum).abs() <= 2.0 * (tris - sum).abs() + 2e-6 * sum + 1e-7,
+                "polygon {poly}, triangles {tris}, f64 {sum}"
+            );
+        }
+    }
 
     /// The f32 16-point rule of the fully-lit classic case agrees with the adaptive f64
     /// quadrature wherever it is used (the whole light above the horizon, farther than its size).

@@ -565,10 +565,22 @@ pub fn unoccluded_irradiance_f32(p: Vec3, n: Vec3, light: &Triangle) -> f32 {
 
 #[inline]
 fn lambert_f32(poly: &[Vec3; 3], n: Vec3) -> f32 {
-    let u = poly.map(|v| v.normalize());
+    lambert_polygon_f32(poly, n)
+}
+
+/// Lambert's formula in f32 for a convex polygon (relative to the shading point) wholly above
+/// the horizon of `n`: [`unoccluded_irradiance_f32`] for flat lights.
+#[inline]
+pub fn lambert_polygon_f32(poly: &[Vec3], n: Vec3) -> f32 {
+    let k = poly.len();
+    debug_assert!(k <= MAX_POLYGON);
+    let mut u = [Vec3::ZERO; MAX_POLYGON];
+    for (u, v) in u.iter_mut().zip(poly) {
+        *u = v.normalize();
+    }
     let mut s = 0.0;
-    for i in 0..3 {
-        let (a, b) = (u[i], u[(i + 1) % 3]);
+    for i in 0..k {
+        let (a, b) = (u[i], u[(i + 1) % k]);
         let c = a.cross(b);
         let len = c.length();
         if len > 0.0 {
