@@ -63,7 +63,7 @@ pub struct Occluders {
 pub const MAX_POLYGON: usize = 6;
 
 /// The outline of a flat area light whose triangles tile a convex polygon.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct LightPolygon {
     /// The convex polygon's vertices (3 to [`MAX_POLYGON`], in order around it; each is a vertex
     /// of one of the light's triangles, so the polygon holds every triangle).
@@ -73,6 +73,8 @@ pub struct LightPolygon {
     /// When the polygon is a parallelogram: a corner `c` and the edges `e1`, `e2` from it
     /// (the polygon is `c + s e1 + t e2`, `s, t` in [0, 1]).
     pub parallelogram: Option<[Vec3; 3]>,
+    /// The vertices in SIMD form, for the shadow volume.
+    pub outline: crate::shadow::Outline,
 }
 
 impl LightPolygon {
@@ -147,6 +149,7 @@ impl LightPolygon {
                 .then(|| [hull[0], hull[1] - hull[0], hull[3] - hull[0]])
         });
         Some(LightPolygon {
+            outline: crate::shadow::Outline::new(&hull),
             verts: hull,
             n,
             parallelogram: parallelogram.flatten(),

@@ -185,10 +185,55 @@ impl ShadowVolume {
     }
 }
 
-/// Planes of a [`FastVolume`]: the tangent plane, the light's plane and the side faces, four to
-/// a group.
-const MAX_PLANES: usize = 2 + MAX_POLYGON;
-const _: () = assert!(MAX_PLANES.is_multiple_of(4));
+/// Planes of a [`FastVolume`], four to a group: the tangent plane and the light's plane in
+/// group 0 (lanes 0 and 1), the side faces from lane 4 on.
+const MAX_PLANES: usize = 4 + 4 * MAX_POLYGON.div_ceil(4);
+const SIDE_GROUPS: usize = MAX_POLYGON.div_ceil(4);
+
+/// A convex polygon (a light) in SIMD form: its vertices `v` and their successors `w` around
+/// it, four to a group by axis.
+#[derive(Clone, Copy, Debug)]
+pub struct Outline {
+    v: [[F4; 3]; SIDE_GROUPS],
+    w: [[F4; 3]; SIDE_GROUPS],
+    verts: [Vec3; MAX_POLYGON],
+    k: usize,
+}
+
+impl Outline {
+    /// The outline of the convex polygon `verts` (3 to [`MAX_POLYGON`] vertices in order).
+    pub fn new(verts: &[Vec3]) -> Outline {
+        let k = verts.len();
+        assert!((3..=MAX_POLYGON).contains(&k));
+        let mut out = Outline {
+            v: [[F4::splat(0.0); 3]; SIDE_GROUPS],
+            w: [[F4::splat(0.0); 3]; SIDE_GROUPS],
+            verts: [Vec3::ZERO; MAX_POLYGON],
+            k,
+        };
+        out.verts[..k].copy_from_slice(verts);
+        for g in 0..SIDE_GROUPS {
+            let at = |i: usize| verts.get(i).copied().unwrap_or(Vec3::ZERO);
+            let next = |i: usize| {
+                if i < k {
+                    verts[(i + 1) % k]
+                } else {
+                    Vec3::ZERO
+                }
+            };
+            for a in 0..3 {
+                out.v[g][a] = F4::from_array([0, 1, 2, 3].map(|l| at(4 * g + l)[a]));
+                out.w[g][a] = F4::from_array([0, 1, 2, 3].map(|l| next(4 * g + l)[a]));
+            }
+        }
+        out
+    }
+
+    /// The vertices.
+    pub fn verts(&self) -> &[Vec3] {
+        &self.verts[..self.k]
+    }
+}
 
 /// The first, cheap stage of the classification: the volume of [`ShadowVolume`] as f32
 /// half-spaces `m . x <= thr` (a box, or a triangle, wholly on the far side of one of them holds
@@ -196,13 +241,13 @@ const _: () = assert!(MAX_PLANES.is_multiple_of(4));
 ///
 /// Lane 0 is the tangent plane (`m = -n`, threshold `-n . p - tangent_tol`), lane 1 the light's
 /// plane (`m = -ln`, threshold the largest `-ln . v` over the light's vertices minus
-/// light_tol), the others the side faces (threshold the largest `m . v` over the point and the
-/// light's vertices plus side_tol: any direction `m`, however rounded, then gives a half-space
-/// that holds the whole volume). So the planes are those of [`ShadowVolume`], and conservative
-/// by construction: every f32 dot product `fl(m . x)` is within `gamma(3) |m|.|x|` of the exact
-/// one (three terms, no fused multiply-adds), and each comparison allows for that plus the
-/// rounding of the threshold itself with `gamma(8)` bounds. A box is first clipped to the
-/// volume's box, so its corners are no larger than the volume's.
+/// light_tol), lanes from 4 on the side faces (threshold the largest `m . v` over the point and
+/// the light's vertices plus side_tol: any direction `m`, however rounded, then gives a
+/// half-space that holds the whole volume). So the planes are those of [`ShadowVolume`], and
+/// conservative by construction: every f32 dot product `fl(m . x)` is within `gamma(3) |m|.|x|`
+/// of the exact one (three terms, no fused multiply-adds), and each comparison allows for that
+/// plus the rounding of the threshold itself with `gamma(8)` bounds. A box is first clipped to
+/// the volume's box, so its corners are no larger than the volume's.
 #[derive(Clone, Debug)]
 pub struct FastVolume {
     lo: Vec3,
@@ -219,8 +264,10 @@ pub struct FastVolume {
     /// Per axis: bit `j` set when plane `j` has `m[a] < 0` (the corner nearest the inside then
     /// takes the maximum on axis `a`).
     neg: [u32; 3],
-    /// Planes in use (unused and degenerate ones never reject).
-    nplanes: usize,
+    /// Bit `j` set for the planes in use (the others never reject).
+    live: u32,
+    /// Groups in use.
+    groups: usize,
 }
 
 /// Four consecutive entries of a plane array.
@@ -236,12 +283,10 @@ fn quad_mut(a: &mut [f32; MAX_PLANES], g: usize) -> &mut [f32; 4] {
 }
 
 impl FastVolume {
-    /// The volume between `sp` and the convex polygon `verts` (3 to [`MAX_POLYGON`] vertices in
-    /// order around it, emitting toward `ln`).
+    /// The volume between `sp` and the convex polygon `poly`, emitting toward `ln`.
     #[inline]
-    pub fn new(sp: &ShadingPoint, verts: &[Vec3], ln: Vec3) -> FastVolume {
-        let k = verts.len();
-        assert!((3..=MAX_POLYGON).contains(&k));
+    pub fn new(sp: &ShadingPoint, poly: &Outline, ln: Vec3) -> FastVolume {
+        let (k, verts) = (poly.k, poly.verts());
         let p = sp.p;
         let (mut lo, mut hi) = (p, p);
         let mut centroid = p;
@@ -255,6 +300,44 @@ impl FastVolume {
         lo -= pad;
         hi += pad;
         let centroid = centroid * (1.0 / (k + 1) as f32) - p;
+        let (zero, inf, ninf) = (
+            F4::splat(0.0),
+            F4::splat(f32::INFINITY),
+            F4::splat(f32::NEG_INFINITY),
+        );
+        let groups = 1 + k.div_ceil(4);
+        // The planes' m by group; margins added to the largest m . g; lanes in use.
+        let mut m = [[zero; 3]; 1 + SIDE_GROUPS];
+        let mut tol = [zero; 1 + SIDE_GROUPS];
+        let (n, l) = (-sp.n, -ln);
+        m[0] = [
+            F4::from_array([n.x, l.x, 0.0, 0.0]),
+            F4::from_array([n.y, l.y, 0.0, 0.0]),
+            F4::from_array([n.z, l.z, 0.0, 0.0]),
+        ];
+        tol[0] = F4::from_array([-sp.n.abs().dot(sp.err), -gamma(8) * mag, 0.0, 0.0]);
+        let mut live = 3u32;
+        let ps = [p.x, p.y, p.z].map(F4::splat);
+        let cs = [centroid.x, centroid.y, centroid.z].map(F4::splat);
+        for g in 0..k.div_ceil(4) {
+            // Side face i through p, v_i and v_i+1: m = (v_i - p) x (v_i+1 - p), outward.
+            let a = [0, 1, 2].map(|x| poly.v[g][x] - ps[x]);
+            let b = [0, 1, 2].map(|x| poly.w[g][x] - ps[x]);
+            let c = [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ];
+            let len = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            let inward = (c[0] * cs[0] + c[1] * cs[1] + c[2] * cs[2]).gt(zero);
+            // A degenerate face is left out (a looser volume).
+            let lanes = (1u32 << (k - 4 * g).min(4)) - 1;
+            let ok = (len.gt(zero) & len.lt(inf)).bits() & lanes;
+            let okm = M4::from_bits(ok);
+            m[1 + g] = c.map(|c| okm.select(inward.select(zero - c, c) / len, zero));
+            tol[1 + g] = okm.select(F4::splat(1e-5 * mag), zero);
+            live |= ok << (4 + 4 * g);
+        }
         let mut out = FastVolume {
             lo,
             hi,
@@ -265,34 +348,13 @@ impl FastVolume {
             tbase: [f32::INFINITY; MAX_PLANES],
             tslope: [0.0; MAX_PLANES],
             neg: [0; 3],
-            nplanes: 2 + k,
+            live,
+            groups,
         };
-        // Per plane, the margin added to the largest m . g.
-        let mut tol = [0.0f32; MAX_PLANES];
-        for (j, c) in [-sp.n, -ln].into_iter().enumerate() {
-            (out.m[0][j], out.m[1][j], out.m[2][j]) = (c.x, c.y, c.z);
-        }
-        tol[0] = -sp.n.abs().dot(sp.err);
-        tol[1] = -gamma(8) * mag;
-        let mut live = 3u32;
-        for i in 0..k {
-            let (a, b) = (verts[i] - p, verts[(i + 1) % k] - p);
-            let c = a.cross(b);
-            let len = c.length();
-            let c = (if c.dot(centroid) > 0.0 { -c } else { c }) / len;
-            // A degenerate face is left out (a looser volume).
-            if len > 0.0 && c.is_finite() {
-                let j = 2 + i;
-                (out.m[0][j], out.m[1][j], out.m[2][j]) = (c.x, c.y, c.z);
-                tol[j] = 1e-5 * mag;
-                live |= 1 << j;
-            }
-        }
         let ax = lo.abs().max(hi.abs());
-        let (g8, zero) = (F4::splat(gamma(8)), F4::splat(0.0));
-        let (ninf, inf) = (F4::splat(f32::NEG_INFINITY), F4::splat(f32::INFINITY));
-        for g in 0..(2 + k).div_ceil(4) {
-            let mm = [0, 1, 2].map(|a| F4::load(quad(&out.m[a], g)));
+        let g8 = F4::splat(gamma(8));
+        for g in 0..groups {
+            let mm = m[g];
             let dot =
                 |x: Vec3| mm[0] * F4::splat(x.x) + mm[1] * F4::splat(x.y) + mm[2] * F4::splat(x.z);
             // Largest m . g: the tangent plane over p only, the light's plane over the light's
@@ -308,15 +370,16 @@ impl FastVolume {
             }
             let am = [mm[0].abs(), mm[1].abs(), mm[2].abs()];
             let ma = am[0] * F4::splat(ax.x) + am[1] * F4::splat(ax.y) + am[2] * F4::splat(ax.z);
-            let t = F4::load(quad(&tol, g));
-            let live = M4::from_bits(live >> (4 * g) & 15);
-            let thr = live.select(top + t + g8 * (ma + t.abs() + top.abs()), inf);
+            let t = tol[g];
+            let lv = M4::from_bits(live >> (4 * g) & 15);
+            let thr = lv.select(top + t + g8 * (ma + t.abs() + top.abs()), inf);
             (thr + g8 * (ma + thr.abs())).store(quad_mut(&mut out.bthr, g));
             (thr + g8 * thr.abs()).store(quad_mut(&mut out.tbase, g));
-            live.select(g8 * (am[0] + am[1] + am[2]), zero)
+            lv.select(g8 * (am[0] + am[1] + am[2]), zero)
                 .store(quad_mut(&mut out.tslope, g));
-            for (neg, m) in out.neg.iter_mut().zip(&mm) {
-                *neg |= m.lt(zero).bits() << (4 * g);
+            for (a, mv) in mm.iter().enumerate() {
+                mv.store(quad_mut(&mut out.m[a], g));
+                out.neg[a] |= mv.lt(zero).bits() << (4 * g);
             }
         }
         out
@@ -339,7 +402,10 @@ impl FastVolume {
         let hy = b[4].min(self.hi4[1]);
         let hz = b[5].min(self.hi4[2]);
         let mut out = lx.gt(hx) | ly.gt(hy) | lz.gt(hz);
-        for j in 0..self.nplanes {
+        let mut live = self.live;
+        while live != 0 {
+            let j = live.trailing_zeros() as usize;
+            live &= live - 1;
             // The corner nearest the inside (smallest m . x).
             let cx = if self.neg[0] >> j & 1 != 0 { hx } else { lx };
             let cy = if self.neg[1] >> j & 1 != 0 { hy } else { ly };
@@ -366,7 +432,7 @@ impl FastVolume {
         // inside of each plane.
         let (cl, ch) = (lo.max(self.lo), hi.min(self.hi));
         let vmax = F4::splat(lo.abs().max(hi.abs()).max_element());
-        for g in 0..self.nplanes.div_ceil(4) {
+        for g in 0..self.groups {
             let m = [0, 1, 2].map(|a| F4::load(quad(&self.m[a], g)));
             let corner = |a: usize| {
                 let neg = M4::from_bits(self.neg[a] >> (4 * g) & 15);
@@ -394,11 +460,12 @@ fn gather(
     occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
-    verts: &[Vec3],
+    outline: &Outline,
     ln: Vec3,
     out: &mut Vec<u32>,
 ) {
     out.clear();
+    let verts = outline.verts();
     // Cheap first: the volume lies in the box of the point and the light (padded as
     // ShadowVolume pads it); no occluder in reach, no volume to build.
     let (lo, hi) = occ.bvh.bounds();
@@ -409,7 +476,7 @@ fn gather(
     if lo.cmpgt(vhi + pad).any() || hi.cmplt(vlo - pad).any() {
         return;
     }
-    let fv = FastVolume::new(sp, verts, ln);
+    let fv = FastVolume::new(sp, outline, ln);
     // The f64 volume only if some triangle passes the f32 tests.
     let mut exact: Option<ShadowVolume> = None;
     occ.bvh.query_wide(
@@ -440,7 +507,7 @@ pub fn occluder_candidates(
     light: &Triangle,
     out: &mut Vec<u32>,
 ) {
-    gather(occ, sp, self_prim, &light.v, light.n, out);
+    gather(occ, sp, self_prim, &Outline::new(&light.v), light.n, out);
 }
 
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
@@ -500,7 +567,7 @@ pub fn classify_polygon(
     poly: &LightPolygon,
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
-    gather(occ, sp, self_prim, &poly.verts, poly.n, candidates);
+    gather(occ, sp, self_prim, &poly.outline, poly.n, candidates);
     class_of(accel, sp.p, &poly.verts, candidates)
 }
 
@@ -517,7 +584,7 @@ pub fn refine(
 ) -> ShadowClass {
     out.clear();
     if !poly_candidates.is_empty() {
-        let fv = FastVolume::new(sp, &light.v, light.n);
+        let fv = FastVolume::new(sp, &Outline::new(&light.v), light.n);
         let sv = ShadowVolume::new(sp, self_prim, light);
         out.extend(poly_candidates.iter().copied().filter(|&c| {
             let tri = accel.bvh.triangle(c);
@@ -752,8 +819,9 @@ mod tests {
                 let occ = accel.occluders_for(&lt.tri);
                 let poly = accel.area_polygons[lt.light as usize].as_ref().unwrap();
                 for (verts, ln) in [(&lt.tri.v[..], lt.tri.n), (&poly.verts[..], poly.n)] {
-                    gather(occ, &sp, u32::MAX, verts, ln, &mut cand);
-                    let fv = FastVolume::new(&sp, verts, ln);
+                    let outline = Outline::new(verts);
+                    gather(occ, &sp, u32::MAX, &outline, ln, &mut cand);
+                    let fv = FastVolume::new(&sp, &outline, ln);
                     let sv = ShadowVolume::polygon(&sp, u32::MAX, verts, ln);
                     let mut brute: Vec<u32> = (0..occ.prims.len())
                         .filter(|&k| {
@@ -950,7 +1018,7 @@ mod tests {
                 err: centre.abs().as_vec3() * gamma(7),
                 n,
             };
-            let fv = FastVolume::new(&sp, &verts, ln);
+            let fv = FastVolume::new(&sp, &Outline::new(&verts), ln);
             // A small occluder around a point of a random segment, or near a vertex of the
             // volume, in random orientation.
             let p = sp.p.as_dvec3();

@@ -72,6 +72,11 @@ mod imp {
         pub(super) fn div(self, o: F4) -> F4 {
             F4(unsafe { _mm_div_ps(self.0, o.0) })
         }
+        /// Square root per lane (correctly rounded).
+        #[inline(always)]
+        pub fn sqrt(self) -> F4 {
+            F4(unsafe { _mm_sqrt_ps(self.0) })
+        }
         /// `if self < o { self } else { o }` per lane.
         #[inline(always)]
         pub fn min(self, o: F4) -> F4 {
@@ -212,6 +217,11 @@ mod imp {
         #[inline(always)]
         pub(super) fn div(self, o: F4) -> F4 {
             F4(map2(self.0, o.0, |a, b| a / b))
+        }
+        /// Square root per lane (correctly rounded).
+        #[inline(always)]
+        pub fn sqrt(self) -> F4 {
+            F4(self.0.map(f32::sqrt))
         }
         /// `if self < o { self } else { o }` per lane.
         #[inline(always)]
