@@ -44,6 +44,18 @@ mod imp {
             unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) };
             out
         }
+        /// Lanes from four consecutive `f32` (one unaligned load).
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> F4 {
+            // SAFETY: `a` holds exactly four f32; loadu has no alignment requirement.
+            F4(unsafe { _mm_loadu_ps(a.as_ptr()) })
+        }
+        /// Stores the lanes into four consecutive `f32`.
+        #[inline(always)]
+        pub fn store(self, a: &mut [f32; 4]) {
+            // SAFETY: `a` holds exactly four f32; storeu has no alignment requirement.
+            unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
+        }
         #[inline(always)]
         pub(super) fn add(self, o: F4) -> F4 {
             F4(unsafe { _mm_add_ps(self.0, o.0) })
@@ -59,6 +71,11 @@ mod imp {
         #[inline(always)]
         pub(super) fn div(self, o: F4) -> F4 {
             F4(unsafe { _mm_div_ps(self.0, o.0) })
+        }
+        /// Square root per lane (correctly rounded).
+        #[inline(always)]
+        pub fn sqrt(self) -> F4 {
+            F4(unsafe { _mm_sqrt_ps(self.0) })
         }
         /// `if self < o { self } else { o }` per lane.
         #[inline(always)]
@@ -175,6 +192,16 @@ mod imp {
         pub fn to_array(self) -> [f32; 4] {
             self.0
         }
+        /// Lanes from four consecutive `f32`.
+        #[inline(always)]
+        pub fn load(a: &[f32; 4]) -> F4 {
+            F4(*a)
+        }
+        /// Stores the lanes into four consecutive `f32`.
+        #[inline(always)]
+        pub fn store(self, a: &mut [f32; 4]) {
+            *a = self.0;
+        }
         #[inline(always)]
         pub(super) fn add(self, o: F4) -> F4 {
             F4(map2(self.0, o.0, |a, b| a + b))
@@ -190,6 +217,11 @@ mod imp {
         #[inline(always)]
         pub(super) fn div(self, o: F4) -> F4 {
             F4(map2(self.0, o.0, |a, b| a / b))
+        }
+        /// Square root per lane (correctly rounded).
+        #[inline(always)]
+        pub fn sqrt(self) -> F4 {
+            F4(self.0.map(f32::sqrt))
         }
         /// `if self < o { self } else { o }` per lane.
         #[inline(always)]
