@@ -651,10 +651,37 @@ pub fn lambert_polygon_f32(poly: &[Vec3], n: Vec3) -> f32 {
         let c = a.cross(b);
         let len = c.length();
         if len > 0.0 {
-            s += len.atan2(a.dot(b)) * n.dot(c) / len;
+            s += atan2_upper(len, a.dot(b)) * n.dot(c) / len;
         }
     }
     (0.5 * s).abs()
+}
+
+/// `atan2(y, x)` for `y >= 0` (an angle in [0, pi]) without a libm call: the lit closed forms
+/// take one per light edge per shading point, and libm's atan2f was a fifth of a render's time.
+/// Cephes' `atanf` (reduction to [0, tan(pi/8)], degree-9 odd polynomial; relative error below
+/// 2e-7) of min/max of |x| and y, then the octant's reflections. Error below 3e-7 (tested).
+#[inline]
+pub fn atan2_upper(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let ax = x.abs();
+    let (lo, hi) = if y > ax { (ax, y) } else { (y, ax) };
+    if hi == 0.0 {
+        return if x < 0.0 { PI } else { 0.0 };
+    }
+    let a = lo / hi; // in [0, 1]
+    // tan(pi/8): above it, atan(a) = pi/4 + atan((a - 1) / (a + 1)).
+    let big = a > 0.414_213_57;
+    let t = if big { (a - 1.0) / (a + 1.0) } else { a };
+    let z = t * t;
+    let p =
+        (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z * t
+            + t;
+    let mut r = if big { FRAC_PI_4 + p } else { p };
+    if y > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 { PI - r } else { r }
 }
 
 /// Lambert's formula for a polygon given relative to the shading point.
@@ -702,6 +729,66 @@ mod tests {
     use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, point_error, spawn_ray_to};
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
+
+    /// The libm-free atan2 agrees with f64's over the upper half-plane: dense angles, both
+    /// tiny and near-pi ones, at magnitudes from 1e-20 to 1e20, and the axes.
+    #[test]
+    fn atan2_upper_matches_f64_atan2() {
+        let mut worst = 0.0f64;
+        for k in 0..=200_000 {
+            let theta = std::f64::consts::PI * k as f64 / 200_000.0;
+            for scale in [1e-20, 1e-3, 1.0, 7.5, 1e20] {
+                let (y, x) = ((theta.sin() * scale) as f32, (theta.cos() * scale) as f32);
+                let y = y.max(0.0);
+                let want = (y as f64).atan2(x as f64);
+                let got = atan2_upper(y, x) as f64;
+                if want == 0.0 {
+                    assert_eq!(got, 0.0, "atan2({y}, {x})");
+                    continue;
+                }
+                let err = (got - want).abs() / want;
+                assert!(err <= 3e-7, "atan2({y}, {x}): {got} vs {want}");
+                worst = worst.max(err);
+            }
+        }
+        for (y, x, want) in [
+            (0.0f32, 1.0f32, 0.0f32),
+            (1.0, 0.0, 1.570_796_4),
+            (0.0, -1.0, std::f32::consts::PI),
+            (0.0, 0.0, 0.0),
+        ] {
+            assert_eq!(atan2_upper(y, x), want, "atan2({y}, {x})");
+        }
+        println!("worst relative error {worst:e}");
+    }
+
+    /// Lambert's formula in f32 (with that atan2) against f64 on random polygons above the
+    /// horizon, near and far.
+    #[test]
+    fn lambert_f32_matches_f64() {
+        let mut r = Rng::new(21);
+        let mut n_checked = 0;
+        for _ in 0..20_000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let dist = [0.05f32, 0.5, 3.0, 30.0][n_checked % 4];
+            let c = Vec3::new(0.0, dist, 0.0) + u() * 0.2 * dist;
+            let (e1, e2) = (u() * 0.3, u() * 0.3);
+            let n = (Vec3::Y + 0.5 * u()).normalize();
+            let poly = [c, c + e1, c + e1 + e2, c + e2];
+            if poly.iter().any(|v| n.dot(*v) <= 0.0) {
+                continue;
+            }
+            n_checked += 1;
+            let want = lambert(&poly.map(|v| v.as_dvec3()), n.as_dvec3());
+            let got = lambert_polygon_f32(&poly, n) as f64;
+            // Each edge term is at most pi and rounds to a few 1e-7; far lights cancel them.
+            assert!(
+                (got - want).abs() <= 2e-6 * want + 2e-6,
+                "{got} vs {want} for {poly:?}, n {n}"
+            );
+        }
+        assert!(n_checked > 5000);
+    }
 
     /// Brute force: does any of `n` shadow rays from `sp` to `light` hit any triangle?
     fn brute_blocked(
