@@ -786,7 +786,13 @@ impl PenumbraApp {
         let t = t0.elapsed().as_secs_f64();
         let step = self.timing.script_step;
         let at = [3.0, 6.0, 9.0, 12.0, 15.0];
-        if step as usize >= at.len() || t < at[step as usize] {
+        if step as usize >= at.len() {
+            return;
+        }
+        // Keep frames coming until the last step, also when a render has finished and the
+        // window would otherwise sleep.
+        ctx.request_repaint_after(Duration::from_millis(100));
+        if t < at[step as usize] {
             return;
         }
         self.timing.script_step += 1;
