@@ -312,6 +312,8 @@ fn run(
             &all
         };
         let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
+        // Which pixels still need samples, decided from every pass before this one.
+        let mask = adaptive.then(|| active_mask(&all, &stats, s));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
             pass_tiles
@@ -325,9 +327,13 @@ fn run(
                         Ok(g) => g,
                         Err(p) => p.into_inner(),
                     });
-                    let active: Option<Vec<bool>> = tile_stats.as_ref().map(|st| {
-                        st.iter()
-                            .map(|p| p.active(s.min_spp, s.noise_threshold))
+                    let active: Option<Vec<bool>> = mask.as_ref().map(|m| {
+                        let w = s.width as usize;
+                        (0..tile.h as usize)
+                            .flat_map(|ty| {
+                                let row = (tile.y0 as usize + ty) * w + tile.x0 as usize;
+                                m[row..row + tile.w as usize].iter().copied()
+                            })
                             .collect()
                     });
                     let shown = scaled_tile(tile, scale, s.width, s.height);
@@ -394,6 +400,47 @@ fn run(
     wake();
 }
 
+/// Per pixel of the image (row-major), whether it still needs samples: its own statistics say
+/// so ([`PixelStats::active`]), or a neighbour's do (Cycles' filtered convergence: an edge pixel
+/// whose first samples all happened to land on one side must not stop while the pixel next to
+/// it, which saw both, goes on).
+fn active_mask(tiles: &[Tile], stats: &[Mutex<Vec<PixelStats>>], s: &RenderSettings) -> Vec<bool> {
+    let (w, h) = (s.width as usize, s.height as usize);
+    let mut own = vec![false; w * h];
+    for (t, st) in tiles.iter().zip(stats) {
+        let st = match st.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
+        for ty in 0..t.h as usize {
+            for tx in 0..t.w as usize {
+                own[(t.y0 as usize + ty) * w + t.x0 as usize + tx] =
+                    st[ty * t.w as usize + tx].active(s.min_spp, s.noise_threshold);
+            }
+        }
+    }
+    dilate(&own, w, h)
+}
+
+/// `mask` grown by one pixel in each direction (3 x 3), as a horizontal and a vertical pass.
+fn dilate(mask: &[bool], w: usize, h: usize) -> Vec<bool> {
+    let mut rows = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            rows[i] = mask[i] || (x > 0 && mask[i - 1]) || (x + 1 < w && mask[i + 1]);
+        }
+    }
+    let mut out = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            out[i] = rows[i] || (y > 0 && rows[i - w]) || (y + 1 < h && rows[i + w]);
+        }
+    }
+    out
+}
+
 /// The pixels of the `width` x `height` image that `tile` of a pass at `scale` covers.
 fn scaled_tile(tile: Tile, scale: u32, width: u32, height: u32) -> Tile {
     let (x0, y0) = (tile.x0 * scale, tile.y0 * scale);
@@ -412,6 +459,38 @@ fn mark(in_flight: &Mutex<Vec<(u64, Tile)>>, generation: u64, tile: Tile, starte
             v.push((generation, tile));
         } else if let Some(i) = v.iter().position(|e| *e == (generation, tile)) {
             v.swap_remove(i);
+        }
+    }
+}
+
+#[cfg(test)]
+mod mask_tests {
+    use super::dilate;
+
+    /// Dilation equals the brute-force 3 x 3 neighbourhood test, edges included.
+    #[test]
+    fn dilation_is_the_three_by_three_neighbourhood() {
+        let (w, h) = (7usize, 5usize);
+        for seed in 0..200u64 {
+            let mask: Vec<bool> = (0..w * h)
+                .map(|i| crate::sampling::hash(&[seed, i as u64]).is_multiple_of(9))
+                .collect();
+            let got = dilate(&mask, w, h);
+            for y in 0..h as i64 {
+                for x in 0..w as i64 {
+                    let want = (-1..=1).any(|dy| {
+                        (-1..=1).any(|dx| {
+                            let (xx, yy) = (x + dx, y + dy);
+                            xx >= 0
+                                && yy >= 0
+                                && xx < w as i64
+                                && yy < h as i64
+                                && mask[(yy * w as i64 + xx) as usize]
+                        })
+                    });
+                    assert_eq!(got[(y * w as i64 + x) as usize], want, "({x}, {y})");
+                }
+            }
         }
     }
 }
