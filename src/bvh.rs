@@ -335,49 +335,24 @@ impl Bvh {
     pub fn query(
         &self,
         node_test: impl Fn(Vec3, Vec3) -> bool,
-        mut keep: impl FnMut(u32, &Triangle) -> bool,
+        keep: impl FnMut(u32, &Triangle) -> bool,
         out: &mut Vec<u32>,
     ) {
-        if self.nodes.is_empty() {
-            return;
-        }
-        let mut stack = [0u32; STACK];
-        let mut sp = 1;
-        while sp > 0 {
-            sp -= 1;
-            let cur = stack[sp];
-            if cur & LEAF != 0 {
-                let first = ((cur & !LEAF) >> 4) as usize;
-                for p in first..=first + (cur & 15) as usize {
-                    let ids = &self.prim_ids[p];
-                    for lane in 0..4 {
-                        // Unused lanes repeat lane 0.
-                        if lane > 0 && ids[lane] == ids[0] {
-                            break;
-                        }
-                        if keep(ids[lane], &self.tris[p][lane]) {
-                            out.push(ids[lane]);
-                        }
-                    }
-                }
-                continue;
-            }
-            let n = &self.nodes[cur as usize];
-            let b = n.b.map(|h| h.map(F4::to_array));
-            for i in 0..WIDTH {
-                if n.child[i] == EMPTY {
-                    continue;
-                }
-                let (h, l) = (&b[i / 4], i % 4);
-                let lo = Vec3::new(h[0][l], h[1][l], h[2][l]);
-                let hi = Vec3::new(h[3][l], h[4][l], h[5][l]);
-                if node_test(lo, hi) {
-                    // A wide tree of depth d needs at most 7 d + 1 entries; STACK covers d = 27.
-                    stack[sp] = n.child[i];
-                    sp += 1;
-                }
-            }
-        }
+        self.query_wide(
+            |b| {
+                let b = b.map(F4::to_array);
+                (0..4)
+                    .filter(|&l| {
+                        node_test(
+                            Vec3::new(b[0][l], b[1][l], b[2][l]),
+                            Vec3::new(b[3][l], b[4][l], b[5][l]),
+                        )
+                    })
+                    .fold(0, |m, l| m | 1 << l)
+            },
+            keep,
+            out,
+        );
     }
 
     /// [`Bvh::query`] with a node test that takes four children at once: `half_test(b)` gets the

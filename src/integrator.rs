@@ -520,14 +520,28 @@ fn classic_mean_gauss16(r: [Vec3; 3], n: Vec3) -> f32 {
     });
     // y = c + s ca + st ab, as TriangleRule::mean places its points.
     let (c, ca, ab) = (r[0], r[1] - r[0], r[2] - r[1]);
-    let (nc, nca, nab) = (n.dot(c), n.dot(ca), n.dot(ab));
-    let (cc, cca, cab) = (c.dot(c), 2.0 * c.dot(ca), 2.0 * c.dot(ab));
-    let (caca, caab, abab) = (ca.dot(ca), 2.0 * ca.dot(ab), ab.dot(ab));
+    weighted_sum_n_dot_y_over_len([s, st, w], c, ca, ab, n)
+}
+
+/// `sum_i w_i n.y_i / |y_i|` for the points `y_i = c + a_i e1 + b_i e2` of a 16-point rule
+/// `[a, b, w]`: `n.y` and `|y|^2` expanded as polynomials in `(a, b)`, so each point is a few
+/// multiply-adds and a square root, which the compiler vectorises.
+#[inline]
+fn weighted_sum_n_dot_y_over_len(
+    [a, b, w]: [&[f32; 16]; 3],
+    c: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    n: Vec3,
+) -> f32 {
+    let (nc, n1, n2) = (n.dot(c), n.dot(e1), n.dot(e2));
+    let (cc, c1, c2) = (c.dot(c), 2.0 * c.dot(e1), 2.0 * c.dot(e2));
+    let (e11, e12, e22) = (e1.dot(e1), 2.0 * e1.dot(e2), e2.dot(e2));
     let mut acc = [0.0f32; 16];
     for i in 0..16 {
-        let (a, b) = (s[i], st[i]);
-        let ny = nc + a * nca + b * nab;
-        let yy = cc + a * cca + b * cab + a * a * caca + a * b * caab + b * b * abab;
+        let (a, b) = (a[i], b[i]);
+        let ny = nc + a * n1 + b * n2;
+        let yy = cc + a * c1 + b * c2 + a * a * e11 + a * b * e12 + b * b * e22;
         acc[i] = w[i] * ny / yy.sqrt();
     }
     acc.iter().sum()
@@ -551,17 +565,7 @@ fn classic_mean_parallelogram(c: Vec3, e1: Vec3, e2: Vec3, n: Vec3) -> f32 {
         }
         out
     });
-    let (nc, n1, n2) = (n.dot(c), n.dot(e1), n.dot(e2));
-    let (cc, c1, c2) = (c.dot(c), 2.0 * c.dot(e1), 2.0 * c.dot(e2));
-    let (e11, e12, e22) = (e1.dot(e1), 2.0 * e1.dot(e2), e2.dot(e2));
-    let mut acc = [0.0f32; 16];
-    for i in 0..16 {
-        let (a, b) = (s[i], t[i]);
-        let ny = nc + a * n1 + b * n2;
-        let yy = cc + a * c1 + b * c2 + a * a * e11 + a * b * e12 + b * b * e22;
-        acc[i] = w[i] * ny / yy.sqrt();
-    }
-    acc.iter().sum()
+    weighted_sum_n_dot_y_over_len([s, t, w], c, e1, e2, n)
 }
 
 #[cfg(test)]
