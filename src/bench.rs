@@ -109,12 +109,12 @@ pub fn render_timed(
     threads: usize,
     progress: &mut dyn FnMut(BenchEvent),
 ) -> (Film, RayCounts, f64) {
+    let t0 = Instant::now();
+    let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::with_accel(scene, settings, accel.clone()));
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
-    let t0 = Instant::now();
     renderer.start(ctx, final_plan(settings), tx);
-    let mut film = Film::new(settings.width, settings.height);
     let mut rays = RayCounts::default();
     for ev in rx {
         match ev {

@@ -492,6 +492,8 @@ pub fn render_with_progress(
     settings: &RenderSettings,
     threads: usize,
 ) -> Result<(Film, penumbra::integrator::RayCounts)> {
+    // The film first: its pages are written before the tracer threads exist.
+    let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::new(scene, settings));
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
@@ -510,7 +512,6 @@ pub fn render_with_progress(
         .context("progress template")?,
     );
     renderer.start(ctx, plan, tx);
-    let mut film = Film::new(settings.width, settings.height);
     let mut rays = Default::default();
     for ev in rx {
         match ev {

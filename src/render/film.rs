@@ -17,6 +17,16 @@ pub struct Film {
     pub nonfinite: u64,
 }
 
+/// `n` copies of `v` in memory already written once. A zeroed `vec!` of this size is mapped
+/// lazily, so every page faults on its first write, while the tracer threads run; each such
+/// copy-on-write fault flushes the TLBs of every core (14 % of a 1-spp render's CPU samples).
+/// `black_box` keeps the fill from being turned back into a lazily mapped `calloc`.
+fn prefaulted<T: Copy>(n: usize, v: T) -> Vec<T> {
+    let mut x = Vec::with_capacity(n);
+    x.resize(n, std::hint::black_box(v));
+    x
+}
+
 impl Film {
     /// An empty film.
     pub fn new(width: u32, height: u32) -> Film {
@@ -24,10 +34,10 @@ impl Film {
         Film {
             width,
             height,
-            sum: vec![[0.0; 3]; n],
-            sum_lum2: vec![0.0; n],
-            n: vec![0; n],
-            class: vec![0; n],
+            sum: prefaulted(n, [0.0; 3]),
+            sum_lum2: prefaulted(n, 0.0),
+            n: prefaulted(n, 0),
+            class: prefaulted(n, 0),
             nonfinite: 0,
         }
     }

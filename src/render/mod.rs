@@ -134,11 +134,11 @@ impl RenderSettings {
 
 /// Renders a whole image synchronously (used by tests and tools); returns the film.
 pub fn render_image(scene: &Scene, settings: &RenderSettings, threads: usize) -> Film {
+    let mut film = Film::new(settings.width, settings.height);
     let ctx = std::sync::Arc::new(RenderContext::new(scene, settings));
     let renderer = Renderer::new(threads);
     let (tx, rx) = crossbeam_channel::unbounded();
     renderer.start(ctx, final_plan(settings), tx);
-    let mut film = Film::new(settings.width, settings.height);
     for ev in rx {
         if let RenderEvent::Tile(t) = ev {
             film.merge(&t);
