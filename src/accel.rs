@@ -57,6 +57,11 @@ pub struct Occluders {
     pub bvh: Bvh,
     /// Scene primitive index of each occluder.
     pub prims: Vec<u32>,
+    /// No occluder's bounding box comes within `1e-4` of the scene's size of the light's: no
+    /// rounding can put an occluder at a shadow ray's far end, so the rays may end at the
+    /// light's sample points themselves, without pbrt's offset of that end (which costs a
+    /// few percent of a render with soft shadows).
+    pub isolated: bool,
 }
 
 /// The most vertices a [`LightPolygon`] may have.
@@ -224,9 +229,20 @@ impl Occluders {
                 prims.push(i as u32);
             }
         }
+        let light_box = light_points.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let margin = 1e-4 * mag as f32;
+        let isolated = keep_tris.iter().all(|t| {
+            let (lo, hi) = t.bounds();
+            let gap = (lo - light_box.1).max(light_box.0 - hi).max_element();
+            gap > margin
+        });
         Occluders {
             bvh: Bvh::new(keep_tris),
             prims,
+            isolated,
         }
     }
 }
@@ -311,6 +327,7 @@ impl Accel {
                 Occluders {
                     bvh: Bvh::new((0..n).map(|i| *self.bvh.triangle(i)).collect()),
                     prims: (0..n).collect(),
+                    isolated: false,
                 }
             }),
         }

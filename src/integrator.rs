@@ -4,7 +4,7 @@
 use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Prim};
 use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, Triangle, offset_ray_origin, point_error, spawn_ray_to,
+    Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, spawn_ray_to,
 };
 use crate::lights::AreaLight;
 use crate::sampling::{PointSetKey, hash, light_points, square_to_triangle};
@@ -177,8 +177,12 @@ impl Integrator<'_> {
                     let mat = &self.shade.materials[m as usize];
                     let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
                     scratch.classes = 0;
-                    let direct = self.direct::<I>(
+                    // Shadow rays (to lights above the horizon) and the mirror ray all leave
+                    // on the normal's side: one spawned origin serves them all.
+                    let up = sp.spawn(sp.n);
+                    let direct = self.direct_from::<I>(
                         &sp,
+                        up,
                         hit.prim,
                         PointSetKey {
                             pixel,
@@ -208,7 +212,7 @@ impl Integrator<'_> {
                         weight = RR_WEIGHT;
                     }
                     let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
-                    ray = Ray::new(sp.spawn(r), r);
+                    ray = Ray::new(up, r);
                     counts.reflection += 1;
                 }
             }
@@ -225,6 +229,19 @@ impl Integrator<'_> {
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) -> Vec3 {
+        self.direct_from::<I>(sp, sp.spawn(sp.n), self_prim, key, counts, scratch)
+    }
+
+    /// [`Self::direct`] with shadow rays leaving from `up`, `sp` spawned to its normal's side.
+    fn direct_from<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        up: Vec3,
+        self_prim: u32,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
         let lights = &self.accel.lights;
         let bvh = &self.accel.bvh;
         let mut total = Vec3::ZERO;
@@ -235,9 +252,9 @@ impl Integrator<'_> {
                 continue; // below the horizon: no shadow ray
             }
             let dist2 = w.length_squared();
-            let o = sp.spawn(w);
             counts.shadow += 1;
-            let ray = Ray::new(o, l.p - o);
+            // `up` is `sp.spawn(w)`: `w` is above the horizon.
+            let ray = Ray::new(up, l.p - up);
             let blocked = if self.settings.classify_shadows {
                 // Only the triangles that can ever block this light need testing.
                 self.accel.point_occluders[li]
@@ -302,7 +319,7 @@ impl Integrator<'_> {
                     } else {
                         ShadowClass::Penumbra
                     };
-                    total += self.area_triangle::<I>(sp, li, class, key, counts, scratch);
+                    total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
                 }
                 continue;
             };
@@ -345,7 +362,7 @@ impl Integrator<'_> {
                     ),
                     c => c,
                 };
-                total += self.area_triangle::<I>(sp, li, class, key, counts, scratch);
+                total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
             }
         }
         total
@@ -388,9 +405,11 @@ impl Integrator<'_> {
 
     /// The light term of area light triangle `li` at `sp`, given its class (and, in penumbra,
     /// its possible occluders in `scratch.candidates` when classifying).
+    #[allow(clippy::too_many_arguments)]
     fn area_triangle<I: Intersector>(
         &self,
         sp: &ShadingPoint,
+        up: Vec3,
         li: usize,
         class: ShadowClass,
         key: PointSetKey,
@@ -429,8 +448,8 @@ impl Integrator<'_> {
             ShadowClass::Penumbra => {}
         }
         // Only samples above the horizon are traced, so every shadow ray leaves on the side
-        // of the normal: one origin serves them all.
-        let o = sp.spawn(sp.n);
+        // of the normal: one origin (`up`) serves them all.
+        let o = up;
         let key = PointSetKey {
             stream: key.stream * 1024 + li as u64,
             ..key
@@ -439,8 +458,10 @@ impl Integrator<'_> {
         let candidates = &scratch.candidates;
         // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
         // testing them one by one.
-        let occ_bvh = (candidates.len() > PACKET_CANDIDATES)
-            .then(|| &self.accel.area_occluders[lt.light as usize].bvh);
+        let occluders = &self.accel.area_occluders[lt.light as usize];
+        let occ_bvh = (candidates.len() > PACKET_CANDIDATES).then_some(&occluders.bvh);
+        // Unclassified (`--naive`) rays test the whole scene, the light included.
+        let isolated = occluders.isolated && self.settings.classify_shadows;
         let mut sum = 0.0f32;
         for u in &scratch.points {
             let [b0, b1, b2] = square_to_triangle(u.x, u.y);
@@ -453,9 +474,21 @@ impl Integrator<'_> {
                 continue;
             }
             let cos_y = -tri.n.dot(w) * inv_len;
-            let err = point_error(&tri.v, b0, b1, b2);
-            let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
-                continue;
+            let (ray, t_max) = if isolated {
+                // Nothing to hit near `y`; only the start must clearly leave `sp`'s plane
+                // (as `spawn_ray_to` checks).
+                let d = y - o;
+                let l1 = d.abs().element_sum();
+                if sp.n.dot(d) <= gamma(5) * l1 {
+                    continue;
+                }
+                (Ray::new(o, d), SHADOW_T_MAX)
+            } else {
+                let err = point_error(&tri.v, b0, b1, b2);
+                let Some(seg) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
+                    continue;
+                };
+                seg
             };
             counts.shadow += 1;
             let visible = if let Some(occ) = occ_bvh {

@@ -1,4 +1,5 @@
 use super::*;
+use crate::accel::Accel;
 use crate::scene::seed_scene;
 use glam::Vec3;
 use std::sync::Arc;
@@ -689,4 +690,62 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
         seen[0] > 500 && seen[1] > 20 && seen[2] > 5,
         "lit/penumbra/umbra pixels seen: {seen:?}"
     );
+}
+
+/// Renders `s` with a prepared acceleration structure.
+fn render_with(scene: &Scene, s: &RenderSettings, accel: Accel) -> Vec<Vec3> {
+    let ctx = Arc::new(RenderContext::with_accel(scene, s, Arc::new(accel)));
+    let renderer = Renderer::new(2);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    renderer.start(ctx, final_plan(s), tx);
+    let mut film = Film::new(s.width, s.height);
+    for ev in rx {
+        if let RenderEvent::Tile(t) = ev {
+            film.merge(&t);
+        }
+    }
+    film.mean()
+}
+
+/// The seed's light is far from every occluder, so its shadow rays end at the sample points
+/// themselves; the image is the one of pbrt's offset far ends (the robust path) up to rounding.
+/// A triangle touching the light, or closer than the margin, turns the shortcut off.
+#[test]
+fn isolated_lights_end_shadow_rays_at_their_samples_and_keep_the_image() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.light = crate::scene::LightMode::Area;
+    for model in [ShadingModel::Classic, ShadingModel::Physical] {
+        s.model = model;
+        let fast = Accel::new(&scene, s.light);
+        assert!(fast.area_occluders[0].isolated);
+        let mut robust = Accel::new(&scene, s.light);
+        robust.area_occluders[0].isolated = false;
+        let a = render_with(&scene, &s, fast);
+        let b = render_with(&scene, &s, robust);
+        let mean = b.iter().map(|p| p.element_sum()).sum::<f32>() / b.len() as f32;
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (*x - *y).abs().max_element())
+            .fold(0.0f32, f32::max);
+        // One of 8 light samples flipping would move a pixel by ~mean / 16.
+        assert!(worst < 1e-3 * mean, "{model:?}: {worst} (mean {mean})");
+    }
+    // The light's corner is at (-0.35, 2.9, -0.95); the seed's occluders are its hexahedron.
+    for (gap, want) in [(0.0, false), (1e-5, false), (0.05, true)] {
+        let mut sc = seed_scene();
+        let m = sc.triangles[0].material;
+        let c = glam::DVec3::new(-0.35 - gap, 2.9 - gap, -0.95 - gap);
+        sc.triangles.push(crate::scene::SceneTriangle {
+            v: [
+                c,
+                c - glam::DVec3::new(0.0, 0.5, 0.0),
+                c - glam::DVec3::new(0.3, 0.5, 0.0),
+            ],
+            material: m,
+        });
+        let accel = Accel::new(&sc, crate::scene::LightMode::Area);
+        assert_eq!(accel.area_occluders[0].isolated, want, "gap {gap}");
+    }
 }
