@@ -637,39 +637,79 @@ fn lambert_f32(poly: &[Vec3; 3], n: Vec3) -> f32 {
 
 /// Lambert's formula in f32 for a convex polygon (relative to the shading point) wholly above
 /// the horizon of `n`: [`unoccluded_irradiance_f32`] for flat lights.
+///
+/// It runs once per lit shading point, so it is written for the vector unit: the polygon's
+/// (at most [`MAX_POLYGON`]) edges sit in 4 or 8 lanes, padding lanes have a zero edge and add
+/// nothing, and every step, [`atan2_upper`] included, is branch-free, so the compiler turns the
+/// edge loop into vector square roots and divisions.
 #[inline]
 pub fn lambert_polygon_f32(poly: &[Vec3], n: Vec3) -> f32 {
-    let k = poly.len();
-    debug_assert!(k <= MAX_POLYGON);
-    let mut u = [Vec3::ZERO; MAX_POLYGON];
-    for (u, v) in u.iter_mut().zip(poly) {
-        *u = v.normalize();
+    const _: () = assert!(MAX_POLYGON <= 8);
+    debug_assert!(poly.len() <= MAX_POLYGON);
+    // The seed's square light is a quad: 4 lanes then, 8 for larger polygons.
+    if poly.len() <= 4 {
+        lambert_lanes::<4>(poly, n)
+    } else {
+        lambert_lanes::<8>(poly, n)
     }
-    let mut s = 0.0;
-    for i in 0..k {
-        let (a, b) = (u[i], u[(i + 1) % k]);
-        let c = a.cross(b);
-        let len = c.length();
-        if len > 0.0 {
-            s += atan2_upper(len, a.dot(b)) * n.dot(c) / len;
+}
+
+/// [`lambert_polygon_f32`] with the edges in `L` lanes (`poly.len() <= L`).
+#[inline(always)]
+fn lambert_lanes<const L: usize>(poly: &[Vec3], n: Vec3) -> f32 {
+    let k = poly.len().min(L);
+    let mut a = [[0.0f32; L]; 3];
+    for (i, v) in poly.iter().take(k).enumerate() {
+        a[0][i] = v.x;
+        a[1][i] = v.y;
+        a[2][i] = v.z;
+    }
+    // Unit vertex directions (a padding lane stays zero).
+    for i in 0..L {
+        let l2 = a[0][i] * a[0][i] + a[1][i] * a[1][i] + a[2][i] * a[2][i];
+        let inv = if l2 > 0.0 { l2.sqrt().recip() } else { 0.0 };
+        for c in &mut a {
+            c[i] *= inv;
         }
     }
-    (0.5 * s).abs()
+    // Each edge's end (the next vertex) in the lane of its start.
+    let mut b = [[0.0f32; L]; 3];
+    for c in 0..3 {
+        if k > 0 {
+            b[c][..k - 1].copy_from_slice(&a[c][1..k]);
+            b[c][k - 1] = a[c][0];
+        }
+    }
+    let [ax, ay, az] = a;
+    let [bx, by, bz] = b;
+    let mut term = [0.0f32; L];
+    for i in 0..L {
+        let cx = ay[i] * bz[i] - az[i] * by[i];
+        let cy = az[i] * bx[i] - ax[i] * bz[i];
+        let cz = ax[i] * by[i] - ay[i] * bx[i];
+        let len = (cx * cx + cy * cy + cz * cz).sqrt();
+        let dot = ax[i] * bx[i] + ay[i] * by[i] + az[i] * bz[i];
+        let nc = n.x * cx + n.y * cy + n.z * cz;
+        let t = atan2_upper(len, dot) * nc / len;
+        term[i] = if len > 0.0 { t } else { 0.0 };
+    }
+    (0.5 * term.iter().sum::<f32>()).abs()
 }
 
 /// `atan2(y, x)` for `y >= 0` (an angle in [0, pi]) without a libm call: the lit closed forms
 /// take one per light edge per shading point, and libm's atan2f was a fifth of a render's time.
 /// Cephes' `atanf` (reduction to [0, tan(pi/8)], degree-9 odd polynomial; relative error below
 /// 2e-7) of min/max of |x| and y, then the octant's reflections. Error below 3e-7 (tested).
-#[inline]
+/// Selects only, no branches, so that loops over it vectorise.
+#[inline(always)]
 pub fn atan2_upper(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
     let ax = x.abs();
-    let (lo, hi) = if y > ax { (ax, y) } else { (y, ax) };
-    if hi == 0.0 {
-        return if x < 0.0 { PI } else { 0.0 };
-    }
-    let a = lo / hi; // in [0, 1]
+    let steep = y > ax;
+    let lo = if steep { ax } else { y };
+    let hi = if steep { y } else { ax };
+    // `hi == 0` (x = y = 0): angle 0, or pi for a negative x.
+    let a = if hi > 0.0 { lo / hi } else { 0.0 }; // in [0, 1]
     // tan(pi/8): above it, atan(a) = pi/4 + atan((a - 1) / (a + 1)).
     let big = a > 0.414_213_57;
     let t = if big { (a - 1.0) / (a + 1.0) } else { a };
@@ -677,10 +717,8 @@ pub fn atan2_upper(y: f32, x: f32) -> f32 {
     let p =
         (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z * t
             + t;
-    let mut r = if big { FRAC_PI_4 + p } else { p };
-    if y > ax {
-        r = FRAC_PI_2 - r;
-    }
+    let r = if big { FRAC_PI_4 + p } else { p };
+    let r = if steep { FRAC_PI_2 - r } else { r };
     if x < 0.0 { PI - r } else { r }
 }
 
@@ -768,18 +806,36 @@ mod tests {
     fn lambert_f32_matches_f64() {
         let mut r = Rng::new(21);
         let mut n_checked = 0;
-        for _ in 0..20_000 {
+        let mut per_size = [0usize; MAX_POLYGON + 1];
+        for it in 0..40_000 {
             let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
             let dist = [0.05f32, 0.5, 3.0, 30.0][n_checked % 4];
             let c = Vec3::new(0.0, dist, 0.0) + u() * 0.2 * dist;
             let (e1, e2) = (u() * 0.3, u() * 0.3);
             let n = (Vec3::Y + 0.5 * u()).normalize();
-            let poly = [c, c + e1, c + e1 + e2, c + e2];
+            // Parallelograms, and convex polygons of 3 to MAX_POLYGON vertices (an affine
+            // image of a regular one), in both orientations.
+            let k = 3 + (it / 4) % (MAX_POLYGON - 2);
+            let mut poly: Vec<Vec3> = if k == 4 {
+                vec![c, c + e1, c + e1 + e2, c + e2]
+            } else {
+                (0..k)
+                    .map(|j| {
+                        let a = std::f32::consts::TAU * j as f32 / k as f32;
+                        c + e1 * a.cos() + e2 * a.sin()
+                    })
+                    .collect()
+            };
+            if it % 2 == 1 {
+                poly.reverse();
+            }
             if poly.iter().any(|v| n.dot(*v) <= 0.0) {
                 continue;
             }
             n_checked += 1;
-            let want = lambert(&poly.map(|v| v.as_dvec3()), n.as_dvec3());
+            per_size[k] += 1;
+            let pd: Vec<DVec3> = poly.iter().map(|v| v.as_dvec3()).collect();
+            let want = lambert(&pd, n.as_dvec3());
             let got = lambert_polygon_f32(&poly, n) as f64;
             // Each edge term is at most pi and rounds to a few 1e-7; far lights cancel them.
             assert!(
@@ -787,7 +843,7 @@ mod tests {
                 "{got} vs {want} for {poly:?}, n {n}"
             );
         }
-        assert!(n_checked > 5000);
+        assert!(per_size[3..].iter().all(|&c| c > 500), "{per_size:?}");
     }
 
     /// Brute force: does any of `n` shadow rays from `sp` to `light` hit any triangle?
