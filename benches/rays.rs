@@ -1,5 +1,6 @@
 //! Ray throughput on the seed scene: closest-hit primary and reflection rays and any-hit shadow
-//! rays, for both intersectors, on one thread (`seed_scene/*`) and on a 2-thread rayon pool
+//! rays (against the whole scene, and against the light's occluder set as the renderer traces
+//! them), for both intersectors, on one thread (`seed_scene/*`) and on a 2-thread rayon pool
 //! (`seed_scene_2threads/*`, the 2-core figure the performance targets are stated for).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -92,6 +93,17 @@ fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
                 .count()
         })
     });
+    // What the renderer traces: the same rays against the light's occluder set (the seed's
+    // room never stands between a point of the room and its light).
+    let occ = &accel.area_occluders[0].bvh;
+    g.bench_function("shadow_any_hit_occluders", |b| {
+        b.iter(|| {
+            rays.shadow
+                .iter()
+                .filter(|r| occ.any_hit::<I>(black_box(r), 1.0))
+                .count()
+        })
+    });
     g.finish();
 }
 
@@ -129,6 +141,21 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &
                     .map(|ch| {
                         ch.iter()
                             .filter(|r| accel.bvh.any_hit::<I>(black_box(r), 1.0))
+                            .count()
+                    })
+                    .sum::<usize>()
+            })
+        })
+    });
+    let occ = &accel.area_occluders[0].bvh;
+    g.bench_function("shadow_any_hit_occluders", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                rays.shadow
+                    .par_chunks(1024)
+                    .map(|ch| {
+                        ch.iter()
+                            .filter(|r| occ.any_hit::<I>(black_box(r), 1.0))
                             .count()
                     })
                     .sum::<usize>()

@@ -40,7 +40,8 @@ pub struct BenchRow {
     pub spp: u32,
     /// Shadow samples per light triangle.
     pub light_samples: u32,
-    /// Render wall time (the acceleration structure is built once, outside the timing).
+    /// Render wall time, the median of up to [`REPEATS`] renders for a short rung (the
+    /// acceleration structure is built once, outside the timing).
     pub seconds: f64,
     /// Rays traced.
     pub rays: u64,
@@ -222,8 +223,16 @@ pub fn run(
                         ),
                         ntiles,
                     ));
-                    let (film, rays, seconds) =
+                    let (film, rays, first) =
                         render_timed(scene, &s, &accel, cfg.threads, progress);
+                    // A short render's time is at the mercy of the machine's noise (±20 % on a
+                    // shared VM): repeat it (the image is deterministic) and keep the median.
+                    let mut times = vec![first];
+                    while times.len() < REPEATS && times.iter().sum::<f64>() < REPEAT_WINDOW {
+                        let quiet = &mut |_: BenchEvent| {};
+                        times.push(render_timed(scene, &s, &accel, cfg.threads, quiet).2);
+                    }
+                    let seconds = median(&mut times);
                     used += seconds;
                     let img = film.mean();
                     let all = metric(&img, &exact, None).map_or(f64::NAN, |m| m.rel_rmse);
@@ -256,6 +265,25 @@ pub fn run(
         penumbra_pixels,
         rows,
         exact,
+    }
+}
+
+/// Most renders of one rung (see [`REPEAT_WINDOW`]).
+pub const REPEATS: usize = 5;
+/// A rung is rendered again while its renders so far took less than this many seconds in all.
+pub const REPEAT_WINDOW: f64 = 1.0;
+
+/// The median of `v` (the mean of the middle two for an even count); NaN when empty.
+pub fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
     }
 }
 
@@ -681,6 +709,14 @@ mod tests {
             penumbra_rel_rmse: f64::NAN,
             naive,
         }
+    }
+
+    #[test]
+    fn median_of_odd_even_and_unsorted_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&mut [7.0]), 7.0);
+        assert!(median(&mut []).is_nan());
     }
 
     #[test]
