@@ -555,21 +555,29 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
                 samplers.push(r.sampler);
             }
         }
-        for (k, s) in samplers.iter().enumerate() {
+        // One line per sampler and mode (skipping, and naive when it was measured).
+        let mut series: Vec<(SamplerKind, bool)> = Vec::new();
+        for r in &good {
+            if !series.contains(&(r.sampler, r.naive)) {
+                series.push((r.sampler, r.naive));
+            }
+        }
+        for (k, &(s, naive)) in series.iter().enumerate() {
             let c = colors[k % colors.len()];
+            let of = |r: &&&BenchRow| r.sampler == s && r.naive == naive;
             let main = if good
                 .iter()
-                .any(|r| r.sampler == *s && r.intersector == IntersectorKind::Watertight)
+                .any(|r| of(&r) && r.intersector == IntersectorKind::Watertight)
             {
                 IntersectorKind::Watertight
             } else {
                 good.iter()
-                    .find(|r| r.sampler == *s)
+                    .find(|r| of(r))
                     .map_or(IntersectorKind::Watertight, |r| r.intersector)
             };
             let pts: Vec<(f64, f64)> = good
                 .iter()
-                .filter(|r| r.sampler == *s && r.intersector == main)
+                .filter(|r| of(r) && r.intersector == main)
                 .map(|r| (r.seconds, r.rel_rmse))
                 .collect();
             let slope = loglog_slope(&pts);
@@ -577,9 +585,10 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
                 .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
                 .map_err(e)?
                 .label(format!(
-                    "{} ({}): slope {:.2}",
-                    sampler_name(*s),
+                    "{} ({}{}): slope {:.2}",
+                    sampler_name(s),
                     main.name(),
+                    if naive { ", naive" } else { "" },
                     slope
                 ))
                 .legend(move |(x, y)| {
@@ -590,7 +599,7 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
                 .map_err(e)?;
             let other: Vec<(f64, f64)> = good
                 .iter()
-                .filter(|r| r.sampler == *s && r.intersector != main)
+                .filter(|r| of(r) && r.intersector != main)
                 .map(|r| (r.seconds, r.rel_rmse))
                 .collect();
             if !other.is_empty() {
