@@ -40,6 +40,11 @@ pub struct Accel {
     /// Per area light: its outline when its triangles are coplanar and tile a convex polygon of
     /// at most [`MAX_POLYGON`] vertices, so that one shadow volume serves them all.
     pub area_polygons: Vec<Option<LightPolygon>>,
+    /// Per area light, per surface triangle (BVH input index): no occluder of the light meets
+    /// the convex hull of the triangle and the light, so every point of the triangle sees the
+    /// whole light (above its horizon) and needs no shadow classification. See
+    /// [`unblocked_surfaces`].
+    pub area_unblocked: Vec<Vec<bool>>,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -247,6 +252,73 @@ impl Occluders {
     }
 }
 
+/// Most separating-axis tests [`unblocked_surfaces`] runs per light (about 5 us each); past
+/// them the remaining surfaces are left to the per-point classification.
+pub const UNBLOCKED_TEST_BUDGET: usize = 20_000;
+
+/// For each of `surfaces` (the first triangles of `all`): whether no occluder of `occ` (other
+/// than the surface itself) meets the convex hull of the surface and the light's triangles. A
+/// segment from a point of the surface to a point of the light lies in that hull, so then
+/// nothing can block it: every shading point on the surface is fully lit by the light (where
+/// above its horizon). Occluders whose box misses the hull's box are passed over; the rest
+/// take [`crate::shadow::hull_may_meet`], with a gap of `1e-6` of the coordinates' size
+/// required (f32 shading points lie within ~1e-7 of it of their triangle).
+pub fn unblocked_surfaces(
+    surfaces: &[Triangle],
+    all: &[Triangle],
+    light: &[Triangle],
+    occ: &Occluders,
+) -> Vec<bool> {
+    let light_pts: Vec<DVec3> = light
+        .iter()
+        .flat_map(|t| t.v)
+        .map(|v| v.as_dvec3())
+        .collect();
+    let mut budget = UNBLOCKED_TEST_BUDGET;
+    if light_pts.is_empty() {
+        return vec![false; surfaces.len()];
+    }
+    // Whether surface `s` is unblocked; false once the budget is spent.
+    let mut free = |s: usize, surface: &Triangle| {
+        let mut pts = light_pts.clone();
+        pts.extend(surface.v.map(|v| v.as_dvec3()));
+        let (lo, hi) = pts.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        for &o in &occ.prims {
+            if o as usize == s {
+                continue;
+            }
+            let t = all[o as usize].v.map(|v| v.as_dvec3());
+            let (tlo, thi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            let mag = lo
+                .abs()
+                .max(hi.abs())
+                .max(tlo.abs())
+                .max(thi.abs())
+                .max_element();
+            let tol = 1e-6 * mag;
+            if (tlo - hi).max_element() > tol || (lo - thi).max_element() > tol {
+                continue;
+            }
+            if budget == 0 {
+                return false;
+            }
+            budget -= 1;
+            if crate::shadow::hull_may_meet(&pts, &t, tol) {
+                return false;
+            }
+        }
+        true
+    };
+    surfaces
+        .iter()
+        .enumerate()
+        .map(|(s, t)| free(s, t))
+        .collect()
+}
+
 impl Accel {
     /// Prepares `scene` with the lights of `mode` switched on.
     pub fn new(scene: &Scene, mode: LightMode) -> Accel {
@@ -283,7 +355,7 @@ impl Accel {
                 .map(|t| t.tri)
                 .collect()
         };
-        let area_occluders = (0..lights.areas.len())
+        let area_occluders: Vec<Occluders> = (0..lights.areas.len())
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
                 let own = if flat(&light_tris(li)) {
@@ -297,6 +369,16 @@ impl Accel {
             .collect();
         let area_polygons = (0..lights.areas.len())
             .map(|li| LightPolygon::new(&light_tris(li)))
+            .collect();
+        let area_unblocked = (0..lights.areas.len())
+            .map(|li| {
+                unblocked_surfaces(
+                    &tris[..scene.triangles.len()],
+                    &tris,
+                    &light_tris(li),
+                    &area_occluders[li],
+                )
+            })
             .collect();
         let point_occluders = lights
             .points
@@ -314,7 +396,18 @@ impl Accel {
             point_occluders,
             area_ranges,
             area_polygons,
+            area_unblocked,
         }
+    }
+
+    /// Whether surface triangle `prim` sees area light `light` unblocked from every point
+    /// ([`Accel::area_unblocked`]).
+    #[inline]
+    pub fn unblocked(&self, light: usize, prim: u32) -> bool {
+        self.area_unblocked[light]
+            .get(prim as usize)
+            .copied()
+            .unwrap_or(false)
     }
 
     /// The occluder set of the area light that `light` belongs to; for a triangle of no light,
@@ -336,5 +429,129 @@ impl Accel {
     /// A world position in local coordinates.
     pub fn to_local(&self, p: DVec3) -> Vec3 {
         (p - self.origin).as_vec3()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::{Rng, square_to_triangle};
+    use crate::scene::seed_scene;
+
+    /// f64 segment/triangle test (Moller-Trumbore), independent of the renderer's intersectors.
+    fn segment_hits(a: DVec3, b: DVec3, t: &Triangle) -> bool {
+        let t = t.v.map(|v| v.as_dvec3());
+        let d = b - a;
+        let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-300 {
+            return false;
+        }
+        let s = a - t[0];
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = d.dot(q) / det;
+        let w = e2.dot(q) / det;
+        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
+    }
+
+    fn point_on(t: &Triangle, r: &mut Rng) -> DVec3 {
+        let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+        t.v[0].as_dvec3() * b0 as f64
+            + t.v[1].as_dvec3() * b1 as f64
+            + t.v[2].as_dvec3() * b2 as f64
+    }
+
+    /// Brute force: no segment from a random point of `s` to a random point of the light crosses
+    /// any triangle of `all` other than `s` and the light's own.
+    fn never_blocked(all: &[Triangle], s: usize, light: &[usize], r: &mut Rng) -> bool {
+        (0..400).all(|_| {
+            let a = point_on(&all[s], r);
+            let li = light[(r.uniform() * light.len() as f32) as usize % light.len()];
+            let b = point_on(&all[li], r);
+            // Stop just short of both ends: triangles sharing the surface's edges touch it.
+            let (a2, b2) = (a + (b - a) * 1e-6, b - (b - a) * 1e-6);
+            all.iter()
+                .enumerate()
+                .all(|(i, t)| i == s || light.contains(&i) || !segment_hits(a2, b2, t))
+        })
+    }
+
+    /// The seed's walls see the whole light from everywhere (the hexahedron's shadow never
+    /// reaches them), its floor does not; every triangle flagged unblocked survives brute force.
+    #[test]
+    fn seed_walls_are_unblocked_and_brute_force_agrees() {
+        let scene = seed_scene();
+        let accel = Accel::new(&scene, LightMode::Area);
+        let mut r = Rng::new(5);
+        let nsurf = scene.triangles.len();
+        let all: Vec<Triangle> = (0..accel.prims.len() as u32)
+            .map(|i| *accel.bvh.triangle(i))
+            .collect();
+        let light: Vec<usize> = (nsurf..all.len()).collect();
+        for (i, t) in scene.triangles.iter().enumerate() {
+            let name = &scene.materials[t.material as usize].name;
+            let free = accel.unblocked(0, i as u32);
+            match name.as_str() {
+                "walls" => assert!(free, "wall triangle {i}"),
+                "floor" => assert!(!free, "floor triangle {i}"),
+                _ => {}
+            }
+            if free {
+                assert!(never_blocked(&all, i, &light, &mut r), "triangle {i}");
+            }
+        }
+    }
+
+    /// Random scenes: a light, small occluders and surfaces in a box; every surface flagged
+    /// unblocked survives brute force, and both answers occur.
+    #[test]
+    fn unblocked_surfaces_survive_brute_force_on_random_scenes() {
+        let mut r = Rng::new(11);
+        let (mut free_seen, mut blocked_seen) = (0, 0);
+        for _ in 0..150 {
+            let mut u = |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform());
+            let mut tris = Vec::new();
+            for _ in 0..16 {
+                let c = u(&mut r) * Vec3::new(4.0, 2.5, 4.0);
+                let t = Triangle::new(c, c + u(&mut r) - 0.5, c + u(&mut r) - 0.5);
+                if t.n.length() > 0.9 {
+                    tris.push(t);
+                }
+            }
+            let nsurf = tris.len();
+            let c = Vec3::new(1.0 + 2.0 * r.uniform(), 2.9, 1.0 + 2.0 * r.uniform());
+            let light = vec![
+                Triangle::new(
+                    c,
+                    c + Vec3::new(0.5, 0.0, 0.0),
+                    c + Vec3::new(0.0, 0.0, 0.5),
+                ),
+                Triangle::new(
+                    c + Vec3::new(0.5, 0.0, 0.0),
+                    c + Vec3::new(0.5, 0.0, 0.5),
+                    c + Vec3::new(0.0, 0.0, 0.5),
+                ),
+            ];
+            tris.extend(light.iter().copied());
+            let scene_box = (DVec3::splat(-1.0), DVec3::splat(5.0));
+            let pts: Vec<Vec3> = light.iter().flat_map(|t| t.v).collect();
+            let occ = Occluders::new(&tris, scene_box, &pts, nsurf..nsurf + 2);
+            let flags = unblocked_surfaces(&tris[..nsurf], &tris, &light, &occ);
+            let lights: Vec<usize> = (nsurf..nsurf + 2).collect();
+            for (s, &free) in flags.iter().enumerate() {
+                if free {
+                    free_seen += 1;
+                    assert!(never_blocked(&tris, s, &lights, &mut r), "surface {s}");
+                } else {
+                    blocked_seen += 1;
+                }
+            }
+        }
+        assert!(
+            free_seen > 100 && blocked_seen > 100,
+            "{free_seen} / {blocked_seen}"
+        );
     }
 }

@@ -221,6 +221,8 @@ impl Integrator<'_> {
     }
 
     /// The summed light term at a shading point (classic D or physical E, per SPEC §3).
+    /// `self_prim` is the triangle `sp` lies on (its BVH input index): the classification
+    /// leaves it out, and trusts [`Accel::unblocked`] for it.
     pub fn direct<I: Intersector>(
         &self,
         sp: &ShadingPoint,
@@ -305,7 +307,11 @@ impl Integrator<'_> {
                         total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
                         continue;
                     }
-                    let class = if self.settings.classify_shadows {
+                    let class = if self.settings.classify_shadows
+                        && self.accel.unblocked(light, self_prim)
+                    {
+                        ShadowClass::Lit
+                    } else if self.settings.classify_shadows {
                         // BVH traversal of the light's occluders with the shadow volume itself
                         // as the node test: only boxes the volume can reach are opened.
                         shadow::classify(
@@ -329,14 +335,19 @@ impl Integrator<'_> {
             if !range.clone().any(|li| faces(&lights.area_tris[li].tri)) {
                 continue;
             }
-            let poly_class = shadow::classify_polygon(
-                self.accel,
-                occ,
-                sp,
-                self_prim,
-                poly,
-                &mut scratch.poly_candidates,
-            );
+            // Nothing can block the light from anywhere on this triangle: no classification.
+            let poly_class = if self.accel.unblocked(light, self_prim) {
+                ShadowClass::Lit
+            } else {
+                shadow::classify_polygon(
+                    self.accel,
+                    occ,
+                    sp,
+                    self_prim,
+                    poly,
+                    &mut scratch.poly_candidates,
+                )
+            };
             if poly_class == ShadowClass::Lit
                 && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
             {
