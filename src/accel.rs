@@ -511,7 +511,7 @@ mod tests {
         let mut r = Rng::new(11);
         let (mut free_seen, mut blocked_seen) = (0, 0);
         for _ in 0..150 {
-            let mut u = |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform());
+            let u = |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform());
             let mut tris = Vec::new();
             for _ in 0..16 {
                 let c = u(&mut r) * Vec3::new(4.0, 2.5, 4.0);

@@ -842,7 +842,7 @@ mod tests {
     #[test]
     fn hull_may_meet_is_exact_on_random_configurations() {
         let mut r = Rng::new(77);
-        let mut u3 = |r: &mut Rng| {
+        let u3 = |r: &mut Rng| {
             DVec3::new(r.uniform() as f64, r.uniform() as f64, r.uniform() as f64) * 2.0 - 1.0
         };
         let (mut disjoint_seen, mut meet_seen) = (0, 0);
