@@ -40,11 +40,11 @@ pub struct Accel {
     /// Per area light: its outline when its triangles are coplanar and tile a convex polygon of
     /// at most [`MAX_POLYGON`] vertices, so that one shadow volume serves them all.
     pub area_polygons: Vec<Option<LightPolygon>>,
-    /// Per area light, per surface triangle (BVH input index): no occluder of the light meets
-    /// the convex hull of the triangle and the light, so every point of the triangle sees the
-    /// whole light (above its horizon) and needs no shadow classification. See
-    /// [`unblocked_surfaces`].
-    pub area_unblocked: Vec<Vec<bool>>,
+    /// Per area light, per surface triangle (BVH input index): where no occluder of the light
+    /// meets the convex hull of the triangle (or a cell of it) and the light, so that the
+    /// points there see the whole light (above their horizon) and need no shadow
+    /// classification. See [`unblocked_surfaces`].
+    pub area_unblocked: Vec<Vec<Unblocked>>,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -252,36 +252,78 @@ impl Occluders {
     }
 }
 
-/// Most separating-axis tests [`unblocked_surfaces`] runs per light (about 5 us each); past
-/// them the remaining surfaces are left to the per-point classification.
+/// Most separating-axis tests [`unblocked_surfaces`] runs per light (a few microseconds each);
+/// past them the remaining surfaces are left to the per-point classification.
 pub const UNBLOCKED_TEST_BUDGET: usize = 20_000;
 
-/// For each of `surfaces` (the first triangles of `all`): whether no occluder of `occ` (other
-/// than the surface itself) meets the convex hull of the surface and the light's triangles. A
-/// segment from a point of the surface to a point of the light lies in that hull, so then
-/// nothing can block it: every shading point on the surface is fully lit by the light (where
-/// above its horizon). Occluders whose box misses the hull's box are passed over; the rest
-/// take [`crate::shadow::hull_may_meet`], with a gap of `1e-6` of the coordinates' size
-/// required (f32 shading points lie within ~1e-7 of it of their triangle).
+/// Cells per side of a triangle's barycentric grid in [`Unblocked::Cells`].
+pub const CELLS: usize = 8;
+
+/// Which points of a surface triangle see a light unblocked whatever their position
+/// ([`unblocked_surfaces`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unblocked {
+    /// Not known for any point: classify each.
+    No,
+    /// Every point.
+    Whole,
+    /// The points of the cells whose bit is set: cell `CELLS * i + j` holds the barycentrics
+    /// `b1` in `[i, i + 1] / CELLS` and `b2` in `[j, j + 1] / CELLS`.
+    Cells(u64),
+}
+
+impl Unblocked {
+    /// Whether the point at barycentrics `(b1, b2)` (none: only a whole-triangle answer) is
+    /// known unblocked.
+    #[inline]
+    pub fn at(self, bary: Option<(f32, f32)>) -> bool {
+        match (self, bary) {
+            (Unblocked::Whole, _) => true,
+            (Unblocked::Cells(bits), Some((b1, b2))) => {
+                let cell = |b: f32| ((b * CELLS as f32) as usize).min(CELLS - 1);
+                bits >> (CELLS * cell(b1) + cell(b2)) & 1 == 1
+            }
+            _ => false,
+        }
+    }
+}
+
+/// For each of `surfaces` (the first triangles of `all`): where no occluder of `occ` (other
+/// than the surface itself) meets the convex hull of the surface, or of one cell of it, and the
+/// light's triangles. A segment from a point of that region to a point of the light lies in
+/// the hull, so then nothing can block it: every shading point there is fully lit by the light
+/// (where above its horizon). A triangle that is not unblocked whole, and is much larger than
+/// the light, is tried cell by cell ([`Unblocked::Cells`]; a cell's four corners may lie
+/// outside the triangle, which only widens its hull). Occluders whose box misses the hull's
+/// box are passed over; the rest take [`crate::shadow::hull_may_meet`], with a gap of `1e-6`
+/// of the coordinates' size required (f32 shading points lie within ~1e-7 of it of their
+/// triangle).
 pub fn unblocked_surfaces(
     surfaces: &[Triangle],
     all: &[Triangle],
     light: &[Triangle],
     occ: &Occluders,
-) -> Vec<bool> {
-    let light_pts: Vec<DVec3> = light
-        .iter()
-        .flat_map(|t| t.v)
-        .map(|v| v.as_dvec3())
-        .collect();
-    let mut budget = UNBLOCKED_TEST_BUDGET;
-    if light_pts.is_empty() {
-        return vec![false; surfaces.len()];
+) -> Vec<Unblocked> {
+    let mut light_pts: Vec<DVec3> = Vec::new();
+    for v in light.iter().flat_map(|t| t.v) {
+        let v = v.as_dvec3();
+        if !light_pts.contains(&v) {
+            light_pts.push(v);
+        }
     }
-    // Whether surface `s` is unblocked; false once the budget is spent.
-    let mut free = |s: usize, surface: &Triangle| {
+    if light_pts.is_empty() {
+        return vec![Unblocked::No; surfaces.len()];
+    }
+    let light_size = light
+        .iter()
+        .flat_map(|t| [t.v[1] - t.v[0], t.v[2] - t.v[1], t.v[0] - t.v[2]])
+        .fold(0.0f32, |m, e| m.max(e.length())) as f64;
+    let mut budget = UNBLOCKED_TEST_BUDGET;
+    // Whether no occluder but `s` meets the hull of `region` and the light; false once the
+    // budget is spent.
+    let mut free = |s: usize, region: &[DVec3]| {
         let mut pts = light_pts.clone();
-        pts.extend(surface.v.map(|v| v.as_dvec3()));
+        pts.extend_from_slice(region);
         let (lo, hi) = pts.iter().fold(
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
@@ -312,11 +354,48 @@ pub fn unblocked_surfaces(
         }
         true
     };
-    surfaces
+    let mut out: Vec<Unblocked> = surfaces
         .iter()
         .enumerate()
-        .map(|(s, t)| free(s, t))
-        .collect()
+        .map(|(s, t)| {
+            if free(s, &t.v.map(|v| v.as_dvec3())) {
+                Unblocked::Whole
+            } else {
+                Unblocked::No
+            }
+        })
+        .collect();
+    // Then the cells of large triangles, largest first (they hold the most shading points).
+    let mut large: Vec<(usize, f64)> = surfaces
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| out[*s] == Unblocked::No)
+        .map(|(s, t)| {
+            let e = [t.v[1] - t.v[0], t.v[2] - t.v[1], t.v[0] - t.v[2]];
+            (s, e.iter().fold(0.0f32, |m, e| m.max(e.length())) as f64)
+        })
+        .filter(|(_, size)| *size > 4.0 * light_size)
+        .collect();
+    large.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for (s, _) in large {
+        let v = surfaces[s].v.map(|v| v.as_dvec3());
+        let at = |b1: f64, b2: f64| v[0] + (v[1] - v[0]) * b1 + (v[2] - v[0]) * b2;
+        let mut bits = 0u64;
+        for i in 0..CELLS {
+            for j in 0..CELLS - i {
+                let (a1, a2) = (i as f64 / CELLS as f64, j as f64 / CELLS as f64);
+                let (c1, c2) = (a1 + 1.0 / CELLS as f64, a2 + 1.0 / CELLS as f64);
+                let corners = [at(a1, a2), at(c1, a2), at(c1, c2), at(a1, c2)];
+                if free(s, &corners) {
+                    bits |= 1 << (CELLS * i + j);
+                }
+            }
+        }
+        if bits != 0 {
+            out[s] = Unblocked::Cells(bits);
+        }
+    }
+    out
 }
 
 impl Accel {
@@ -400,14 +479,13 @@ impl Accel {
         }
     }
 
-    /// Whether surface triangle `prim` sees area light `light` unblocked from every point
-    /// ([`Accel::area_unblocked`]).
+    /// Whether the point of surface triangle `prim` at barycentrics `bary` (none: any point)
+    /// sees area light `light` unblocked, whatever its position ([`Accel::area_unblocked`]).
     #[inline]
-    pub fn unblocked(&self, light: usize, prim: u32) -> bool {
+    pub fn unblocked(&self, light: usize, prim: u32, bary: Option<(f32, f32)>) -> bool {
         self.area_unblocked[light]
             .get(prim as usize)
-            .copied()
-            .unwrap_or(false)
+            .is_some_and(|u| u.at(bary))
     }
 
     /// The occluder set of the area light that `light` belongs to; for a triangle of no light,
@@ -463,23 +541,44 @@ mod tests {
             + t.v[2].as_dvec3() * b2 as f64
     }
 
-    /// Brute force: no segment from a random point of `s` to a random point of the light crosses
-    /// any triangle of `all` other than `s` and the light's own.
-    fn never_blocked(all: &[Triangle], s: usize, light: &[usize], r: &mut Rng) -> bool {
-        (0..400).all(|_| {
-            let a = point_on(&all[s], r);
+    /// Brute force: no segment from a random point of `s` that `u` calls unblocked to a random
+    /// point of the light crosses any triangle of `all` other than `s` and the light's own.
+    /// Returns how many segments were checked.
+    fn never_blocked(
+        all: &[Triangle],
+        s: usize,
+        u: Unblocked,
+        light: &[usize],
+        r: &mut Rng,
+    ) -> usize {
+        let mut checked = 0;
+        for _ in 0..600 {
+            let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+            if !u.at(Some((b1, b2))) {
+                continue;
+            }
+            let t = &all[s];
+            let a = t.v[0].as_dvec3() * b0 as f64
+                + t.v[1].as_dvec3() * b1 as f64
+                + t.v[2].as_dvec3() * b2 as f64;
             let li = light[(r.uniform() * light.len() as f32) as usize % light.len()];
             let b = point_on(&all[li], r);
             // Stop just short of both ends: triangles sharing the surface's edges touch it.
             let (a2, b2) = (a + (b - a) * 1e-6, b - (b - a) * 1e-6);
-            all.iter()
-                .enumerate()
-                .all(|(i, t)| i == s || light.contains(&i) || !segment_hits(a2, b2, t))
-        })
+            for (i, o) in all.iter().enumerate() {
+                assert!(
+                    i == s || light.contains(&i) || !segment_hits(a2, b2, o),
+                    "surface {s} ({u:?}) at {a} is blocked by triangle {i}"
+                );
+            }
+            checked += 1;
+        }
+        checked
     }
 
     /// The seed's walls see the whole light from everywhere (the hexahedron's shadow never
-    /// reaches them), its floor does not; every triangle flagged unblocked survives brute force.
+    /// reaches them), its floor only from some cells; every point flagged unblocked survives
+    /// brute force.
     #[test]
     fn seed_walls_are_unblocked_and_brute_force_agrees() {
         let scene = seed_scene();
@@ -490,30 +589,52 @@ mod tests {
             .map(|i| *accel.bvh.triangle(i))
             .collect();
         let light: Vec<usize> = (nsurf..all.len()).collect();
+        let mut floor_cells = 0;
         for (i, t) in scene.triangles.iter().enumerate() {
             let name = &scene.materials[t.material as usize].name;
-            let free = accel.unblocked(0, i as u32);
+            let u = accel.area_unblocked[0][i];
             match name.as_str() {
-                "walls" => assert!(free, "wall triangle {i}"),
-                "floor" => assert!(!free, "floor triangle {i}"),
+                "walls" => assert_eq!(u, Unblocked::Whole, "wall triangle {i}"),
+                "floor" => {
+                    let Unblocked::Cells(bits) = u else {
+                        panic!("floor triangle {i}: {u:?}");
+                    };
+                    floor_cells += bits.count_ones();
+                }
                 _ => {}
             }
-            if free {
-                assert!(never_blocked(&all, i, &light, &mut r), "triangle {i}");
+            if u != Unblocked::No {
+                assert!(
+                    never_blocked(&all, i, u, &light, &mut r) > 0,
+                    "triangle {i}"
+                );
             }
         }
+        assert!(floor_cells > 0);
     }
 
-    /// Random scenes: a light, small occluders and surfaces in a box; every surface flagged
-    /// unblocked survives brute force, and both answers occur.
+    /// Random scenes: a light, small occluders and surfaces, and a large floor and wall (cut
+    /// into cells) in a box; every point flagged unblocked survives brute force, and whole,
+    /// cell and no answers all occur.
     #[test]
     fn unblocked_surfaces_survive_brute_force_on_random_scenes() {
         let mut r = Rng::new(11);
-        let (mut free_seen, mut blocked_seen) = (0, 0);
-        for _ in 0..150 {
+        let (mut whole, mut cells, mut no, mut checked) = (0, 0, 0, 0);
+        for _ in 0..100 {
             let u = |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform());
-            let mut tris = Vec::new();
-            for _ in 0..16 {
+            let mut tris = vec![
+                Triangle::new(
+                    Vec3::ZERO,
+                    Vec3::new(0.0, 0.0, 4.0),
+                    Vec3::new(4.0, 0.0, 4.0),
+                ),
+                Triangle::new(
+                    Vec3::ZERO,
+                    Vec3::new(4.0, 0.0, 0.0),
+                    Vec3::new(4.0, 3.0, 0.0),
+                ),
+            ];
+            for _ in 0..12 {
                 let c = u(&mut r) * Vec3::new(4.0, 2.5, 4.0);
                 let t = Triangle::new(c, c + u(&mut r) - 0.5, c + u(&mut r) - 0.5);
                 if t.n.length() > 0.9 {
@@ -540,18 +661,36 @@ mod tests {
             let occ = Occluders::new(&tris, scene_box, &pts, nsurf..nsurf + 2);
             let flags = unblocked_surfaces(&tris[..nsurf], &tris, &light, &occ);
             let lights: Vec<usize> = (nsurf..nsurf + 2).collect();
-            for (s, &free) in flags.iter().enumerate() {
-                if free {
-                    free_seen += 1;
-                    assert!(never_blocked(&tris, s, &lights, &mut r), "surface {s}");
-                } else {
-                    blocked_seen += 1;
+            for (s, &f) in flags.iter().enumerate() {
+                match f {
+                    Unblocked::Whole => whole += 1,
+                    Unblocked::Cells(_) => cells += 1,
+                    Unblocked::No => no += 1,
+                }
+                if f != Unblocked::No {
+                    checked += never_blocked(&tris, s, f, &lights, &mut r);
                 }
             }
         }
         assert!(
-            free_seen > 100 && blocked_seen > 100,
-            "{free_seen} / {blocked_seen}"
+            whole > 50 && cells > 20 && no > 50,
+            "{whole} / {cells} / {no}"
         );
+        assert!(checked > 50_000, "{checked}");
+    }
+
+    /// A cell lookup finds the cell whose barycentric square holds the point.
+    #[test]
+    fn cell_lookup_matches_the_grid() {
+        for i in 0..CELLS {
+            for j in 0..CELLS - i {
+                let u = Unblocked::Cells(1 << (CELLS * i + j));
+                let c = |k: usize| (k as f32 + 0.5) / CELLS as f32;
+                assert!(u.at(Some((c(i), c(j)))));
+                assert!(!u.at(Some((c(j), c(i)))) || i == j);
+                assert!(!u.at(None));
+            }
+        }
+        assert!(Unblocked::Whole.at(None) && !Unblocked::No.at(Some((0.1, 0.1))));
     }
 }

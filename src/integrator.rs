@@ -184,6 +184,7 @@ impl Integrator<'_> {
                         &sp,
                         up,
                         hit.prim,
+                        Some((hit.tri.b1, hit.tri.b2)),
                         PointSetKey {
                             pixel,
                             sample,
@@ -231,15 +232,18 @@ impl Integrator<'_> {
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) -> Vec3 {
-        self.direct_from::<I>(sp, sp.spawn(sp.n), self_prim, key, counts, scratch)
+        self.direct_from::<I>(sp, sp.spawn(sp.n), self_prim, None, key, counts, scratch)
     }
 
-    /// [`Self::direct`] with shadow rays leaving from `up`, `sp` spawned to its normal's side.
+    /// [`Self::direct`] with shadow rays leaving from `up`, `sp` spawned to its normal's side,
+    /// and `sp`'s barycentrics on `self_prim` if known.
+    #[allow(clippy::too_many_arguments)]
     fn direct_from<I: Intersector>(
         &self,
         sp: &ShadingPoint,
         up: Vec3,
         self_prim: u32,
+        bary: Option<(f32, f32)>,
         key: PointSetKey,
         counts: &mut RayCounts,
         scratch: &mut Scratch,
@@ -308,7 +312,7 @@ impl Integrator<'_> {
                         continue;
                     }
                     let class = if self.settings.classify_shadows
-                        && self.accel.unblocked(light, self_prim)
+                        && self.accel.unblocked(light, self_prim, bary)
                     {
                         ShadowClass::Lit
                     } else if self.settings.classify_shadows {
@@ -336,7 +340,7 @@ impl Integrator<'_> {
                 continue;
             }
             // Nothing can block the light from anywhere on this triangle: no classification.
-            let poly_class = if self.accel.unblocked(light, self_prim) {
+            let poly_class = if self.accel.unblocked(light, self_prim, bary) {
                 ShadowClass::Lit
             } else {
                 shadow::classify_polygon(
