@@ -45,6 +45,8 @@ pub struct Accel {
     /// points there see the whole light (above their horizon) and need no shadow
     /// classification. See [`unblocked_surfaces`].
     pub area_unblocked: Vec<Vec<Unblocked>>,
+    /// The same per point light: where a shadow ray could only arrive.
+    pub point_unblocked: Vec<Vec<Unblocked>>,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -292,8 +294,9 @@ impl Unblocked {
 /// than the surface itself) meets the convex hull of the surface, or of one cell of it, and the
 /// light's triangles. A segment from a point of that region to a point of the light lies in
 /// the hull, so then nothing can block it: every shading point there is fully lit by the light
-/// (where above its horizon). A triangle that is not unblocked whole, and is much larger than
-/// the light, is tried cell by cell ([`Unblocked::Cells`]; a cell's four corners may lie
+/// (where above its horizon). `light` is the light's points: a point light's position, or an
+/// area light's vertices. A triangle that is not unblocked whole, and is much larger than the
+/// light and than an eighth of the scene, is tried cell by cell ([`Unblocked::Cells`]; a cell's four corners may lie
 /// outside the triangle, which only widens its hull). Occluders whose box misses the hull's
 /// box are passed over; the rest take [`crate::shadow::hull_may_meet`], with a gap of `1e-6`
 /// of the coordinates' size required (f32 shading points lie within ~1e-7 of it of their
@@ -301,11 +304,11 @@ impl Unblocked {
 pub fn unblocked_surfaces(
     surfaces: &[Triangle],
     all: &[Triangle],
-    light: &[Triangle],
+    light: &[Vec3],
     occ: &Occluders,
 ) -> Vec<Unblocked> {
     let mut light_pts: Vec<DVec3> = Vec::new();
-    for v in light.iter().flat_map(|t| t.v) {
+    for v in light {
         let v = v.as_dvec3();
         if !light_pts.contains(&v) {
             light_pts.push(v);
@@ -314,10 +317,15 @@ pub fn unblocked_surfaces(
     if light_pts.is_empty() {
         return vec![Unblocked::No; surfaces.len()];
     }
-    let light_size = light
-        .iter()
-        .flat_map(|t| [t.v[1] - t.v[0], t.v[2] - t.v[1], t.v[0] - t.v[2]])
-        .fold(0.0f32, |m, e| m.max(e.length())) as f64;
+    let size = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let (lo, hi) = pts.fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
+        (hi - lo).length()
+    };
+    let light_size = size(&mut light_pts.iter().copied());
+    let scene_size = size(&mut all.iter().flat_map(|t| t.v).map(|v| v.as_dvec3()));
     let mut budget = UNBLOCKED_TEST_BUDGET;
     // Whether no occluder but `s` meets the hull of `region` and the light; false once the
     // budget is spent.
@@ -370,11 +378,8 @@ pub fn unblocked_surfaces(
         .iter()
         .enumerate()
         .filter(|(s, _)| out[*s] == Unblocked::No)
-        .map(|(s, t)| {
-            let e = [t.v[1] - t.v[0], t.v[2] - t.v[1], t.v[0] - t.v[2]];
-            (s, e.iter().fold(0.0f32, |m, e| m.max(e.length())) as f64)
-        })
-        .filter(|(_, size)| *size > 4.0 * light_size)
+        .map(|(s, t)| (s, size(&mut t.v.iter().map(|v| v.as_dvec3()))))
+        .filter(|(_, size)| *size > 4.0 * light_size && *size > scene_size / 8.0)
         .collect();
     large.sort_by(|a, b| b.1.total_cmp(&a.1));
     for (s, _) in large {
@@ -451,18 +456,25 @@ impl Accel {
             .collect();
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
+                let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
                 unblocked_surfaces(
                     &tris[..scene.triangles.len()],
                     &tris,
-                    &light_tris(li),
+                    &pts,
                     &area_occluders[li],
                 )
             })
             .collect();
-        let point_occluders = lights
+        let point_occluders: Vec<Occluders> = lights
             .points
             .iter()
             .map(|l| Occluders::new(&tris, scene_box, &[l.p], 0..0))
+            .collect();
+        let point_unblocked = lights
+            .points
+            .iter()
+            .zip(&point_occluders)
+            .map(|(l, occ)| unblocked_surfaces(&tris[..scene.triangles.len()], &tris, &[l.p], occ))
             .collect();
         Accel {
             origin,
@@ -476,6 +488,7 @@ impl Accel {
             area_ranges,
             area_polygons,
             area_unblocked,
+            point_unblocked,
         }
     }
 
@@ -484,6 +497,14 @@ impl Accel {
     #[inline]
     pub fn unblocked(&self, light: usize, prim: u32, bary: Option<(f32, f32)>) -> bool {
         self.area_unblocked[light]
+            .get(prim as usize)
+            .is_some_and(|u| u.at(bary))
+    }
+
+    /// [`Accel::unblocked`] for point light `light`: its shadow ray could only arrive.
+    #[inline]
+    pub fn point_unblocked(&self, light: usize, prim: u32, bary: Option<(f32, f32)>) -> bool {
+        self.point_unblocked[light]
             .get(prim as usize)
             .is_some_and(|u| u.at(bary))
     }
@@ -613,6 +634,45 @@ mod tests {
         assert!(floor_cells > 0);
     }
 
+    /// The same for the seed's point light: its shadow rays are skipped only where brute-force
+    /// segments to the light never meet a triangle; most of the room is such.
+    #[test]
+    fn seed_point_light_unblocked_points_survive_brute_force() {
+        let scene = seed_scene();
+        let accel = Accel::new(&scene, LightMode::Point);
+        let mut r = Rng::new(6);
+        let all: Vec<Triangle> = (0..accel.prims.len() as u32)
+            .map(|i| *accel.bvh.triangle(i))
+            .collect();
+        let p = accel.lights.points[0].p.as_dvec3();
+        let mut flagged = 0;
+        for (s, &u) in accel.point_unblocked[0].iter().enumerate() {
+            if u == Unblocked::No {
+                continue;
+            }
+            flagged += 1;
+            for _ in 0..600 {
+                let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+                if !u.at(Some((b1, b2))) {
+                    continue;
+                }
+                let t = &all[s];
+                let a = t.v[0].as_dvec3() * b0 as f64
+                    + t.v[1].as_dvec3() * b1 as f64
+                    + t.v[2].as_dvec3() * b2 as f64;
+                let a2 = a + (p - a) * 1e-6;
+                for (i, o) in all.iter().enumerate() {
+                    assert!(
+                        i == s || !segment_hits(a2, p, o),
+                        "surface {s} ({u:?}) at {a} is blocked by triangle {i}"
+                    );
+                }
+            }
+        }
+        // The walls, ceiling and floor (in cells) at least.
+        assert!(flagged >= 10, "{flagged}");
+    }
+
     /// Random scenes: a light, small occluders and surfaces, and a large floor and wall (cut
     /// into cells) in a box; every point flagged unblocked survives brute force, and whole,
     /// cell and no answers all occur.
@@ -643,7 +703,7 @@ mod tests {
             }
             let nsurf = tris.len();
             let c = Vec3::new(1.0 + 2.0 * r.uniform(), 2.9, 1.0 + 2.0 * r.uniform());
-            let light = vec![
+            let light = [
                 Triangle::new(
                     c,
                     c + Vec3::new(0.5, 0.0, 0.0),
@@ -659,7 +719,7 @@ mod tests {
             let scene_box = (DVec3::splat(-1.0), DVec3::splat(5.0));
             let pts: Vec<Vec3> = light.iter().flat_map(|t| t.v).collect();
             let occ = Occluders::new(&tris, scene_box, &pts, nsurf..nsurf + 2);
-            let flags = unblocked_surfaces(&tris[..nsurf], &tris, &light, &occ);
+            let flags = unblocked_surfaces(&tris[..nsurf], &tris, &pts, &occ);
             let lights: Vec<usize> = (nsurf..nsurf + 2).collect();
             for (s, &f) in flags.iter().enumerate() {
                 match f {
