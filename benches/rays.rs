@@ -5,6 +5,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use penumbra::accel::Accel;
+use penumbra::bvh::Bvh;
 use penumbra::camera::Camera;
 use penumbra::geometry::{Intersector, Ray, SeedIntersector, WatertightIntersector};
 use penumbra::integrator::ShadingPoint;
@@ -57,53 +58,33 @@ fn rays(accel: &Accel) -> Rays {
 fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
     let mut g = c.benchmark_group(format!("seed_scene/{}", I::NAME));
     g.throughput(Throughput::Elements(rays.primary.len() as u64));
-    g.bench_function("primary_closest", |b| {
-        b.iter(|| {
-            rays.primary
-                .iter()
-                .filter(|r| {
-                    accel
-                        .bvh
-                        .closest::<I>(black_box(r), f32::INFINITY)
-                        .is_some()
-                })
-                .count()
-        })
-    });
+    let closest = |rs: &[Ray]| {
+        rs.iter()
+            .filter(|r| {
+                accel
+                    .bvh
+                    .closest::<I>(black_box(r), f32::INFINITY)
+                    .is_some()
+            })
+            .count()
+    };
+    let any_hit = |bvh: &Bvh| {
+        rays.shadow
+            .iter()
+            .filter(|r| bvh.any_hit::<I>(black_box(r), 1.0))
+            .count()
+    };
+    g.bench_function("primary_closest", |b| b.iter(|| closest(&rays.primary)));
     g.throughput(Throughput::Elements(rays.reflection.len() as u64));
     g.bench_function("reflection_closest", |b| {
-        b.iter(|| {
-            rays.reflection
-                .iter()
-                .filter(|r| {
-                    accel
-                        .bvh
-                        .closest::<I>(black_box(r), f32::INFINITY)
-                        .is_some()
-                })
-                .count()
-        })
+        b.iter(|| closest(&rays.reflection))
     });
     g.throughput(Throughput::Elements(rays.shadow.len() as u64));
-    g.bench_function("shadow_any_hit", |b| {
-        b.iter(|| {
-            rays.shadow
-                .iter()
-                .filter(|r| accel.bvh.any_hit::<I>(black_box(r), 1.0))
-                .count()
-        })
-    });
+    g.bench_function("shadow_any_hit", |b| b.iter(|| any_hit(&accel.bvh)));
     // What the renderer traces: the same rays against the light's occluder set (the seed's
     // room never stands between a point of the room and its light).
     let occ = &accel.area_occluders[0].bvh;
-    g.bench_function("shadow_any_hit_occluders", |b| {
-        b.iter(|| {
-            rays.shadow
-                .iter()
-                .filter(|r| occ.any_hit::<I>(black_box(r), 1.0))
-                .count()
-        })
-    });
+    g.bench_function("shadow_any_hit_occluders", |b| b.iter(|| any_hit(occ)));
     g.finish();
 }
 
@@ -133,35 +114,21 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &
     g.throughput(Throughput::Elements(rays.primary.len() as u64));
     g.bench_function("primary_closest", |b| b.iter(|| closest(&rays.primary)));
     g.throughput(Throughput::Elements(rays.shadow.len() as u64));
-    g.bench_function("shadow_any_hit", |b| {
-        b.iter(|| {
-            pool.install(|| {
-                rays.shadow
-                    .par_chunks(1024)
-                    .map(|ch| {
-                        ch.iter()
-                            .filter(|r| accel.bvh.any_hit::<I>(black_box(r), 1.0))
-                            .count()
-                    })
-                    .sum::<usize>()
-            })
+    let any_hit = |bvh: &Bvh| {
+        pool.install(|| {
+            rays.shadow
+                .par_chunks(1024)
+                .map(|ch| {
+                    ch.iter()
+                        .filter(|r| bvh.any_hit::<I>(black_box(r), 1.0))
+                        .count()
+                })
+                .sum::<usize>()
         })
-    });
+    };
+    g.bench_function("shadow_any_hit", |b| b.iter(|| any_hit(&accel.bvh)));
     let occ = &accel.area_occluders[0].bvh;
-    g.bench_function("shadow_any_hit_occluders", |b| {
-        b.iter(|| {
-            pool.install(|| {
-                rays.shadow
-                    .par_chunks(1024)
-                    .map(|ch| {
-                        ch.iter()
-                            .filter(|r| occ.any_hit::<I>(black_box(r), 1.0))
-                            .count()
-                    })
-                    .sum::<usize>()
-            })
-        })
-    });
+    g.bench_function("shadow_any_hit_occluders", |b| b.iter(|| any_hit(occ)));
     g.finish();
 }
 

@@ -536,65 +536,53 @@ mod tests {
     use super::*;
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::seed_scene;
+    use crate::shadow::segment_hits;
 
-    /// f64 segment/triangle test (Moller-Trumbore), independent of the renderer's intersectors.
-    fn segment_hits(a: DVec3, b: DVec3, t: &Triangle) -> bool {
-        let t = t.v.map(|v| v.as_dvec3());
-        let d = b - a;
-        let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
-        let p = d.cross(e2);
-        let det = e1.dot(p);
-        if det.abs() < 1e-300 {
-            return false;
-        }
-        let s = a - t[0];
-        let u = s.dot(p) / det;
-        let q = s.cross(e1);
-        let v = d.dot(q) / det;
-        let w = e2.dot(q) / det;
-        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
-    }
-
-    fn point_on(t: &Triangle, r: &mut Rng) -> DVec3 {
-        let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+    fn bary_point(t: &Triangle, [b0, b1, b2]: [f32; 3]) -> DVec3 {
         t.v[0].as_dvec3() * b0 as f64
             + t.v[1].as_dvec3() * b1 as f64
             + t.v[2].as_dvec3() * b2 as f64
     }
 
-    /// Brute force: no segment from a random point of `s` that `u` calls unblocked to a random
-    /// point of the light crosses any triangle of `all` other than `s` and the light's own.
-    /// Returns how many segments were checked.
+    /// Brute force: no segment from a random point of `s` that `u` calls unblocked to a point
+    /// `target` draws crosses any triangle of `all` other than `s` and those in `skip` (the
+    /// light's own). Returns how many segments were checked.
     fn never_blocked(
         all: &[Triangle],
         s: usize,
         u: Unblocked,
-        light: &[usize],
+        skip: &[usize],
         r: &mut Rng,
+        target: &dyn Fn(&mut Rng) -> DVec3,
     ) -> usize {
         let mut checked = 0;
         for _ in 0..600 {
-            let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
-            if !u.at(Some((b1, b2))) {
+            let b = square_to_triangle(r.uniform(), r.uniform());
+            if !u.at(Some((b[1], b[2]))) {
                 continue;
             }
-            let t = &all[s];
-            let a = t.v[0].as_dvec3() * b0 as f64
-                + t.v[1].as_dvec3() * b1 as f64
-                + t.v[2].as_dvec3() * b2 as f64;
-            let li = light[(r.uniform() * light.len() as f32) as usize % light.len()];
-            let b = point_on(&all[li], r);
+            let a = bary_point(&all[s], b);
+            let y = target(r);
             // Stop just short of both ends: triangles sharing the surface's edges touch it.
-            let (a2, b2) = (a + (b - a) * 1e-6, b - (b - a) * 1e-6);
+            let (a2, y2) = (a + (y - a) * 1e-6, y - (y - a) * 1e-6);
             for (i, o) in all.iter().enumerate() {
+                let o = o.v.map(|v| v.as_dvec3());
                 assert!(
-                    i == s || light.contains(&i) || !segment_hits(a2, b2, o),
+                    i == s || skip.contains(&i) || !segment_hits(a2, y2, &o),
                     "surface {s} ({u:?}) at {a} is blocked by triangle {i}"
                 );
             }
             checked += 1;
         }
         checked
+    }
+
+    /// A random point of a random one of the `light` triangles of `all`.
+    fn on_light<'a>(all: &'a [Triangle], light: &'a [usize]) -> impl Fn(&mut Rng) -> DVec3 + 'a {
+        move |r| {
+            let li = light[(r.uniform() * light.len() as f32) as usize % light.len()];
+            bary_point(&all[li], square_to_triangle(r.uniform(), r.uniform()))
+        }
     }
 
     /// The seed's walls see the whole light from everywhere (the hexahedron's shadow never
@@ -626,7 +614,7 @@ mod tests {
             }
             if u != Unblocked::No {
                 assert!(
-                    never_blocked(&all, i, u, &light, &mut r) > 0,
+                    never_blocked(&all, i, u, &light, &mut r, &on_light(&all, &light)) > 0,
                     "triangle {i}"
                 );
             }
@@ -651,23 +639,7 @@ mod tests {
                 continue;
             }
             flagged += 1;
-            for _ in 0..600 {
-                let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
-                if !u.at(Some((b1, b2))) {
-                    continue;
-                }
-                let t = &all[s];
-                let a = t.v[0].as_dvec3() * b0 as f64
-                    + t.v[1].as_dvec3() * b1 as f64
-                    + t.v[2].as_dvec3() * b2 as f64;
-                let a2 = a + (p - a) * 1e-6;
-                for (i, o) in all.iter().enumerate() {
-                    assert!(
-                        i == s || !segment_hits(a2, p, o),
-                        "surface {s} ({u:?}) at {a} is blocked by triangle {i}"
-                    );
-                }
-            }
+            never_blocked(&all, s, u, &[], &mut r, &|_| p);
         }
         // The walls, ceiling and floor (in cells) at least.
         assert!(flagged >= 10, "{flagged}");
@@ -728,7 +700,8 @@ mod tests {
                     Unblocked::No => no += 1,
                 }
                 if f != Unblocked::No {
-                    checked += never_blocked(&tris, s, f, &lights, &mut r);
+                    checked +=
+                        never_blocked(&tris, s, f, &lights, &mut r, &on_light(&tris, &lights));
                 }
             }
         }

@@ -258,25 +258,24 @@ impl Integrator<'_> {
                 continue; // below the horizon: no shadow ray
             }
             let dist2 = w.length_squared();
+            // Nothing can stand between this part of the surface and the light: no ray.
             let free =
                 self.settings.classify_shadows && self.accel.point_unblocked(li, self_prim, bary);
-            if free {
-                // Nothing can stand between this part of the surface and the light.
+            let blocked = if free {
                 counts.shadow_skipped += 1;
+                false
             } else {
                 counts.shadow += 1;
-            }
-            // `up` is `sp.spawn(w)`: `w` is above the horizon.
-            let ray = Ray::new(up, l.p - up);
-            let blocked = if free {
-                false
-            } else if self.settings.classify_shadows {
-                // Only the triangles that can ever block this light need testing.
-                self.accel.point_occluders[li]
-                    .bvh
-                    .any_hit::<I>(&ray, SHADOW_T_MAX)
-            } else {
-                bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+                // `up` is `sp.spawn(w)`: `w` is above the horizon.
+                let ray = Ray::new(up, l.p - up);
+                if self.settings.classify_shadows {
+                    // Only the triangles that can ever block this light need testing.
+                    self.accel.point_occluders[li]
+                        .bvh
+                        .any_hit::<I>(&ray, SHADOW_T_MAX)
+                } else {
+                    bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+                }
             };
             if blocked {
                 scratch.classes |= class_bits::UMBRA;

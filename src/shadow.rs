@@ -810,29 +810,31 @@ pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
     out
 }
 
+/// Brute-force check for tests: does the segment `a`-`b` meet triangle `t` (f64
+/// Moller-Trumbore, independent of the renderer's intersectors)?
+#[cfg(test)]
+pub(crate) fn segment_hits(a: DVec3, b: DVec3, t: &[DVec3; 3]) -> bool {
+    let d = b - a;
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-300 {
+        return false;
+    }
+    let s = a - t[0];
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    let w = e2.dot(q) / det;
+    u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, point_error, spawn_ray_to};
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
-
-    /// Exact-enough f64 segment/triangle test (Moller-Trumbore) for the brute-force checks.
-    fn segment_hits(a: DVec3, b: DVec3, t: &[DVec3; 3]) -> bool {
-        let d = b - a;
-        let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
-        let p = d.cross(e2);
-        let det = e1.dot(p);
-        if det.abs() < 1e-300 {
-            return false;
-        }
-        let s = a - t[0];
-        let u = s.dot(p) / det;
-        let q = s.cross(e1);
-        let v = d.dot(q) / det;
-        let w = e2.dot(q) / det;
-        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
-    }
 
     /// `hull_may_meet` against independent facts on random configurations: a triangle moved
     /// past the hull's support along a random direction (disjoint by construction) is always
