@@ -3,6 +3,7 @@
 
 use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Prim};
 use crate::exact::{ExactScratch, LightIntegrator};
+use crate::geometry::fan::{Fan, Segments};
 use crate::geometry::{
     Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, spawn_ray_to,
 };
@@ -107,6 +108,10 @@ impl ShadingPoint {
 /// instead of a loop over the candidates.
 const PACKET_CANDIDATES: usize = 4;
 
+/// Up to this many occluder candidates, penumbra shadow rays (which share their origin) go to
+/// the [`Fan`]: three dot products per candidate and ray, in vector lanes across the rays.
+const FAN_CANDIDATES: usize = 64;
+
 /// Traces radiance for one scene, shading parameters and sampling settings.
 pub struct Integrator<'a> {
     /// Geometry and lights.
@@ -138,6 +143,10 @@ pub struct Scratch {
     classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
+    segments: Segments,
+    weights: Vec<f32>,
+    blocked: Vec<bool>,
+    fan: Fan,
     poly_candidates: Vec<u32>,
     exact: ExactScratch,
 }
@@ -478,15 +487,21 @@ impl Integrator<'_> {
             ..key
         };
         light_points(self.settings.sampler, key, &mut scratch.points);
-        let candidates = &scratch.candidates;
-        // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
-        // testing them one by one.
-        let occluders = &self.accel.area_occluders[lt.light as usize];
-        let occ_bvh = (candidates.len() > PACKET_CANDIDATES).then_some(&occluders.bvh);
         // Unclassified (`--naive`) rays test the whole scene, the light included.
+        let occluders = &self.accel.area_occluders[lt.light as usize];
         let isolated = occluders.isolated && self.settings.classify_shadows;
-        let mut sum = 0.0f32;
-        for u in &scratch.points {
+        let Scratch {
+            points,
+            candidates,
+            segments,
+            weights,
+            blocked,
+            fan,
+            ..
+        } = scratch;
+        segments.clear();
+        weights.clear();
+        for u in points.iter() {
             let [b0, b1, b2] = square_to_triangle(u.x, u.y);
             let y = tri.point(b1, b2);
             let w = y - sp.p;
@@ -497,7 +512,7 @@ impl Integrator<'_> {
                 continue;
             }
             let cos_y = -tri.n.dot(w) * inv_len;
-            let (ray, t_max) = if isolated {
+            let (d, t_max) = if isolated {
                 // Nothing to hit near `y`; only the start must clearly leave `sp`'s plane
                 // (as `spawn_ray_to` checks).
                 let d = y - o;
@@ -505,30 +520,52 @@ impl Integrator<'_> {
                 if sp.n.dot(d) <= gamma(5) * l1 {
                     continue;
                 }
-                (Ray::new(o, d), SHADOW_T_MAX)
+                (d, SHADOW_T_MAX)
             } else {
                 let err = point_error(&tri.v, b0, b1, b2);
-                let Some(seg) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
+                let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
                     continue;
                 };
-                seg
+                (ray.d, t_max)
             };
-            counts.shadow += 1;
-            let visible = if let Some(occ) = occ_bvh {
-                !occ.any_hit::<I>(&ray, t_max)
-            } else if self.settings.classify_shadows {
-                // Only the possible occluders can block this segment.
-                let pre = I::prepare(&ray);
-                !candidates
-                    .iter()
-                    .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, t_max).is_some())
-            } else {
-                !bvh.any_hit::<I>(&ray, t_max)
-            };
-            if visible {
-                sum += self.shade.area_integrand(cos_x, cos_y, dist2);
+            segments.push(d, t_max);
+            weights.push(self.shade.area_integrand(cos_x, cos_y, dist2));
+        }
+        counts.shadow += segments.len() as u64;
+        blocked.clear();
+        blocked.resize(segments.len(), false);
+        if I::WATERTIGHT && isolated && candidates.len() <= FAN_CANDIDATES {
+            // All segments leave `o`: the candidates' edge planes through it, once.
+            fan.reset(o);
+            for &c in candidates.iter() {
+                fan.push(bvh.triangle(c));
+            }
+            fan.occlude(segments, blocked);
+        } else {
+            // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
+            // testing them one by one.
+            let occ_bvh = (candidates.len() > PACKET_CANDIDATES).then_some(&occluders.bvh);
+            for (j, b) in blocked.iter_mut().enumerate() {
+                let d = Vec3::new(segments.x[j], segments.y[j], segments.z[j]);
+                let (ray, t_max) = (Ray::new(o, d), segments.t_max[j]);
+                *b = if let Some(occ) = occ_bvh {
+                    occ.any_hit::<I>(&ray, t_max)
+                } else if self.settings.classify_shadows {
+                    // Only the possible occluders can block this segment.
+                    let pre = I::prepare(&ray);
+                    candidates
+                        .iter()
+                        .any(|&c| I::intersect(bvh.triangle(c), &ray, &pre, t_max).is_some())
+                } else {
+                    bvh.any_hit::<I>(&ray, t_max)
+                };
             }
         }
+        // In sample order, as the estimate always summed.
+        let sum = weights
+            .iter()
+            .zip(blocked.iter())
+            .fold(0.0f32, |s, (w, b)| if *b { s } else { s + w });
         self.shade.area_scale(lt, light) * (sum / n as f32)
     }
 }

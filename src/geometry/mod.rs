@@ -1,5 +1,6 @@
 //! Rays, triangles, the two ray/triangle intersectors and robust ray offsets.
 
+pub mod fan;
 mod offset;
 mod packet;
 mod seed;
@@ -61,6 +62,9 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     type Prepared: Copy;
     /// Name used on the command line.
     const NAME: &'static str;
+    /// Whether no ray slips between two triangles that share an edge. Shadow segments that
+    /// share an origin may then be tested with the [`fan::Fan`], which is watertight too.
+    const WATERTIGHT: bool;
     /// Precomputes per-ray data.
     fn prepare(ray: &Ray) -> Self::Prepared;
     /// Intersects the ray with a triangle for `t` in (0, `t_max`).

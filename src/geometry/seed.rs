@@ -16,6 +16,7 @@ fn cross2(ax: f32, ay: f32, bx: f32, by: f32) -> f32 {
 impl Intersector for SeedIntersector {
     type Prepared = ();
     const NAME: &'static str = "seed";
+    const WATERTIGHT: bool = false;
 
     #[inline(always)]
     fn prepare(_ray: &Ray) {}

@@ -22,6 +22,7 @@ pub struct Shear {
 impl Intersector for WatertightIntersector {
     type Prepared = Shear;
     const NAME: &'static str = "watertight";
+    const WATERTIGHT: bool = true;
 
     #[inline(always)]
     fn prepare(ray: &Ray) -> Shear {
