@@ -12,7 +12,7 @@ use crate::geometry::{IntersectorKind, WatertightIntersector};
 use crate::integrator::{RayCounts, ShadingPoint};
 use crate::metrics::{Metrics, compare_masked};
 use crate::render::{
-    Film, RenderContext, RenderEvent, RenderSettings, Renderer, final_plan, tiles,
+    Film, RenderContext, RenderEvent, RenderSettings, final_plan, run_to_film, tiles,
 };
 use crate::scene::{SamplerKind, Scene};
 use crate::shadow::unoccluded_irradiance;
@@ -113,20 +113,11 @@ pub fn render_timed(
     let t0 = Instant::now();
     let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::with_accel(scene, settings, accel.clone()));
-    let renderer = Renderer::new(threads);
-    let (tx, rx) = crossbeam_channel::unbounded();
-    renderer.start(ctx, final_plan(settings), tx);
-    let mut rays = RayCounts::default();
-    for ev in rx {
-        match ev {
-            RenderEvent::Tile(t) => {
-                film.merge(&t);
-                progress(BenchEvent::Tile);
-            }
-            RenderEvent::Finished { rays: r, .. } => rays = r,
-            RenderEvent::PassDone { .. } => {}
+    let rays = run_to_film(ctx, final_plan(settings), threads, &mut film, |ev| {
+        if let RenderEvent::Tile(_) = ev {
+            progress(BenchEvent::Tile);
         }
-    }
+    });
     (film, rays, t0.elapsed().as_secs_f64())
 }
 

@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use penumbra::exact::LightIntegrator;
 use penumbra::geometry::IntersectorKind;
 use penumbra::image_io;
-use penumbra::render::{Film, RenderContext, RenderEvent, RenderSettings, Renderer, final_plan};
+use penumbra::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
 use penumbra::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -495,8 +495,6 @@ pub fn render_with_progress(
     // The film first: its pages are written before the tracer threads exist.
     let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::new(scene, settings));
-    let renderer = Renderer::new(threads);
-    let (tx, rx) = crossbeam_channel::unbounded();
     let plan = final_plan(settings);
     let ntiles =
         penumbra::render::tiles(settings.width, settings.height).len() as u64 * plan.len() as u64;
@@ -511,18 +509,11 @@ pub fn render_with_progress(
         )
         .context("progress template")?,
     );
-    renderer.start(ctx, plan, tx);
-    let mut rays = Default::default();
-    for ev in rx {
-        match ev {
-            RenderEvent::Tile(t) => {
-                film.merge(&t);
-                bar.inc(1);
-            }
-            RenderEvent::Finished { rays: r, .. } => rays = r,
-            RenderEvent::PassDone { .. } => {}
+    let rays = penumbra::render::run_to_film(ctx, plan, threads, &mut film, |ev| {
+        if let RenderEvent::Tile(_) = ev {
+            bar.inc(1);
         }
-    }
+    });
     bar.finish_and_clear();
     Ok((film, rays))
 }

@@ -112,6 +112,29 @@ const PACKET_CANDIDATES: usize = 4;
 /// the [`Fan`]: three dot products per candidate and ray, in vector lanes across the rays.
 const FAN_CANDIDATES: usize = 64;
 
+/// Path weights from which the surfaces met count in [`Scratch::surfaces`]: the first hit and
+/// mirror images that still contribute a tenth of it.
+pub const SURFACE_WEIGHT: f32 = 0.04;
+
+/// Folds surface `key` into a path signature.
+#[inline]
+fn fold_surface(sig: u64, key: u64) -> u64 {
+    (sig ^ key)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .rotate_left(29)
+}
+
+/// A key per surface: coplanar triangles of one material (the two halves of a wall) share it.
+#[inline]
+fn surface_key(tri: &Triangle, id: u64) -> u64 {
+    let n = tri.n + Vec3::ZERO; // -0.0 as 0.0
+    (id << 48)
+        ^ (n.x.to_bits() as u64)
+        ^ ((n.y.to_bits() as u64) << 13)
+        ^ ((n.z.to_bits() as u64) << 26)
+        ^ (((tri.plane_d + 0.0).to_bits() as u64) << 31)
+}
+
 /// Traces radiance for one scene, shading parameters and sampling settings.
 pub struct Integrator<'a> {
     /// Geometry and lights.
@@ -140,6 +163,10 @@ pub struct Scratch {
     /// After [`Integrator::radiance`]: the [`class_bits`] of the first hit (0: no light
     /// reaches it, or the ray hit a light or nothing).
     pub primary_class: u8,
+    /// After [`Integrator::radiance`]: a hash of the surfaces the path met while its weight
+    /// was at least [`SURFACE_WEIGHT`] (never 0). Two samples with different signatures saw
+    /// different surfaces, so an edge lies between them even where their colors agree.
+    pub surfaces: u64,
     classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
@@ -166,12 +193,24 @@ impl Integrator<'_> {
         let mut weight = 1.0f32;
         counts.primary += 1;
         scratch.primary_class = 0;
+        let mut sig = 1u64;
         for depth in 0..=self.settings.max_depth {
             let Some(hit) = bvh.closest::<I>(&ray, f32::INFINITY) else {
+                if weight >= SURFACE_WEIGHT {
+                    sig = fold_surface(sig, u64::MAX);
+                }
                 break;
             };
             let tri = *bvh.triangle(hit.prim);
-            match self.accel.prims[hit.prim as usize] {
+            let prim = self.accel.prims[hit.prim as usize];
+            if weight >= SURFACE_WEIGHT {
+                let id = match prim {
+                    Prim::Emitter(i) => 1 << 15 | i as u64,
+                    Prim::Surface(m) => m as u64,
+                };
+                sig = fold_surface(sig, surface_key(&tri, id));
+            }
+            match prim {
                 Prim::Emitter(i) => {
                     let lt = &self.accel.lights.area_tris[i as usize];
                     if lt.tri.n.dot(ray.d) < 0.0 {
@@ -205,6 +244,10 @@ impl Integrator<'_> {
                     if depth == 0 {
                         scratch.primary_class = scratch.classes;
                     }
+                    if weight >= SURFACE_WEIGHT {
+                        // A shadow's edge is an edge too.
+                        sig = fold_surface(sig, scratch.classes as u64);
+                    }
                     acc += weight * self.shade.local(mat, direct);
                     // Skip reflection rays that cannot contribute.
                     if mat.ks <= 0.0 || depth == self.settings.max_depth {
@@ -227,6 +270,7 @@ impl Integrator<'_> {
                 }
             }
         }
+        scratch.surfaces = sig.max(1);
         acc
     }
 

@@ -108,7 +108,7 @@ impl Fan {
         // Rounding of the differences (one ulp each) and of the triple product's six terms.
         let l1 = |v: Vec3| v.abs().element_sum();
         let err = gamma(8) * l1(a[0]) * l1(a[1]) * l1(a[2]);
-        if !(det.abs() > err) {
+        if det.is_nan() || det.abs() <= err {
             return;
         }
         // Negation is exact, so flipping keeps the shared-edge argument of the module docs.
@@ -212,6 +212,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // j indexes five arrays
     fn fan_agrees_with_exact_arithmetic_and_the_watertight_intersector() {
         let mut r = Pcg32::seed_from_u64(7);
         let (mut checked, mut hits) = (0, 0);
@@ -240,7 +241,7 @@ mod tests {
                 if each.iter().any(|e| e.is_none()) {
                     continue;
                 }
-                let truth = each.iter().any(|e| *e == Some(true));
+                let truth = each.contains(&Some(true));
                 assert_eq!(blocked[j], truth, "fan vs exact: o {o} d {d} t_max {t_max}");
                 let ray = Ray::new(o, d);
                 let pre = WatertightIntersector::prepare(&ray);

@@ -4,7 +4,10 @@
 //! tile row, and receivers drop results tagged with an old generation.
 
 use super::RenderSettings;
-use super::tile::{RenderContext, TILE_SIZE, Tile, TileResult, luminance, render_tile, tiles};
+use super::tile::{
+    MIXED, RenderContext, TILE_SIZE, Tile, TileResult, luminance, merge_surfaces, render_tile,
+    tiles,
+};
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
@@ -114,6 +117,8 @@ pub struct PixelStats {
     pub sum: f64,
     /// Sum of their squares.
     pub sum2: f64,
+    /// The surface signature its samples share ([`super::tile::TileResult::surfaces`]).
+    pub surfaces: u64,
 }
 
 impl PixelStats {
@@ -251,6 +256,50 @@ impl Renderer {
     }
 }
 
+/// How often [`run_to_film`] looks at the queue between the job's own wake-ups.
+const DRAIN_INTERVAL: std::time::Duration = std::time::Duration::from_millis(25);
+
+/// Runs a whole job on a fresh `threads`-thread renderer, merging its tiles into `film`, and
+/// returns its ray counts; `on_event` sees each event after its tile (if any) is merged.
+///
+/// The calling thread sleeps until the job's waker (first tile of a pass, a pass's end, the
+/// job's end) or [`DRAIN_INTERVAL`], instead of waking for every tile: a receiver woken for
+/// every tile preempted a tracer each time, and the scheduler then stacked both tracers on one
+/// core for tens of milliseconds (`perf sched` on the seed scene at 2 threads: 1.78 of the 2
+/// cores busy).
+pub fn run_to_film(
+    ctx: Arc<RenderContext>,
+    plan: Vec<PassPlan>,
+    threads: usize,
+    film: &mut super::Film,
+    mut on_event: impl FnMut(&RenderEvent),
+) -> RayCounts {
+    let mut renderer = Renderer::new(threads);
+    let me = std::thread::current();
+    renderer.set_waker(Arc::new(move || me.unpark()));
+    let (tx, rx) = crossbeam_channel::unbounded();
+    renderer.start(ctx, plan, tx);
+    let mut rays = RayCounts::default();
+    loop {
+        std::thread::park_timeout(DRAIN_INTERVAL);
+        loop {
+            match rx.try_recv() {
+                Ok(ev) => {
+                    match &ev {
+                        RenderEvent::Tile(t) => film.merge(t),
+                        RenderEvent::Finished { rays: r, .. } => rays = *r,
+                        RenderEvent::PassDone { .. } => {}
+                    }
+                    on_event(&ev);
+                }
+                Err(crossbeam_channel::TryRecvError::Empty) => break,
+                // The job sends `Finished` last, then drops its sender.
+                Err(crossbeam_channel::TryRecvError::Disconnected) => return rays,
+            }
+        }
+    }
+}
+
 impl Drop for Renderer {
     fn drop(&mut self) {
         self.cancel();
@@ -318,6 +367,11 @@ fn run(
         let pass_rays = pool.install(|| {
             pass_tiles
                 .par_iter()
+                // One tile per job: rayon's adaptive splitting otherwise runs a thread's last
+                // range of tiles (the penumbra's, often) to its end alone while the other
+                // thread idles; with whole ranges the seed's 4-spp render kept 1.7 of 2 cores
+                // busy.
+                .with_max_len(1)
                 .enumerate()
                 .map(|(ti, &tile)| {
                     if cancelled() {
@@ -353,6 +407,7 @@ fn run(
                             p.n += r.n[k];
                             p.sum += luminance(r.sum[k]) as f64;
                             p.sum2 += r.sum_lum2[k] as f64;
+                            p.surfaces = merge_surfaces(p.surfaces, r.surfaces[k]);
                         }
                     }
                     match result {
@@ -404,9 +459,26 @@ fn run(
 /// so ([`PixelStats::active`]), or a neighbour's do (Cycles' filtered convergence: an edge pixel
 /// whose first samples all happened to land on one side must not stop while the pixel next to
 /// it, which saw both, goes on).
-fn active_mask(tiles: &[Tile], stats: &[Mutex<Vec<PixelStats>>], s: &RenderSettings) -> Vec<bool> {
+///
+/// An edge that no pixel has seen both sides of yet (one nearly along a row or column, where
+/// every sample of one row lands on one surface and every sample of the next on the other)
+/// gives no pixel any variance. So a pixel whose `n` samples all saw one set of surfaces
+/// ([`TileResult::surfaces`]) while a 4-neighbour's all saw another also goes on while the
+/// error such an edge could still cause, a sliver its samples missed (coverage about `1 / n`)
+/// of the two sides' difference `delta`, exceeds the threshold: `delta / (n mean) > T`, the
+/// mean floored as in [`PixelStats::relative_error`]. It stops sooner if its own samples find
+/// the edge (they then differ, and its variance decides). Neighbours of one color (a
+/// uniform scene) never trigger this, and neither do pixels sampled at their centre only.
+pub(super) fn active_mask(
+    tiles: &[Tile],
+    stats: &[Mutex<Vec<PixelStats>>],
+    s: &RenderSettings,
+) -> Vec<bool> {
     let (w, h) = (s.width as usize, s.height as usize);
     let mut own = vec![false; w * h];
+    let mut surfaces = vec![0u64; w * h];
+    let mut mean = vec![0.0f64; w * h];
+    let mut n = vec![0u32; w * h];
     for (t, st) in tiles.iter().zip(stats) {
         let st = match st.lock() {
             Ok(g) => g,
@@ -414,8 +486,35 @@ fn active_mask(tiles: &[Tile], stats: &[Mutex<Vec<PixelStats>>], s: &RenderSetti
         };
         for ty in 0..t.h as usize {
             for tx in 0..t.w as usize {
-                own[(t.y0 as usize + ty) * w + t.x0 as usize + tx] =
-                    st[ty * t.w as usize + tx].active(s.min_spp, s.noise_threshold);
+                let i = (t.y0 as usize + ty) * w + t.x0 as usize + tx;
+                let p = &st[ty * t.w as usize + tx];
+                own[i] = p.active(s.min_spp, s.noise_threshold);
+                surfaces[i] = p.surfaces;
+                n[i] = p.n;
+                mean[i] = if p.n > 0 { p.sum / p.n as f64 } else { 0.0 };
+            }
+        }
+    }
+    if !s.pixel_center {
+        let tau = s.noise_threshold as f64;
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let sig = surfaces[i];
+                if own[i] || sig == 0 || sig == MIXED {
+                    continue;
+                }
+                let limit = tau * n[i] as f64 * mean[i].abs().max(1e-3);
+                let differs = |j: usize| {
+                    surfaces[j] != sig
+                        && surfaces[j] != MIXED
+                        && surfaces[j] != 0
+                        && (mean[j] - mean[i]).abs() > limit
+                };
+                own[i] = (x > 0 && differs(i - 1))
+                    || (x + 1 < w && differs(i + 1))
+                    || (y > 0 && differs(i - w))
+                    || (y + 1 < h && differs(i + w));
             }
         }
     }

@@ -6,7 +6,11 @@ mod job;
 mod tile;
 
 pub use film::Film;
-pub use job::{PREVIEW_SCALE, PassPlan, RenderEvent, Renderer, Waker, final_plan, pass_plan};
+pub use job::{
+    PREVIEW_SCALE, PassPlan, RenderEvent, Renderer, Waker, final_plan, pass_plan, run_to_film,
+};
+#[cfg(test)]
+use job::{PixelStats, active_mask};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
 use crate::exact::LightIntegrator;
@@ -136,14 +140,7 @@ impl RenderSettings {
 pub fn render_image(scene: &Scene, settings: &RenderSettings, threads: usize) -> Film {
     let mut film = Film::new(settings.width, settings.height);
     let ctx = std::sync::Arc::new(RenderContext::new(scene, settings));
-    let renderer = Renderer::new(threads);
-    let (tx, rx) = crossbeam_channel::unbounded();
-    renderer.start(ctx, final_plan(settings), tx);
-    for ev in rx {
-        if let RenderEvent::Tile(t) = ev {
-            film.merge(&t);
-        }
-    }
+    run_to_film(ctx, final_plan(settings), threads, &mut film, |_| {});
     film
 }
 

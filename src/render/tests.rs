@@ -62,6 +62,11 @@ fn seed_scene_renders_finite_and_plausible() {
 
 /// Radiance (physical, direct only) at a floor point, by the integrator with many samples.
 fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
+    trace(scene, glam::DVec3::new(x as f64, 1.0, z as f64), -Vec3::Y).0
+}
+
+/// Radiance (physical, direct only) along a ray, and its path signature.
+fn trace(scene: &Scene, o: glam::DVec3, d: Vec3) -> (Vec3, u64) {
     use crate::integrator::*;
     let accel = crate::accel::Accel::new(scene, LightMode::Area);
     let shade = crate::shading::ShadeParams::from_scene(scene, ShadingModel::Physical);
@@ -77,16 +82,31 @@ fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
             russian_roulette: false,
         },
     };
-    let o = accel.to_local(glam::DVec3::new(x as f64, 1.0, z as f64));
-    let ray = crate::geometry::Ray::new(o, -Vec3::Y);
+    let ray = crate::geometry::Ray::new(accel.to_local(o), d);
     let mut c = RayCounts::default();
-    integ.radiance::<crate::geometry::WatertightIntersector>(
-        ray,
-        1,
-        0,
-        &mut c,
-        &mut Scratch::default(),
-    )
+    let mut scratch = Scratch::default();
+    let l =
+        integ.radiance::<crate::geometry::WatertightIntersector>(ray, 1, 0, &mut c, &mut scratch);
+    (l, scratch.surfaces)
+}
+
+#[test]
+fn path_signatures_tell_surfaces_and_shadows_apart() {
+    let scene = seed_scene();
+    let down = |x: f64, z: f64| trace(&scene, glam::DVec3::new(x, 1.0, z), -Vec3::Y);
+    // Lit points on the floor's two triangles (either side of its diagonal x / 2 = z / 3).
+    let (a, sa) = down(1.5, -2.0);
+    let (b, sb) = down(-1.5, 2.0);
+    assert!(a.x > 0.0 && b.x > 0.0);
+    assert_eq!(sa, sb, "one surface, two triangles");
+    // Under the hexahedron: the same surface, but the light is (partly) hidden.
+    let (_, su) = down(0.0, -0.6);
+    assert_ne!(su, sa, "a shadow's edge is an edge");
+    // The back wall.
+    let (_, sw) = trace(&scene, glam::DVec3::new(0.0, 1.0, 0.0), -Vec3::Z);
+    assert_ne!(sw, sa);
+    assert_ne!(sw, su);
+    assert!(sa != 0 && su != 0 && sw != 0);
 }
 
 #[test]
@@ -748,4 +768,63 @@ fn isolated_lights_end_shadow_rays_at_their_samples_and_keep_the_image() {
         let accel = Accel::new(&sc, crate::scene::LightMode::Area);
         assert_eq!(accel.area_occluders[0].isolated, want, "gap {gap}");
     }
+}
+
+/// An edge along a row that every sample of one row misses and every sample of the next row
+/// sees the other side of: no pixel has any variance, yet both rows (and, by the dilation,
+/// their neighbours) go on, until a sliver they missed could no longer matter; with one
+/// surface everywhere, or one color, or at pixel centres, every pixel stops.
+#[test]
+fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
+    let mut s = RenderSettings::from_scene(&seed_scene());
+    (s.width, s.height) = (64, 40);
+    s.spp = 16;
+    s.min_spp = 4;
+    s.noise_threshold = 0.01;
+    let all = tiles(s.width, s.height);
+    let make = |sig: &dyn Fn(u32) -> u64,
+                value: &dyn Fn(u32) -> f64,
+                n: u32|
+     -> Vec<std::sync::Mutex<Vec<PixelStats>>> {
+        all.iter()
+            .map(|t| {
+                let mut v = Vec::new();
+                for y in t.y0..t.y0 + t.h {
+                    for _ in 0..t.w {
+                        // n samples of one value: no variance.
+                        let x = value(y);
+                        v.push(PixelStats {
+                            n,
+                            sum: n as f64 * x,
+                            sum2: n as f64 * x * x,
+                            surfaces: sig(y),
+                        });
+                    }
+                }
+                std::sync::Mutex::new(v)
+            })
+            .collect()
+    };
+    let w = s.width as usize;
+    let two = |y: u32| if y < 20 { 7 } else { 9 };
+    // Sides of 0.5 and 0.3: a missed sliver could be 0.2 / n, above 1 % of the 0.3 side for
+    // n < 67.
+    let color = |y: u32| if y < 20 { 0.5 } else { 0.3 };
+    let mask = active_mask(&all, &make(&two, &color, 4), &s);
+    for (i, a) in mask.iter().enumerate() {
+        let y = i / w;
+        assert_eq!(*a, (18..=21).contains(&y), "pixel {} row {y}", i % w);
+    }
+    let none = |mask: Vec<bool>| mask.iter().all(|a| !a);
+    // Enough samples that a missed sliver is below the threshold.
+    assert!(none(active_mask(&all, &make(&two, &color, 80), &s)));
+    // One surface; two surfaces of one color.
+    assert!(none(active_mask(&all, &make(&|_| 7, &color, 4), &s)));
+    assert!(none(active_mask(&all, &make(&two, &|_| 0.5, 4), &s)));
+    // A pixel whose own samples differ (MIXED) is left to its variance: none here.
+    let mixed = |y: u32| if y == 20 { tile::MIXED } else { 7 };
+    assert!(none(active_mask(&all, &make(&mixed, &color, 4), &s)));
+    // At pixel centres every sample takes the same path: nothing more to find.
+    s.pixel_center = true;
+    assert!(none(active_mask(&all, &make(&two, &color, 4), &s)));
 }

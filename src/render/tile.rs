@@ -101,10 +101,28 @@ pub struct TileResult {
     pub n: Vec<u32>,
     /// Per pixel: the [`crate::integrator::class_bits`] of its samples' first hits, or-ed.
     pub class: Vec<u8>,
+    /// Per pixel: the surface signature ([`crate::integrator::Scratch::surfaces`]) its samples
+    /// share, [`MIXED`] if they differ, 0 without samples.
+    pub surfaces: Vec<u64>,
     /// Rays traced.
     pub rays: RayCounts,
     /// Samples dropped because they were not finite (the framebuffer guard).
     pub nonfinite: u64,
+}
+
+/// [`TileResult::surfaces`] of a pixel whose samples saw different surfaces.
+pub const MIXED: u64 = u64::MAX;
+
+/// Merges two [`TileResult::surfaces`] values of one pixel.
+#[inline]
+pub fn merge_surfaces(a: u64, b: u64) -> u64 {
+    if a == 0 || a == b {
+        b
+    } else if b == 0 {
+        a
+    } else {
+        MIXED
+    }
 }
 
 /// Luminance (Rec. 709 weights) of linear RGB.
@@ -166,6 +184,7 @@ fn render_tile_with<I: Intersector>(
         sum_lum2: vec![0.0; npx],
         n: vec![0; npx],
         class: vec![0; npx],
+        surfaces: vec![0; npx],
         rays: RayCounts::default(),
         nonfinite: 0,
     };
@@ -218,6 +237,7 @@ fn render_tile_with<I: Intersector>(
                 out.sum_lum2[k] += l * l;
                 out.n[k] += 1;
                 out.class[k] |= scratch.primary_class;
+                out.surfaces[k] = merge_surfaces(out.surfaces[k], scratch.surfaces.min(MIXED - 1));
             }
         }
     }
