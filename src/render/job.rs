@@ -98,11 +98,36 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
     out
 }
 
+/// Adaptive passes of a final render, where nobody watches them: every pixel's first
+/// `min_spp` samples in one pass (no pixel can stop before), then passes that grow the samples
+/// by about half each, so that a pixel stops within about a third of its samples of where its
+/// error crossed the threshold (doubling overshoots by up to half).
+fn adaptive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
+    let mut out = Vec::new();
+    let mut done = 0;
+    while done < settings.spp {
+        let end = if done == 0 {
+            settings.min_spp.max(1)
+        } else {
+            done + (done / 2).max(1)
+        }
+        .min(settings.spp);
+        out.push(PassPlan {
+            samples: done..end,
+            light_samples: settings.light_samples,
+            preview: false,
+            scale: 1,
+        });
+        done = end;
+    }
+    out
+}
+
 /// The passes of a final (non-interactive) render: all samples in one pass, or with adaptive
 /// supersampling the progressive passes, between which converged pixels stop.
 pub fn final_plan(settings: &RenderSettings) -> Vec<PassPlan> {
     if settings.adaptive() {
-        progressive_passes(settings)
+        adaptive_passes(settings)
     } else {
         vec![PassPlan::full(settings)]
     }
