@@ -433,6 +433,7 @@ impl Integrator<'_> {
                         sp,
                         self_prim,
                         tri,
+                        &self.accel.area_outlines[li],
                         &scratch.poly_candidates,
                         &mut scratch.candidates,
                     ),
@@ -543,39 +544,58 @@ impl Integrator<'_> {
             fan,
             ..
         } = scratch;
-        segments.clear();
-        weights.clear();
-        for u in points.iter() {
-            let [b0, b1, b2] = square_to_triangle(u.x, u.y);
-            let y = tri.point(b1, b2);
-            let w = y - sp.p;
-            let dist2 = w.length_squared();
-            let inv_len = dist2.sqrt().recip();
-            let cos_x = sp.n.dot(w) * inv_len;
-            if cos_x <= 0.0 {
-                continue;
-            }
-            let cos_y = -tri.n.dot(w) * inv_len;
-            let (d, t_max) = if isolated {
-                // Nothing to hit near `y`; only the start must clearly leave `sp`'s plane
-                // (as `spawn_ray_to` checks).
+        // One segment per sample; one that is not traced (below the horizon, or not clearly
+        // leaving the surface) gets t_max 0, which nothing blocks, and weight 0.
+        let m = points.len();
+        weights.resize(m, 0.0);
+        let (sx, sy, sz, st) = segments.lanes_mut(m);
+        if isolated {
+            // Nothing to hit near `y`; only the start must clearly leave `sp`'s plane (as
+            // `spawn_ray_to` checks). Branch-free, so that it runs in vector lanes.
+            for (j, u) in points.iter().enumerate() {
+                let [_, b1, b2] = square_to_triangle(u.x, u.y);
+                let y = tri.point(b1, b2);
+                let w = y - sp.p;
+                let dist2 = w.length_squared();
+                let inv_len = dist2.sqrt().recip();
+                let cos_x = sp.n.dot(w) * inv_len;
+                let cos_y = -tri.n.dot(w) * inv_len;
                 let d = y - o;
                 let l1 = d.abs().element_sum();
-                if sp.n.dot(d) <= gamma(5) * l1 {
-                    continue;
-                }
-                (d, SHADOW_T_MAX)
-            } else {
-                let err = point_error(&tri.v, b0, b1, b2);
-                let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, tri.n) else {
-                    continue;
+                let ok = cos_x > 0.0 && sp.n.dot(d) > gamma(5) * l1;
+                (sx[j], sy[j], sz[j]) = (d.x, d.y, d.z);
+                st[j] = if ok { SHADOW_T_MAX } else { 0.0 };
+                weights[j] = if ok {
+                    self.shade.area_integrand(cos_x, cos_y, dist2)
+                } else {
+                    0.0
                 };
-                (ray.d, t_max)
-            };
-            segments.push(d, t_max);
-            weights.push(self.shade.area_integrand(cos_x, cos_y, dist2));
+            }
+        } else {
+            for (j, u) in points.iter().enumerate() {
+                let [b0, b1, b2] = square_to_triangle(u.x, u.y);
+                let y = tri.point(b1, b2);
+                let w = y - sp.p;
+                let dist2 = w.length_squared();
+                let inv_len = dist2.sqrt().recip();
+                let cos_x = sp.n.dot(w) * inv_len;
+                let cos_y = -tri.n.dot(w) * inv_len;
+                let err = point_error(&tri.v, b0, b1, b2);
+                let seg = (cos_x > 0.0)
+                    .then(|| spawn_ray_to(o, sp.n, y, err, tri.n))
+                    .flatten();
+                let (d, t_max, wt) = match seg {
+                    Some((ray, t_max)) => {
+                        (ray.d, t_max, self.shade.area_integrand(cos_x, cos_y, dist2))
+                    }
+                    None => (Vec3::ZERO, 0.0, 0.0),
+                };
+                (sx[j], sy[j], sz[j], st[j]) = (d.x, d.y, d.z, t_max);
+                weights[j] = wt;
+            }
         }
-        counts.shadow += segments.len() as u64;
+        segments.finish();
+        counts.shadow += segments.t_max.iter().filter(|t| **t > 0.0).count() as u64;
         blocked.clear();
         blocked.resize(segments.len(), false);
         if I::WATERTIGHT && isolated && candidates.len() <= FAN_CANDIDATES {
@@ -592,7 +612,9 @@ impl Integrator<'_> {
             for (j, b) in blocked.iter_mut().enumerate() {
                 let d = Vec3::new(segments.x[j], segments.y[j], segments.z[j]);
                 let (ray, t_max) = (Ray::new(o, d), segments.t_max[j]);
-                *b = if let Some(occ) = occ_bvh {
+                *b = if t_max <= 0.0 {
+                    false // not traced
+                } else if let Some(occ) = occ_bvh {
                     occ.any_hit::<I>(&ray, t_max)
                 } else if self.settings.classify_shadows {
                     // Only the possible occluders can block this segment.

@@ -571,20 +571,21 @@ pub fn classify_polygon(
     class_of(accel, sp.p, &poly.verts, candidates)
 }
 
-/// The class of one triangle `light` of a polygon classified Penumbra, given the polygon's
-/// candidates: those that pass [`classify`]'s tests for `light` itself go to `out`. At least as
+/// The class of one triangle `light` (with its `outline`) of a polygon classified Penumbra,
+/// given the polygon's candidates: those that pass [`classify`]'s tests for `light` itself go to `out`. At least as
 /// tight as [`classify`] (the candidates are a subset of its own).
 pub fn refine(
     accel: &Accel,
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
+    outline: &Outline,
     poly_candidates: &[u32],
     out: &mut Vec<u32>,
 ) -> ShadowClass {
     out.clear();
     if !poly_candidates.is_empty() {
-        let fv = FastVolume::new(sp, &Outline::new(&light.v), light.n);
+        let fv = FastVolume::new(sp, outline, light.n);
         let sv = ShadowVolume::new(sp, self_prim, light);
         out.extend(poly_candidates.iter().copied().filter(|&c| {
             let tri = accel.bvh.triangle(c);
@@ -1168,7 +1169,15 @@ mod tests {
                     }
                     let per_tri = classify(&accel, occ, &sp, prim, &lt.tri, &mut c1);
                     let class = match pclass {
-                        ShadowClass::Penumbra => refine(&accel, &sp, prim, &lt.tri, &pc, &mut c2),
+                        ShadowClass::Penumbra => refine(
+                            &accel,
+                            &sp,
+                            prim,
+                            &lt.tri,
+                            &Outline::new(&lt.tri.v),
+                            &pc,
+                            &mut c2,
+                        ),
                         c => c,
                     };
                     if class == ShadowClass::Penumbra {

@@ -57,6 +57,32 @@ impl Segments {
         self.t_max.push(t_max);
         self.l1.push(d.abs().element_sum());
     }
+    /// Makes room for `n` segments (their values unspecified) and returns their direction
+    /// components and ends, to be filled in place; [`Segments::finish`] then derives the rest.
+    pub fn lanes_mut(&mut self, n: usize) -> (&mut [f32], &mut [f32], &mut [f32], &mut [f32]) {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.t_max,
+            &mut self.l1,
+        ] {
+            v.resize(n, 0.0);
+        }
+        (&mut self.x, &mut self.y, &mut self.z, &mut self.t_max)
+    }
+
+    /// Completes segments written through [`Segments::lanes_mut`].
+    pub fn finish(&mut self) {
+        for (l1, ((x, y), z)) in self
+            .l1
+            .iter_mut()
+            .zip(self.x.iter().zip(&self.y).zip(&self.z))
+        {
+            *l1 = x.abs() + y.abs() + z.abs();
+        }
+    }
+
     /// Number of segments.
     pub fn len(&self) -> usize {
         self.x.len()

@@ -339,9 +339,12 @@ mod tests {
     #[test]
     fn base_3_table_matches_the_digit_loop() {
         let mut r = Rng::new(5);
-        let mut check = |i: u64| {
+        let check = |i: u64| {
             let (a, b) = (radical_inverse_3(i), radical_inverse_dyn(3, i));
-            assert!((a - b).abs() <= f32::EPSILON * 0.5 * b.max(1e-30), "{i}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= f32::EPSILON * 0.5 * b.max(1e-30),
+                "{i}: {a} vs {b}"
+            );
         };
         for i in 0..200_000 {
             check(i);
