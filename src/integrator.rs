@@ -551,8 +551,13 @@ impl Integrator<'_> {
         let (sx, sy, sz, st) = segments.lanes_mut(m);
         if isolated {
             // Nothing to hit near `y`; only the start must clearly leave `sp`'s plane (as
-            // `spawn_ray_to` checks). Branch-free, so that it runs in vector lanes.
-            for (j, u) in points.iter().enumerate() {
+            // `spawn_ray_to` checks). Branch-free over equal-length slices, so that it runs in
+            // vector lanes.
+            let physical = self.shade.model == ShadingModel::Physical;
+            let (pts, ws) = (&points[..m], &mut weights[..m]);
+            let (sx, sy, sz, st) = (&mut sx[..m], &mut sy[..m], &mut sz[..m], &mut st[..m]);
+            for j in 0..m {
+                let u = pts[j];
                 let [_, b1, b2] = square_to_triangle(u.x, u.y);
                 let y = tri.point(b1, b2);
                 let w = y - sp.p;
@@ -562,14 +567,16 @@ impl Integrator<'_> {
                 let cos_y = -tri.n.dot(w) * inv_len;
                 let d = y - o;
                 let l1 = d.abs().element_sum();
-                let ok = cos_x > 0.0 && sp.n.dot(d) > gamma(5) * l1;
+                let ok = (cos_x > 0.0) & (sp.n.dot(d) > gamma(5) * l1);
                 (sx[j], sy[j], sz[j]) = (d.x, d.y, d.z);
                 st[j] = if ok { SHADOW_T_MAX } else { 0.0 };
-                weights[j] = if ok {
-                    self.shade.area_integrand(cos_x, cos_y, dist2)
+                // As `area_integrand`.
+                let wt = if physical {
+                    cos_x * cos_y / dist2
                 } else {
-                    0.0
+                    cos_x
                 };
+                ws[j] = if ok { wt } else { 0.0 };
             }
         } else {
             for (j, u) in points.iter().enumerate() {
