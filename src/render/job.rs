@@ -387,7 +387,9 @@ fn run(
         };
         let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
         // Which pixels still need samples, decided from every pass before this one.
-        let mask = adaptive.then(|| active_mask(&all, &stats, s));
+        // (Before `min_spp` every pixel is active.)
+        let mask = (adaptive && pass.samples.start >= s.min_spp)
+            .then(|| pool.install(|| active_mask(&all, &stats, s)));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
             pass_tiles
@@ -500,68 +502,92 @@ pub(super) fn active_mask(
     s: &RenderSettings,
 ) -> Vec<bool> {
     let (w, h) = (s.width as usize, s.height as usize);
+    // Per tile in parallel (the driver runs this between passes while the tracers wait).
+    let per_tile: Vec<Vec<(bool, u64, f64, u32)>> = tiles
+        .par_iter()
+        .zip(stats.par_iter())
+        .map(|(_, st)| {
+            let st = match st.lock() {
+                Ok(g) => g,
+                Err(p) => p.into_inner(),
+            };
+            st.iter()
+                .map(|p| {
+                    let mean = if p.n > 0 { p.sum / p.n as f64 } else { 0.0 };
+                    (
+                        p.active(s.min_spp, s.noise_threshold),
+                        p.surfaces,
+                        mean,
+                        p.n,
+                    )
+                })
+                .collect()
+        })
+        .collect();
     let mut own = vec![false; w * h];
     let mut surfaces = vec![0u64; w * h];
     let mut mean = vec![0.0f64; w * h];
     let mut n = vec![0u32; w * h];
-    for (t, st) in tiles.iter().zip(stats) {
-        let st = match st.lock() {
-            Ok(g) => g,
-            Err(p) => p.into_inner(),
-        };
+    for (t, px) in tiles.iter().zip(&per_tile) {
         for ty in 0..t.h as usize {
-            for tx in 0..t.w as usize {
-                let i = (t.y0 as usize + ty) * w + t.x0 as usize + tx;
-                let p = &st[ty * t.w as usize + tx];
-                own[i] = p.active(s.min_spp, s.noise_threshold);
-                surfaces[i] = p.surfaces;
-                n[i] = p.n;
-                mean[i] = if p.n > 0 { p.sum / p.n as f64 } else { 0.0 };
+            let row = (t.y0 as usize + ty) * w + t.x0 as usize;
+            for (tx, &(a, sig, m, k)) in px[ty * t.w as usize..][..t.w as usize].iter().enumerate()
+            {
+                (
+                    own[row + tx],
+                    surfaces[row + tx],
+                    mean[row + tx],
+                    n[row + tx],
+                ) = (a, sig, m, k);
             }
         }
     }
-    if !s.pixel_center {
-        let tau = s.noise_threshold as f64;
-        for y in 0..h {
-            for x in 0..w {
-                let i = y * w + x;
-                let sig = surfaces[i];
-                if own[i] || sig == 0 || sig == MIXED {
-                    continue;
-                }
-                let limit = tau * n[i] as f64 * mean[i].abs().max(1e-3);
-                let differs = |j: usize| {
-                    surfaces[j] != sig
-                        && surfaces[j] != MIXED
-                        && surfaces[j] != 0
-                        && (mean[j] - mean[i]).abs() > limit
-                };
-                own[i] = (x > 0 && differs(i - 1))
-                    || (x + 1 < w && differs(i + 1))
-                    || (y > 0 && differs(i - w))
-                    || (y + 1 < h && differs(i + w));
-            }
+    let tau = s.noise_threshold as f64;
+    let edge = !s.pixel_center;
+    let mut out = own.clone();
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        if !edge {
+            return;
         }
-    }
-    dilate(&own, w, h)
+        for (x, o) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let sig = surfaces[i];
+            if *o || sig == 0 || sig == MIXED {
+                continue;
+            }
+            let limit = tau * n[i] as f64 * mean[i].abs().max(1e-3);
+            let differs = |j: usize| {
+                surfaces[j] != sig
+                    && surfaces[j] != MIXED
+                    && surfaces[j] != 0
+                    && (mean[j] - mean[i]).abs() > limit
+            };
+            *o = (x > 0 && differs(i - 1))
+                || (x + 1 < w && differs(i + 1))
+                || (y > 0 && differs(i - w))
+                || (y + 1 < h && differs(i + w));
+        }
+    });
+    dilate(&out, w, h)
 }
 
-/// `mask` grown by one pixel in each direction (3 x 3), as a horizontal and a vertical pass.
+/// `mask` grown by one pixel in each direction (3 x 3), as a horizontal and a vertical pass
+/// (rows in parallel).
 fn dilate(mask: &[bool], w: usize, h: usize) -> Vec<bool> {
     let mut rows = vec![false; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            rows[i] = mask[i] || (x > 0 && mask[i - 1]) || (x + 1 < w && mask[i + 1]);
+    rows.par_chunks_mut(w).enumerate().for_each(|(y, r)| {
+        let m = &mask[y * w..(y + 1) * w];
+        for (x, v) in r.iter_mut().enumerate() {
+            *v = m[x] || (x > 0 && m[x - 1]) || (x + 1 < w && m[x + 1]);
         }
-    }
+    });
     let mut out = vec![false; w * h];
-    for y in 0..h {
-        for x in 0..w {
+    out.par_chunks_mut(w).enumerate().for_each(|(y, o)| {
+        for (x, v) in o.iter_mut().enumerate() {
             let i = y * w + x;
-            out[i] = rows[i] || (y > 0 && rows[i - w]) || (y + 1 < h && rows[i + w]);
+            *v = rows[i] || (y > 0 && rows[i - w]) || (y + 1 < h && rows[i + w]);
         }
-    }
+    });
     out
 }
 
