@@ -2,12 +2,16 @@
 //! rays (against the whole scene, and against the light's occluder set as the renderer traces
 //! them), for both intersectors, on one thread (`seed_scene/*`) and on a 2-thread rayon pool
 //! (`seed_scene_2threads/*`, the 2-core figure the performance targets are stated for).
+//! `seed_scene_fan/*`: penumbra-style shadow segments, 40 per shading point from one origin,
+//! through the shared-origin fan (what the renderer does in penumbra) and, for comparison, one by
+//! one through the occluder BVH.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use penumbra::accel::Accel;
 use penumbra::bvh::Bvh;
 use penumbra::camera::Camera;
-use penumbra::geometry::{Intersector, Ray, SeedIntersector, WatertightIntersector};
+use penumbra::geometry::fan::{Fan, Segments};
+use penumbra::geometry::{Intersector, Ray, SHADOW_T_MAX, SeedIntersector, WatertightIntersector};
 use penumbra::integrator::ShadingPoint;
 use penumbra::sampling::Rng;
 use penumbra::scene::{LightMode, seed_scene};
@@ -132,6 +136,97 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &
     g.finish();
 }
 
+/// Per shading point (every 4th pixel's first hit): its spawned origin and 40 segments to
+/// random points of the area light's first triangle above its horizon.
+fn fan_groups(accel: &Accel) -> Vec<(glam::Vec3, Segments)> {
+    let scene = seed_scene();
+    let cam = Camera::new(&scene.camera, 640, 480);
+    let mut r = Rng::new(2);
+    let light = accel.lights.area_tris[0].tri;
+    let mut out = Vec::new();
+    for j in (0..480).step_by(4) {
+        for i in (0..640).step_by(4) {
+            let ray = cam.pixel_center_ray(i, j);
+            let Some(h) = accel
+                .bvh
+                .closest::<WatertightIntersector>(&ray, f32::INFINITY)
+            else {
+                continue;
+            };
+            let sp = ShadingPoint::on(accel.bvh.triangle(h.prim), h.tri.b1, h.tri.b2, ray.d);
+            let o = sp.spawn(sp.n);
+            let mut segs = Segments::default();
+            for _ in 0..40 {
+                let (u, v) = (r.uniform(), r.uniform());
+                let (u, v) = if u + v > 1.0 {
+                    (1.0 - u, 1.0 - v)
+                } else {
+                    (u, v)
+                };
+                let y = light.point(u, v);
+                if sp.n.dot(y - o) > 0.0 {
+                    segs.push(y - o, SHADOW_T_MAX);
+                }
+            }
+            if !segs.is_empty() {
+                out.push((o, segs));
+            }
+        }
+    }
+    out
+}
+
+fn bench_fan(c: &mut Criterion, accel: &Accel) {
+    let groups = fan_groups(accel);
+    let total: usize = groups.iter().map(|(_, s)| s.len()).sum();
+    let occ = &accel.area_occluders[0];
+    let tris: Vec<_> = occ.prims.iter().map(|&p| *accel.bvh.triangle(p)).collect();
+    let fan_count = |gs: &[(glam::Vec3, Segments)]| {
+        let (mut fan, mut blocked) = (Fan::default(), Vec::new());
+        let mut n = 0;
+        for (o, segs) in gs {
+            fan.reset(*o);
+            for t in &tris {
+                fan.push(t);
+            }
+            blocked.clear();
+            blocked.resize(segs.len(), false);
+            fan.occlude(black_box(segs), &mut blocked);
+            n += blocked.iter().filter(|b| **b).count();
+        }
+        n
+    };
+    let mut g = c.benchmark_group("seed_scene_fan");
+    g.throughput(Throughput::Elements(total as u64));
+    g.bench_function("penumbra_segments_fan", |b| b.iter(|| fan_count(&groups)));
+    g.bench_function("penumbra_segments_occluder_bvh", |b| {
+        b.iter(|| {
+            groups
+                .iter()
+                .map(|(o, segs)| {
+                    (0..segs.len())
+                        .filter(|&k| {
+                            let d = glam::Vec3::new(segs.x[k], segs.y[k], segs.z[k]);
+                            occ.bvh.any_hit::<WatertightIntersector>(
+                                black_box(&Ray::new(*o, d)),
+                                segs.t_max[k],
+                            )
+                        })
+                        .count()
+                })
+                .sum::<usize>()
+        })
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("thread pool");
+    g.bench_function("penumbra_segments_fan_2threads", |b| {
+        b.iter(|| pool.install(|| groups.par_chunks(64).map(fan_count).sum::<usize>()))
+    });
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
     let accel = Accel::new(&seed_scene(), LightMode::Area);
     let rays = rays(&accel);
@@ -139,6 +234,7 @@ fn benches(c: &mut Criterion) {
     bench_kind::<SeedIntersector>(c, &accel, &rays);
     bench_kind_2threads::<WatertightIntersector>(c, &accel, &rays);
     bench_kind_2threads::<SeedIntersector>(c, &accel, &rays);
+    bench_fan(c, &accel);
 }
 
 criterion_group! {
