@@ -261,7 +261,40 @@ impl Occluders {
 pub const UNBLOCKED_TEST_BUDGET: usize = 20_000;
 
 /// Cells per side of a triangle's barycentric grid in [`Unblocked::Cells`].
-pub const CELLS: usize = 8;
+pub const CELLS: usize = 16;
+
+/// 64-bit words of a cell mask.
+const CELL_WORDS: usize = CELLS * CELLS / 64;
+
+/// One bit per cell of a triangle's barycentric grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct CellMask(pub [u64; CELL_WORDS]);
+
+impl CellMask {
+    /// Sets cell `k`.
+    pub fn set(&mut self, k: usize) {
+        self.0[k / 64] |= 1 << (k % 64);
+    }
+    /// Whether cell `k` is set.
+    #[inline]
+    pub fn get(&self, k: usize) -> bool {
+        self.0[k / 64] >> (k % 64) & 1 == 1
+    }
+    /// Number of cells set.
+    pub fn count(&self) -> u32 {
+        self.0.iter().map(|w| w.count_ones()).sum()
+    }
+    /// Whether no cell is set.
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(|w| *w == 0)
+    }
+    /// The mask of cell `k` alone.
+    pub fn single(k: usize) -> CellMask {
+        let mut m = CellMask::default();
+        m.set(k);
+        m
+    }
+}
 
 /// Which points of a surface triangle see a light unblocked whatever their position
 /// ([`unblocked_surfaces`]).
@@ -273,7 +306,7 @@ pub enum Unblocked {
     Whole,
     /// The points of the cells whose bit is set: cell `CELLS * i + j` holds the barycentrics
     /// `b1` in `[i, i + 1] / CELLS` and `b2` in `[j, j + 1] / CELLS`.
-    Cells(u64),
+    Cells(CellMask),
 }
 
 impl Unblocked {
@@ -285,7 +318,7 @@ impl Unblocked {
             (Unblocked::Whole, _) => true,
             (Unblocked::Cells(bits), Some((b1, b2))) => {
                 let cell = |b: f32| ((b * CELLS as f32) as usize).min(CELLS - 1);
-                bits >> (CELLS * cell(b1) + cell(b2)) & 1 == 1
+                bits.get(CELLS * cell(b1) + cell(b2))
             }
             _ => false,
         }
@@ -387,18 +420,18 @@ pub fn unblocked_surfaces(
     for (s, _) in large {
         let v = surfaces[s].v.map(|v| v.as_dvec3());
         let at = |b1: f64, b2: f64| v[0] + (v[1] - v[0]) * b1 + (v[2] - v[0]) * b2;
-        let mut bits = 0u64;
+        let mut bits = CellMask::default();
         for i in 0..CELLS {
             for j in 0..CELLS - i {
                 let (a1, a2) = (i as f64 / CELLS as f64, j as f64 / CELLS as f64);
                 let (c1, c2) = (a1 + 1.0 / CELLS as f64, a2 + 1.0 / CELLS as f64);
                 let corners = [at(a1, a2), at(c1, a2), at(c1, c2), at(a1, c2)];
                 if free(s, &corners) {
-                    bits |= 1 << (CELLS * i + j);
+                    bits.set(CELLS * i + j);
                 }
             }
         }
-        if bits != 0 {
+        if !bits.is_empty() {
             out[s] = Unblocked::Cells(bits);
         }
     }
@@ -616,7 +649,7 @@ mod tests {
                     let Unblocked::Cells(bits) = u else {
                         panic!("floor triangle {i}: {u:?}");
                     };
-                    floor_cells += bits.count_ones();
+                    floor_cells += bits.count();
                 }
                 _ => {}
             }
@@ -725,7 +758,7 @@ mod tests {
     fn cell_lookup_matches_the_grid() {
         for i in 0..CELLS {
             for j in 0..CELLS - i {
-                let u = Unblocked::Cells(1 << (CELLS * i + j));
+                let u = Unblocked::Cells(CellMask::single(CELLS * i + j));
                 let c = |k: usize| (k as f32 + 0.5) / CELLS as f32;
                 assert!(u.at(Some((c(i), c(j)))));
                 assert!(!u.at(Some((c(j), c(i)))) || i == j);
