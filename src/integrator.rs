@@ -113,7 +113,7 @@ const PACKET_CANDIDATES: usize = 4;
 const FAN_CANDIDATES: usize = 64;
 
 /// Path weights from which the surfaces met count in [`Scratch::surfaces`]: the first hit and
-/// mirror images that still contribute a tenth of it.
+/// mirror images that still contribute at least 4 % of it.
 pub const SURFACE_WEIGHT: f32 = 0.04;
 
 /// Folds surface `key` into a path signature.

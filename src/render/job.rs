@@ -288,10 +288,8 @@ const DRAIN_INTERVAL: std::time::Duration = std::time::Duration::from_millis(25)
 /// returns its ray counts; `on_event` sees each event after its tile (if any) is merged.
 ///
 /// The calling thread sleeps until the job's waker (first tile of a pass, a pass's end, the
-/// job's end) or [`DRAIN_INTERVAL`], instead of waking for every tile: a receiver woken for
-/// every tile preempted a tracer each time, and the scheduler then stacked both tracers on one
-/// core for tens of milliseconds (`perf sched` on the seed scene at 2 threads: 1.78 of the 2
-/// cores busy).
+/// job's end) or [`DRAIN_INTERVAL`] and then merges what has arrived, instead of waking for
+/// every tile: on a 2-core machine each such wake-up preempts a tracer.
 pub fn run_to_film(
     ctx: Arc<RenderContext>,
     plan: Vec<PassPlan>,

@@ -100,6 +100,11 @@ pub struct Figures {
     pub leaks_by_mesh: BTreeMap<String, Tally>,
     /// Leaks by placement (scale, translation, camera).
     pub leaks_by_placement: BTreeMap<String, Tally>,
+    /// The same aims (a sixteenth as many) through the shared-origin fan that penumbra shadow
+    /// rays use with this intersector (watertight only): segments that escaped.
+    pub fan_leaks: u64,
+    /// Fan segments traced.
+    pub fan_segments: u64,
     /// False self-hits of spawned reflection and shadow rays.
     pub acne: u64,
     /// Spawned rays checked for self-hits.
@@ -284,6 +289,24 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
             .add(&c.leaks);
     }
 
+    if I::WATERTIGHT {
+        let origins = (cfg.rays / 16 / rays::FAN_AIMS).div_ceil(placed.len() as u64);
+        let jobs: Vec<(usize, u64, u64)> = (0..placed.len())
+            .flat_map(|i| chunked(origins, 64).map(move |(c, n)| (i, c, n)))
+            .collect();
+        let t = rays::guarded(&mut f.panics, || {
+            jobs.par_iter()
+                .map(|&(i, c, n)| rays::fan_leaks(&placed[i], n, hash(&[cfg.seed, 7, i as u64, c])))
+                .reduce(Tally::default, |mut a, b| {
+                    a.add(&b);
+                    a
+                })
+        })
+        .unwrap_or_default();
+        f.fan_leaks += t.count;
+        f.fan_segments += t.of;
+    }
+
     // Self-intersection on the meshes, and thin walls.
     for (_, c) in acne_stage::<I>(cfg, &placed) {
         f.acne_grazing += c.grazing;
@@ -392,8 +415,8 @@ fn frac(count: u64, of: u64) -> String {
 }
 
 impl StressReport {
-    /// Why the run fails, if it does: any leak, acne or missed near hit (camera near the
-    /// geometry) of the watertight intersector (the default); for either intersector any NaN,
+    /// Why the run fails, if it does: any leak (its own or the fan's), acne or missed near hit
+    /// (camera near the geometry) of the watertight intersector (the default); for either intersector any NaN,
     /// bad hit, panic, sample off its triangle, image above [`IMAGE_TOLERANCE`], or
     /// framebuffer-guard error. The seed intersector's leaks, acne and missed near hits, and the
     /// far-camera near-hit misses, are reported, not failed.
@@ -407,6 +430,7 @@ impl StressReport {
             };
             if name == WatertightIntersector::NAME {
                 fail("leaks", f.leaks);
+                fail("fan_leaks", f.fan_leaks);
                 fail("acne", f.acne);
                 fail("missed_near_hits", f.missed_near_hits);
             }
@@ -456,6 +480,9 @@ impl StressReport {
                 });
             }
         }
+        row("fan leaks (penumbra shadow rays)", &|f| {
+            frac(f.fan_leaks, f.fan_segments)
+        });
         row("acne (false self-hits)", &|f| frac(f.acne, f.acne_rays));
         row("  grazing, not traced (info)", &|f| {
             f.acne_grazing.to_string()

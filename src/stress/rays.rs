@@ -66,6 +66,47 @@ pub(crate) fn leaks<I: Intersector>(pm: &Placed, rays: u64, seed: u64) -> LeakCo
     c
 }
 
+/// Segments per origin in [`fan_leaks`].
+pub(crate) const FAN_AIMS: u64 = 64;
+
+/// The renderer's shared-origin shadow test ([`crate::geometry::fan::Fan`]) on the same aims
+/// as [`leaks`]: from each of `origins` points strictly inside the closed mesh, a fan over all
+/// its triangles and [`FAN_AIMS`] segments aimed at vertices, points on edges and edge
+/// midpoints (and on to twice that far). Every segment must be blocked.
+pub(crate) fn fan_leaks(pm: &Placed, origins: u64, seed: u64) -> Tally {
+    use crate::geometry::fan::{Fan, Segments};
+    let mut r = Rng::new(seed);
+    let mut t = Tally::default();
+    let bvh = &pm.accel.bvh;
+    let n = bvh.len();
+    let (mut fan, mut segs, mut blocked) = (Fan::default(), Segments::default(), Vec::new());
+    for _ in 0..origins {
+        let o = pm.interior_local(&mut r);
+        fan.reset(o);
+        for i in 0..n {
+            fan.push(bvh.triangle(i as u32));
+        }
+        segs.clear();
+        for _ in 0..FAN_AIMS {
+            let tri = *bvh.triangle(index(&mut r, n) as u32);
+            let a = index(&mut r, 3);
+            let (va, vb) = (tri.v[a], tri.v[(a + 1) % 3]);
+            let target = match index(&mut r, 3) {
+                0 => va,
+                1 => va + (vb - va) * r.uniform(),
+                _ => (va + vb) * 0.5,
+            };
+            segs.push(target - o, 2.0);
+        }
+        blocked.clear();
+        blocked.resize(segs.len(), false);
+        fan.occlude(&segs, &mut blocked);
+        t.of += segs.len() as u64;
+        t.count += blocked.iter().filter(|b| !**b).count() as u64;
+    }
+    t
+}
+
 fn hit_finite(h: &TriHit) -> bool {
     h.t.is_finite() && h.b1.is_finite() && h.b2.is_finite()
 }
