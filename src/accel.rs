@@ -40,8 +40,6 @@ pub struct Accel {
     /// Per area light: its outline when its triangles are coplanar and tile a convex polygon of
     /// at most [`MAX_POLYGON`] vertices, so that one shadow volume serves them all.
     pub area_polygons: Vec<Option<LightPolygon>>,
-    /// Per area light triangle (as `lights.area_tris`): its outline, for the shadow volumes.
-    pub area_outlines: Vec<crate::shadow::Outline>,
     /// Per area light, per surface triangle (BVH input index): where no occluder of the light
     /// meets the convex hull of the triangle (or a cell of it) and the light, so that the
     /// points there see the whole light (above their horizon) and need no shadow
@@ -489,11 +487,6 @@ impl Accel {
         let area_polygons = (0..lights.areas.len())
             .map(|li| LightPolygon::new(&light_tris(li)))
             .collect();
-        let area_outlines = lights
-            .area_tris
-            .iter()
-            .map(|lt| crate::shadow::Outline::new(&lt.tri.v))
-            .collect();
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
@@ -527,7 +520,6 @@ impl Accel {
             point_occluders,
             area_ranges,
             area_polygons,
-            area_outlines,
             area_unblocked,
             point_unblocked,
         }

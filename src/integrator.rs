@@ -427,18 +427,16 @@ impl Integrator<'_> {
                 if !faces(tri) {
                     continue;
                 }
-                let class = match poly_class {
-                    ShadowClass::Penumbra => shadow::refine(
-                        self.accel,
-                        sp,
-                        self_prim,
-                        tri,
-                        &self.accel.area_outlines[li],
-                        &scratch.poly_candidates,
-                        &mut scratch.candidates,
-                    ),
-                    c => c,
-                };
+                // In penumbra the polygon's candidates serve each triangle: classifying the
+                // triangles again (and finding one of them lit or hidden) cost more than it
+                // saved (seed: 7-10 % more time at the same error; bigtable: even).
+                let class = poly_class;
+                if class == ShadowClass::Penumbra {
+                    scratch.candidates.clear();
+                    scratch
+                        .candidates
+                        .extend_from_slice(&scratch.poly_candidates);
+                }
                 total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
             }
         }

@@ -558,7 +558,7 @@ pub fn classify(
 /// Classifies a flat light's polygon `poly` as seen from `sp`, filling `candidates` with the
 /// possible occluders of the whole polygon (a superset of those of each of its triangles). Lit
 /// and Umbra hold for every triangle of the light; Penumbra says nothing about a single triangle
-/// ([`refine`] it).
+/// (its shadow rays are then tested against all of `candidates`).
 pub fn classify_polygon(
     accel: &Accel,
     occ: &Occluders,
@@ -569,30 +569,6 @@ pub fn classify_polygon(
 ) -> ShadowClass {
     gather(occ, sp, self_prim, &poly.outline, poly.n, candidates);
     class_of(accel, sp.p, &poly.verts, candidates)
-}
-
-/// The class of one triangle `light` (with its `outline`) of a polygon classified Penumbra,
-/// given the polygon's candidates: those that pass [`classify`]'s tests for `light` itself go to `out`. At least as
-/// tight as [`classify`] (the candidates are a subset of its own).
-pub fn refine(
-    accel: &Accel,
-    sp: &ShadingPoint,
-    self_prim: u32,
-    light: &Triangle,
-    outline: &Outline,
-    poly_candidates: &[u32],
-    out: &mut Vec<u32>,
-) -> ShadowClass {
-    out.clear();
-    if !poly_candidates.is_empty() {
-        let fv = FastVolume::new(sp, outline, light.n);
-        let sv = ShadowVolume::new(sp, self_prim, light);
-        out.extend(poly_candidates.iter().copied().filter(|&c| {
-            let tri = accel.bvh.triangle(c);
-            fv.may_block(tri) && sv.may_block(c, tri)
-        }));
-    }
-    class_of(accel, sp.p, &light.v, out)
 }
 
 /// The class given the possible occluders of the light with vertices `verts` seen from `p`.
@@ -1139,12 +1115,13 @@ mod tests {
             .collect()
     }
 
-    /// The polygon path (one classification for the light's polygon, [`refine`] in penumbra)
-    /// against brute-force shadow rays and against per-triangle [`classify`]: never lit where a
-    /// ray is blocked, never umbra where one gets through, and lit or umbra wherever the
-    /// per-triangle classification is; on the seed scene and on it 1e5 from the origin.
+    /// The polygon path (one classification for the light's polygon, its candidates for every
+    /// triangle in penumbra) against brute-force shadow rays: never lit where a ray is blocked,
+    /// never umbra where one gets through, and in penumbra with every triangle that blocks a
+    /// ray among its candidates; on the seed scene and on it 1e5 from the origin. Per-triangle
+    /// [`classify`] runs alongside so that the tally shows both agreeing on every class.
     #[test]
-    fn polygon_classification_is_conservative_and_as_tight_as_per_triangle() {
+    fn polygon_classification_is_conservative() {
         for (offset, npts) in [
             (glam::DVec3::ZERO, 6000),
             (glam::DVec3::new(1e5, -3e4, 7e4), 3000),
@@ -1157,7 +1134,7 @@ mod tests {
             assert_eq!(poly.verts.len(), 4);
             let occ = &accel.area_occluders[0];
             let mut r = Rng::new(5);
-            let (mut pc, mut c1, mut c2) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut pc, mut c1) = (Vec::new(), Vec::new());
             let mut tally = [[0usize; 3]; 3];
             for (prim, sp) in surface_points(&accel, &mut r, npts) {
                 let pclass = classify_polygon(&accel, occ, &sp, prim, poly, &mut pc);
@@ -1168,28 +1145,29 @@ mod tests {
                         continue;
                     }
                     let per_tri = classify(&accel, occ, &sp, prim, &lt.tri, &mut c1);
-                    let class = match pclass {
-                        ShadowClass::Penumbra => refine(
-                            &accel,
-                            &sp,
-                            prim,
-                            &lt.tri,
-                            &Outline::new(&lt.tri.v),
-                            &pc,
-                            &mut c2,
-                        ),
-                        c => c,
-                    };
+                    let class = pclass;
                     if class == ShadowClass::Penumbra {
-                        // Refined candidates are a subset of the per-triangle ones.
-                        assert!(c2.iter().all(|c| c1.contains(c)), "{c2:?} vs {c1:?}");
+                        // Whatever blocks a segment to this triangle is among the polygon's
+                        // candidates (brute force against every triangle of the scene).
+                        let o = sp.spawn(sp.n);
+                        for _ in 0..8 {
+                            let [b0, b1, b2] = square_to_triangle(r.uniform(), r.uniform());
+                            let y = lt.tri.point(b1, b2);
+                            let err = point_error(&lt.tri.v, b0, b1, b2);
+                            let Some((ray, t_max)) = spawn_ray_to(o, sp.n, y, err, lt.tri.n) else {
+                                continue;
+                            };
+                            let hits = |i: u32| {
+                                IntersectorKind::Watertight
+                                    .intersect(accel.bvh.triangle(i), &ray, t_max)
+                                    .is_some()
+                            };
+                            let by_scene = (0..accel.prims.len() as u32).any(hits);
+                            let by_candidates = pc.iter().any(|&c| hits(c));
+                            assert_eq!(by_candidates, by_scene, "at {:?}: {pc:?}", sp.p);
+                        }
                     }
                     tally[per_tri as usize][class as usize] += 1;
-                    assert!(
-                        per_tri == ShadowClass::Penumbra || per_tri == class,
-                        "per-triangle {per_tri:?} but polygon path {class:?} at {:?}",
-                        sp.p
-                    );
                     if class == ShadowClass::Lit {
                         assert!(
                             !brute_blocked(&accel, &sp, &lt.tri, &mut r, 48),
