@@ -599,7 +599,6 @@ impl Integrator<'_> {
                 weights[j] = wt;
             }
         }
-        segments.finish();
         counts.shadow += segments.t_max.iter().filter(|t| **t > 0.0).count() as u64;
         blocked.clear();
         blocked.resize(segments.len(), false);

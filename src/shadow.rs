@@ -556,7 +556,8 @@ pub fn classify(
 }
 
 /// Classifies a flat light's polygon `poly` as seen from `sp`, filling `candidates` with the
-/// possible occluders of the whole polygon (a superset of those of each of its triangles). Lit
+/// possible occluders of the whole polygon (every triangle that can block a segment to any of
+/// its points, so to any of its triangles). Lit
 /// and Umbra hold for every triangle of the light; Penumbra says nothing about a single triangle
 /// (its shadow rays are then tested against all of `candidates`).
 pub fn classify_polygon(

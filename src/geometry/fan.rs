@@ -35,8 +35,6 @@ pub struct Segments {
     pub z: Vec<f32>,
     /// Segment ends (parameter along `d`).
     pub t_max: Vec<f32>,
-    /// `|d|_1`, which scales the edge tests' error bound.
-    l1: Vec<f32>,
 }
 
 impl Segments {
@@ -46,7 +44,6 @@ impl Segments {
         self.y.clear();
         self.z.clear();
         self.t_max.clear();
-        self.l1.clear();
     }
     /// Adds the segment along `d` up to `t_max`.
     #[inline]
@@ -55,32 +52,14 @@ impl Segments {
         self.y.push(d.y);
         self.z.push(d.z);
         self.t_max.push(t_max);
-        self.l1.push(d.abs().element_sum());
     }
     /// Makes room for `n` segments (their values unspecified) and returns their direction
-    /// components and ends, to be filled in place; [`Segments::finish`] then derives the rest.
+    /// components and ends, to be filled in place.
     pub fn lanes_mut(&mut self, n: usize) -> (&mut [f32], &mut [f32], &mut [f32], &mut [f32]) {
-        for v in [
-            &mut self.x,
-            &mut self.y,
-            &mut self.z,
-            &mut self.t_max,
-            &mut self.l1,
-        ] {
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.t_max] {
             v.resize(n, 0.0);
         }
         (&mut self.x, &mut self.y, &mut self.z, &mut self.t_max)
-    }
-
-    /// Completes segments written through [`Segments::lanes_mut`].
-    pub fn finish(&mut self) {
-        for (l1, ((x, y), z)) in self
-            .l1
-            .iter_mut()
-            .zip(self.x.iter().zip(&self.y).zip(&self.z))
-        {
-            *l1 = x.abs() + y.abs() + z.abs();
-        }
     }
 
     /// Number of segments.
@@ -107,6 +86,8 @@ struct Facet {
 pub struct Fan {
     o: Vec3,
     facets: Vec<Facet>,
+    /// Per segment of the current [`Fan::occlude`]: `|d|_1`, which scales the error bounds.
+    l1: Vec<f32>,
 }
 
 impl Fan {
@@ -160,9 +141,13 @@ impl Fan {
     }
 
     /// Sets `blocked[j]` where a kept triangle blocks segment `j` (and leaves the others).
-    pub fn occlude(&self, s: &Segments, blocked: &mut [bool]) {
+    pub fn occlude(&mut self, s: &Segments, blocked: &mut [bool]) {
         let n = s.len();
-        let (x, y, z, tm, l1) = (&s.x[..n], &s.y[..n], &s.z[..n], &s.t_max[..n], &s.l1[..n]);
+        let (x, y, z, tm) = (&s.x[..n], &s.y[..n], &s.z[..n], &s.t_max[..n]);
+        self.l1.clear();
+        self.l1
+            .extend((0..n).map(|j| x[j].abs() + y[j].abs() + z[j].abs()));
+        let l1 = &self.l1[..n];
         let blocked = &mut blocked[..n];
         for f in &self.facets {
             for j in 0..n {
