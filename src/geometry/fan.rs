@@ -19,6 +19,10 @@
 //! **Near the origin.** A triangle whose plane passes within the rounding error of `det` of the
 //! origin is left out (like pbrt's rejection of hits with `t` below its error bound): it could
 //! only be met at `t ~ 0`, which is the surface the segment leaves.
+//!
+//! **Far end.** `t < t_max` is decided on the rounded `det` and edge values, without an error
+//! bound, so the renderer uses the fan only where nothing lies near a segment's end: shadow
+//! rays to an isolated light (`accel::Occluders::isolated`).
 
 use super::{Triangle, gamma};
 use glam::Vec3;
@@ -118,7 +122,7 @@ impl Fan {
         if det.is_nan() || det.abs() <= err {
             return;
         }
-        // Negation is exact, so flipping keeps the shared-edge argument of the module docs.
+        // Oriented so that inside the cone every edge value is >= 0 (up to its bound).
         let (e, det) = if det > 0.0 {
             (e, det)
         } else {
