@@ -555,14 +555,13 @@ impl Integrator<'_> {
             let (pts, ws) = (&points[..m], &mut weights[..m]);
             let (sx, sy, sz, st) = (&mut sx[..m], &mut sy[..m], &mut sz[..m], &mut st[..m]);
             for j in 0..m {
-                let u = pts[j];
-                let [_, b1, b2] = square_to_triangle(u.x, u.y);
-                let y = tri.point(b1, b2);
-                let w = y - sp.p;
-                let dist2 = w.length_squared();
-                let inv_len = dist2.sqrt().recip();
-                let cos_x = sp.n.dot(w) * inv_len;
-                let cos_y = -tri.n.dot(w) * inv_len;
+                let LightSample {
+                    y,
+                    dist2,
+                    cos_x,
+                    cos_y,
+                    ..
+                } = LightSample::at(pts[j], tri, sp);
                 let d = y - o;
                 let l1 = d.abs().element_sum();
                 let ok = (cos_x > 0.0) & (sp.n.dot(d) > gamma(5) * l1);
@@ -577,14 +576,14 @@ impl Integrator<'_> {
                 ws[j] = if ok { wt } else { 0.0 };
             }
         } else {
-            for (j, u) in points.iter().enumerate() {
-                let [b0, b1, b2] = square_to_triangle(u.x, u.y);
-                let y = tri.point(b1, b2);
-                let w = y - sp.p;
-                let dist2 = w.length_squared();
-                let inv_len = dist2.sqrt().recip();
-                let cos_x = sp.n.dot(w) * inv_len;
-                let cos_y = -tri.n.dot(w) * inv_len;
+            for (j, &u) in points.iter().enumerate() {
+                let LightSample {
+                    b: [b0, b1, b2],
+                    y,
+                    dist2,
+                    cos_x,
+                    cos_y,
+                } = LightSample::at(u, tri, sp);
                 let err = point_error(&tri.v, b0, b1, b2);
                 let seg = (cos_x > 0.0)
                     .then(|| spawn_ray_to(o, sp.n, y, err, tri.n))
@@ -637,6 +636,40 @@ impl Integrator<'_> {
             .zip(blocked.iter())
             .fold(0.0f32, |s, (w, b)| if *b { s } else { s + w });
         self.shade.area_scale(lt, light) * (sum / n as f32)
+    }
+}
+
+/// A light sample seen from a shading point.
+struct LightSample {
+    /// Barycentrics on the light triangle.
+    b: [f32; 3],
+    /// The point.
+    y: Vec3,
+    /// Squared distance from the shading point.
+    dist2: f32,
+    /// Cosine at the shading point (may be <= 0: below its horizon).
+    cos_x: f32,
+    /// Cosine at the light (toward the shading point).
+    cos_y: f32,
+}
+
+impl LightSample {
+    /// The sample of square point `u` on `tri`, seen from `sp`. Inlined, so that the isolated
+    /// penumbra loop still runs in vector lanes.
+    #[inline(always)]
+    fn at(u: Vec2, tri: &Triangle, sp: &ShadingPoint) -> LightSample {
+        let b = square_to_triangle(u.x, u.y);
+        let y = tri.point(b[1], b[2]);
+        let w = y - sp.p;
+        let dist2 = w.length_squared();
+        let inv_len = dist2.sqrt().recip();
+        LightSample {
+            b,
+            y,
+            dist2,
+            cos_x: sp.n.dot(w) * inv_len,
+            cos_y: -tri.n.dot(w) * inv_len,
+        }
     }
 }
 

@@ -32,13 +32,31 @@ pub struct PassPlan {
 impl PassPlan {
     /// All of `settings`' samples in one pass.
     pub fn full(settings: &RenderSettings) -> PassPlan {
+        PassPlan::of(settings, 0..settings.spp)
+    }
+
+    /// Pixel samples `samples` at full resolution with `settings`' light samples.
+    fn of(settings: &RenderSettings, samples: std::ops::Range<u32>) -> PassPlan {
         PassPlan {
-            samples: 0..settings.spp,
+            samples,
             light_samples: settings.light_samples,
             preview: false,
             scale: 1,
         }
     }
+}
+
+/// Passes from no samples to `spp`, each ending where `next(done)` says (at least one sample
+/// on, at most `spp`).
+fn passes(settings: &RenderSettings, next: impl Fn(u32) -> u32) -> Vec<PassPlan> {
+    let mut out = Vec::new();
+    let mut done = 0;
+    while done < settings.spp {
+        let end = next(done).clamp(done + 1, settings.spp);
+        out.push(PassPlan::of(settings, done..end));
+        done = end;
+    }
+    out
 }
 
 /// Resolution divisor of the first, blocky preview of [`pass_plan`].
@@ -76,26 +94,14 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
 /// done; with adaptive supersampling one pass also ends at exactly `min_spp`, where the first
 /// pixels may stop.
 fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
-    let mut out = Vec::new();
-    let mut done = 0;
-    let mut step = 1;
-    while done < settings.spp {
-        let mut end = (done + step).min(settings.spp);
+    passes(settings, |done| {
+        let end = done + if done >= 2 { done } else { 1 };
         if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
-            end = settings.min_spp;
+            settings.min_spp
+        } else {
+            end
         }
-        out.push(PassPlan {
-            samples: done..end,
-            light_samples: settings.light_samples,
-            preview: false,
-            scale: 1,
-        });
-        done = end;
-        if done >= 2 {
-            step = done;
-        }
-    }
-    out
+    })
 }
 
 /// Adaptive passes of a final render, where nobody watches them: every pixel's first
@@ -103,24 +109,13 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
 /// by about half each, so that a pixel stops within about a third of its samples of where its
 /// error crossed the threshold (doubling overshoots by up to half).
 fn adaptive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
-    let mut out = Vec::new();
-    let mut done = 0;
-    while done < settings.spp {
-        let end = if done == 0 {
-            settings.min_spp.max(1)
+    passes(settings, |done| {
+        if done == 0 {
+            settings.min_spp
         } else {
             done + (done / 2).max(1)
         }
-        .min(settings.spp);
-        out.push(PassPlan {
-            samples: done..end,
-            light_samples: settings.light_samples,
-            preview: false,
-            scale: 1,
-        });
-        done = end;
-    }
-    out
+    })
 }
 
 /// The passes of a final (non-interactive) render: all samples in one pass, or with adaptive
@@ -501,10 +496,9 @@ pub(super) fn active_mask(
 ) -> Vec<bool> {
     let (w, h) = (s.width as usize, s.height as usize);
     // Per tile in parallel (the driver runs this between passes while the tracers wait).
-    let per_tile: Vec<Vec<(bool, u64, f64, u32)>> = tiles
+    let per_tile: Vec<Vec<(bool, u64, f64, u32)>> = stats
         .par_iter()
-        .zip(stats.par_iter())
-        .map(|(_, st)| {
+        .map(|st| {
             let st = match st.lock() {
                 Ok(g) => g,
                 Err(p) => p.into_inner(),

@@ -34,6 +34,19 @@ pub(crate) struct LeakCounts {
     pub first_leak: Option<Ray>,
 }
 
+/// A watertightness aim on a random triangle of the mesh: exactly one of its vertices, a point
+/// on one of its edges (interpolated in `f32`) or an edge midpoint.
+fn aim(bvh: &Bvh, r: &mut Rng) -> Vec3 {
+    let tri = *bvh.triangle(index(r, bvh.len()) as u32);
+    let a = index(r, 3);
+    let (va, vb) = (tri.v[a], tri.v[(a + 1) % 3]);
+    match index(r, 3) {
+        0 => va,
+        1 => va + (vb - va) * r.uniform(),
+        _ => (va + vb) * 0.5,
+    }
+}
+
 /// Rays from strictly inside the closed mesh, aimed exactly at one of its vertices, at a
 /// point on one of its edges (interpolated in `f32`, as a renderer would) or at an edge
 /// midpoint. Every one must hit the mesh; a ray that escapes is a leak.
@@ -41,18 +54,9 @@ pub(crate) fn leaks<I: Intersector>(pm: &Placed, rays: u64, seed: u64) -> LeakCo
     let mut r = Rng::new(seed);
     let mut c = LeakCounts::default();
     let bvh = &pm.accel.bvh;
-    let n = bvh.len();
     for _ in 0..rays {
         let o = pm.interior_local(&mut r);
-        let tri = *bvh.triangle(index(&mut r, n) as u32);
-        let a = index(&mut r, 3);
-        let (va, vb) = (tri.v[a], tri.v[(a + 1) % 3]);
-        let target = match index(&mut r, 3) {
-            0 => va,
-            1 => va + (vb - va) * r.uniform(),
-            _ => (va + vb) * 0.5,
-        };
-        let ray = Ray::new(o, target - o);
+        let ray = Ray::new(o, aim(bvh, &mut r) - o);
         c.leaks.of += 1;
         match guarded(&mut c.panics, || bvh.closest::<I>(&ray, f32::INFINITY)) {
             Some(None) => {
@@ -88,15 +92,7 @@ pub(crate) fn fan_leaks(pm: &Placed, origins: u64, seed: u64) -> Tally {
         }
         segs.clear();
         for _ in 0..FAN_AIMS {
-            let tri = *bvh.triangle(index(&mut r, n) as u32);
-            let a = index(&mut r, 3);
-            let (va, vb) = (tri.v[a], tri.v[(a + 1) % 3]);
-            let target = match index(&mut r, 3) {
-                0 => va,
-                1 => va + (vb - va) * r.uniform(),
-                _ => (va + vb) * 0.5,
-            };
-            segs.push(target - o, 2.0);
+            segs.push(aim(bvh, &mut r) - o, 2.0);
         }
         blocked.clear();
         blocked.resize(segs.len(), false);
