@@ -429,7 +429,7 @@ impl Integrator<'_> {
                 }
                 // In penumbra the polygon's candidates serve each triangle: classifying the
                 // triangles again (and finding one of them lit or hidden) cost more than it
-                // saved (seed: 7-10 % more time at the same error; bigtable: even).
+                // saved (seed: 7-14 % more time at the same error; bigtable: even).
                 let class = poly_class;
                 if class == ShadowClass::Penumbra {
                     scratch.candidates.clear();
