@@ -11,6 +11,7 @@ use penumbra::accel::Accel;
 use penumbra::bvh::Bvh;
 use penumbra::camera::Camera;
 use penumbra::geometry::fan::{Fan, Segments};
+use penumbra::geometry::ray8::LANES;
 use penumbra::geometry::{Intersector, Ray, SHADOW_T_MAX, SeedIntersector, WatertightIntersector};
 use penumbra::integrator::ShadingPoint;
 use penumbra::sampling::Rng;
@@ -60,6 +61,24 @@ fn rays(accel: &Accel) -> Rays {
 }
 
 fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
+    let closest_packets = |bvh: &Bvh, rs: &[Ray]| {
+        rs.chunks(LANES)
+            .map(|ch| {
+                bvh.closest8::<I>(black_box(ch), f32::INFINITY)
+                    .iter()
+                    .filter(|h| h.is_some())
+                    .count()
+            })
+            .sum::<usize>()
+    };
+    let any_hit_packets = |bvh: &Bvh, rs: &[Ray]| {
+        rs.chunks(LANES)
+            .map(|ch| {
+                bvh.any_hit8::<I>(black_box(ch), &[1.0; LANES][..ch.len()])
+                    .count_ones()
+            })
+            .sum::<u32>()
+    };
     let mut g = c.benchmark_group(format!("seed_scene/{}", I::NAME));
     g.throughput(Throughput::Elements(rays.primary.len() as u64));
     let closest = |rs: &[Ray]| {
@@ -79,12 +98,21 @@ fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
             .count()
     };
     g.bench_function("primary_closest", |b| b.iter(|| closest(&rays.primary)));
+    g.bench_function("primary_closest_packets", |b| {
+        b.iter(|| closest_packets(&accel.bvh, &rays.primary))
+    });
     g.throughput(Throughput::Elements(rays.reflection.len() as u64));
     g.bench_function("reflection_closest", |b| {
         b.iter(|| closest(&rays.reflection))
     });
+    g.bench_function("reflection_closest_packets", |b| {
+        b.iter(|| closest_packets(&accel.bvh, &rays.reflection))
+    });
     g.throughput(Throughput::Elements(rays.shadow.len() as u64));
     g.bench_function("shadow_any_hit", |b| b.iter(|| any_hit(&accel.bvh)));
+    g.bench_function("shadow_any_hit_packets", |b| {
+        b.iter(|| any_hit_packets(&accel.bvh, &rays.shadow))
+    });
     // What the renderer traces: the same rays against the light's occluder set (the seed's
     // room never stands between a point of the room and its light).
     let occ = &accel.area_occluders[0].bvh;
@@ -115,9 +143,52 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &
                 .sum::<usize>()
         })
     };
+    let closest_packets = |rs: &[Ray]| {
+        pool.install(|| {
+            rs.par_chunks(1024)
+                .map(|ch| {
+                    ch.chunks(LANES)
+                        .map(|p| {
+                            accel
+                                .bvh
+                                .closest8::<I>(black_box(p), f32::INFINITY)
+                                .iter()
+                                .filter(|h| h.is_some())
+                                .count()
+                        })
+                        .sum::<usize>()
+                })
+                .sum::<usize>()
+        })
+    };
     g.throughput(Throughput::Elements(rays.primary.len() as u64));
     g.bench_function("primary_closest", |b| b.iter(|| closest(&rays.primary)));
+    g.bench_function("primary_closest_packets", |b| {
+        b.iter(|| closest_packets(&rays.primary))
+    });
+    g.throughput(Throughput::Elements(rays.reflection.len() as u64));
+    g.bench_function("reflection_closest_packets", |b| {
+        b.iter(|| closest_packets(&rays.reflection))
+    });
     g.throughput(Throughput::Elements(rays.shadow.len() as u64));
+    let any_hit_packets = |bvh: &Bvh| {
+        pool.install(|| {
+            rays.shadow
+                .par_chunks(1024)
+                .map(|ch| {
+                    ch.chunks(LANES)
+                        .map(|p| {
+                            bvh.any_hit8::<I>(black_box(p), &[1.0; LANES][..p.len()])
+                                .count_ones()
+                        })
+                        .sum::<u32>()
+                })
+                .sum::<u32>()
+        })
+    };
+    g.bench_function("shadow_any_hit_packets", |b| {
+        b.iter(|| any_hit_packets(&accel.bvh))
+    });
     let any_hit = |bvh: &Bvh| {
         pool.install(|| {
             rays.shadow

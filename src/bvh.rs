@@ -1,8 +1,9 @@
 //! Bounding volume hierarchy over triangles: binned SAH build (pbrt-v4 `BVHAggregate` style,
 //! flattened depth-first so the left child follows its parent), closest-hit and any-hit queries.
 
-use crate::geometry::simd::F4;
-use crate::geometry::{Hit4, Intersector, Ray, Tri4, TriHit, Triangle, gamma};
+use crate::geometry::ray8::LANES;
+use crate::geometry::simd::{F4, F8, M8};
+use crate::geometry::{Hit4, Hit8, Intersector, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
 use glam::Vec3;
 use std::mem::MaybeUninit;
 
@@ -309,6 +310,173 @@ impl Bvh {
             true
         });
         found
+    }
+
+    /// Closest hits of up to [`LANES`] rays traced as one packet, each with `t` in
+    /// (0, `t_max`): element `i` for `rays[i]`, as [`Bvh::closest`] finds it (on an exact tie
+    /// between two triangles the packet may report the other one).
+    pub fn closest8<I: Intersector>(&self, rays: &[Ray], t_max: f32) -> [Option<Hit>; LANES] {
+        let packet = Ray8::new(rays);
+        let pre = I::prepare8(&packet);
+        let mut best = F8::splat(t_max);
+        let mut prim = [u32::MAX; LANES];
+        let (mut b1, mut b2) = (F8::splat(0.0), F8::splat(0.0));
+        let mut found = 0u32;
+        self.traverse8::<I, false>(&packet, &pre, &mut best, |p, lane, h, best, _| {
+            // The packet's triangles were tested against the same `t_max`, as the one-ray
+            // kernel tests them: the nearest wins, the first on a tie.
+            let m = h.mask & h.t.lt(*best).bits();
+            if m == 0 {
+                return;
+            }
+            let sel = M8::from_bits(m);
+            *best = sel.select(h.t, *best);
+            b1 = sel.select(h.b1, b1);
+            b2 = sel.select(h.b2, b2);
+            let mut r = m;
+            while r != 0 {
+                let i = r.trailing_zeros() as usize;
+                r &= r - 1;
+                prim[i] = self.prim_ids[p][lane];
+            }
+            found |= m;
+        });
+        std::array::from_fn(|i| {
+            (found >> i & 1 != 0).then(|| Hit {
+                prim: prim[i],
+                tri: TriHit {
+                    t: best.lane(i),
+                    b1: b1.lane(i),
+                    b2: b2.lane(i),
+                },
+            })
+        })
+    }
+
+    /// Any-hit for up to [`LANES`] rays traced as one packet, ray `i` with `t` in
+    /// (0, `t_max[i]`): bit `i` of the result is set if ray `i` hits anything. Stops when
+    /// every ray has.
+    pub fn any_hit8<I: Intersector>(&self, rays: &[Ray], t_max: &[f32]) -> u32 {
+        assert_eq!(rays.len(), t_max.len(), "one t_max per ray");
+        let packet = Ray8::new(rays);
+        let pre = I::prepare8(&packet);
+        let mut tm = F8::from_array(std::array::from_fn(|i| t_max[i.min(t_max.len() - 1)]));
+        let mut blocked = 0u32;
+        self.traverse8::<I, true>(&packet, &pre, &mut tm, |_, _, h, _, active| {
+            blocked |= h.mask;
+            *active &= !h.mask;
+        });
+        blocked
+    }
+
+    /// Packet traversal: every ray of `rays` still active goes down every child some active
+    /// ray's slab test accepts; `on_hit(packet, lane, hits, t_max, active)` gets each triangle
+    /// of a leaf that some active ray hits, the triangles of one leaf packet all tested with the
+    /// `t_max` the packet started with, and updates `t_max` (closest hit) or clears `active`
+    /// (any-hit). Closest-hit (`!ANY`) visits children nearest first, by their nearest ray.
+    #[inline(always)]
+    fn traverse8<I: Intersector, const ANY: bool>(
+        &self,
+        rays: &Ray8,
+        pre: &I::Prepared8,
+        t_max: &mut F8,
+        mut on_hit: impl FnMut(usize, usize, &Hit8, &mut F8, &mut u32),
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut active = rays.lanes;
+        let widen = F8::splat(1.0 + 2.0 * gamma(3));
+        let zero = F8::splat(0.0);
+        // Per axis and child box: the plane each lane meets first (see `traverse`).
+        let near_far = |a: usize, lo: f32, hi: f32| match rays.same_sign[a] {
+            Some(false) => (F8::splat(lo), F8::splat(hi)),
+            Some(true) => (F8::splat(hi), F8::splat(lo)),
+            None => {
+                let (l, h) = (F8::splat(lo), F8::splat(hi));
+                (rays.neg[a].select(h, l), rays.neg[a].select(l, h))
+            }
+        };
+        let mut stack: [MaybeUninit<(u32, u32, f32)>; STACK] = [MaybeUninit::uninit(); STACK];
+        stack[0] = MaybeUninit::new((0, active, 0.0));
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            // SAFETY: entries below sp were written before sp passed them.
+            let (cur, m, tn) = unsafe { stack[sp].assume_init() };
+            let m = m & active;
+            // Every ray that went this way has a nearer hit already.
+            if m == 0 || (!ANY && tn > t_max.max_of(m)) {
+                continue;
+            }
+            if cur & LEAF != 0 {
+                let first = ((cur & !LEAF) >> 4) as usize;
+                for p in first..=first + (cur & 15) as usize {
+                    let ids = &self.prim_ids[p];
+                    let tm = *t_max;
+                    for lane in 0..4 {
+                        // Unused lanes repeat lane 0.
+                        if lane > 0 && ids[lane] == ids[0] {
+                            break;
+                        }
+                        let h = I::intersect8(&self.tris[p][lane], rays, pre, tm, m & active);
+                        if h.mask != 0 {
+                            on_hit(p, lane, &h, t_max, &mut active);
+                            if active == 0 {
+                                return;
+                            }
+                        }
+                    }
+                }
+                continue;
+            }
+            let n = &self.nodes[cur as usize];
+            let mut order = [(0u32, 0u32, 0.0f32); WIDTH];
+            let mut k = 0;
+            for h in 0..HALVES {
+                if n.child[4 * h] == EMPTY {
+                    break;
+                }
+                let b = n.b[h].map(F4::to_array);
+                for (l, &c) in n.child[4 * h..4 * h + 4].iter().enumerate() {
+                    if c == EMPTY {
+                        break;
+                    }
+                    let (x0, x1) = near_far(0, b[0][l], b[3][l]);
+                    let (y0, y1) = near_far(1, b[1][l], b[4][l]);
+                    let (z0, z1) = near_far(2, b[2][l], b[5][l]);
+                    let tx0 = (x0 - rays.o[0]) * rays.inv[0];
+                    let ty0 = (y0 - rays.o[1]) * rays.inv[1];
+                    let tz0 = (z0 - rays.o[2]) * rays.inv[2];
+                    let tx1 = (x1 - rays.o[0]) * rays.inv[0];
+                    let ty1 = (y1 - rays.o[1]) * rays.inv[1];
+                    let tz1 = (z1 - rays.o[2]) * rays.inv[2];
+                    let t0 = ty0.max(tz0).max(tx0.max(zero));
+                    let t1 = (ty1 * widen)
+                        .min(tz1 * widen)
+                        .min((tx1 * widen).min(*t_max));
+                    let hit = t0.le(t1).bits() & m;
+                    if hit != 0 {
+                        order[k] = (c, hit, if ANY { 0.0 } else { t0.min_of(hit) });
+                        k += 1;
+                    }
+                }
+            }
+            if !ANY {
+                // Farthest first onto the stack, so the nearest is popped next.
+                for i in 1..k {
+                    let mut j = i;
+                    while j > 0 && order[j - 1].2 < order[j].2 {
+                        order.swap(j - 1, j);
+                        j -= 1;
+                    }
+                }
+            }
+            for &e in &order[..k] {
+                stack[sp] = MaybeUninit::new(e);
+                sp += 1;
+            }
+        }
     }
 
     /// Input indices of the triangles whose bounds overlap the box `[min, max]` and pass `keep`.
@@ -883,6 +1051,157 @@ mod tests {
                 assert_eq!(brute_any, bvh.any_hit::<I>(&ray, tmax), "ray {ray:?}");
             }
         }
+    }
+
+    /// Packets of 1 to 8 rays: incoherent, coherent (one origin region, nearby directions), and
+    /// with zero direction components of either sign and origins on box planes.
+    fn packets(r: &mut Pcg32, coords: &[Vec3]) -> Vec<Vec<Ray>> {
+        let mut out = Vec::new();
+        for k in 0..600 {
+            let n = 1 + k % LANES;
+            let o0 = Vec3::new(uniform(r), uniform(r), uniform(r)) * 12.0 - 1.0;
+            let d0 = (Vec3::new(uniform(r), uniform(r), uniform(r)) - 0.5).normalize();
+            let rays = (0..n)
+                .map(|_| {
+                    let jitter = |r: &mut Pcg32, s: f32| {
+                        (Vec3::new(uniform(r), uniform(r), uniform(r)) - 0.5) * s
+                    };
+                    match k % 3 {
+                        0 => Ray::new(
+                            Vec3::new(uniform(r), uniform(r), uniform(r)) * 14.0 - 2.0,
+                            jitter(r, 1.0).normalize(),
+                        ),
+                        1 => Ray::new(o0 + jitter(r, 0.3), (d0 + jitter(r, 0.2)).normalize()),
+                        _ => {
+                            let mut o = o0 + jitter(r, 0.5);
+                            let v = coords[(r.next_u32() as usize) % coords.len()];
+                            let mut d = (d0 + jitter(r, 0.3)).normalize();
+                            let a = (r.next_u32() % 3) as usize;
+                            o[a] = v[a];
+                            d[a] = if r.next_u32().is_multiple_of(2) {
+                                0.0
+                            } else {
+                                -0.0
+                            };
+                            Ray::new(o, d)
+                        }
+                    }
+                })
+                .filter(|ray| ray.d.length_squared() > 0.0)
+                .collect::<Vec<_>>();
+            if !rays.is_empty() {
+                out.push(rays);
+            }
+        }
+        out
+    }
+
+    fn check_packets<I: Intersector>(seed: u64) {
+        let mut r = Pcg32::seed_from_u64(seed);
+        for scene in 0..6 {
+            let tris = match scene {
+                0 | 1 => room_scene(&mut r),
+                _ => random_scene(&mut r, [1, 7, 60, 400][scene - 2]),
+            };
+            let bvh = Bvh::new(tris.clone());
+            let coords: Vec<Vec3> = tris.iter().flat_map(|t| t.v).collect();
+            for rays in packets(&mut r, &coords) {
+                let got = bvh.closest8::<I>(&rays, f32::INFINITY);
+                for (i, ray) in rays.iter().enumerate() {
+                    let one = bvh.closest::<I>(ray, f32::INFINITY);
+                    match (one, got[i]) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) if a == b => {}
+                        (Some(a), Some(b)) => {
+                            // Only a tie may resolve differently: both triangles at that t.
+                            assert_eq!(a.tri.t, b.tri.t, "ray {ray:?}");
+                            let hit = |p| {
+                                I::intersect(bvh.triangle(p), ray, &I::prepare(ray), f32::INFINITY)
+                            };
+                            assert_eq!(hit(b.prim), Some(b.tri), "ray {ray:?}");
+                        }
+                        _ => panic!("packet {:?} vs one ray {one:?}, ray {ray:?}", got[i]),
+                    }
+                }
+                assert!(got[rays.len()..].iter().all(Option::is_none));
+                let t_max: Vec<f32> = (0..rays.len())
+                    .map(|_| 0.5 + uniform(&mut r) * 6.0)
+                    .collect();
+                let blocked = bvh.any_hit8::<I>(&rays, &t_max);
+                for (i, ray) in rays.iter().enumerate() {
+                    assert_eq!(
+                        blocked >> i & 1 != 0,
+                        bvh.any_hit::<I>(ray, t_max[i]),
+                        "ray {ray:?} t_max {}",
+                        t_max[i]
+                    );
+                }
+                assert_eq!(blocked >> rays.len(), 0);
+            }
+        }
+    }
+
+    #[test]
+    fn packets_equal_one_ray_queries() {
+        check_packets::<WatertightIntersector>(11);
+        check_packets::<SeedIntersector>(12);
+    }
+
+    /// Each lane of the 8-ray kernels is bit for bit the one-ray test of its ray, with one
+    /// axis permutation per packet (coherent rays) and with several (the fallback).
+    fn check_kernel8<I: Intersector>(seed: u64) {
+        let mut r = Pcg32::seed_from_u64(seed);
+        let tris = random_scene(&mut r, 300);
+        let mut agree = [0usize; 2];
+        for (k, tri) in tris.iter().enumerate() {
+            // Rays from around the scene aimed near the triangle, so about half of them hit.
+            let c = (tri.v[0] + tri.v[1] + tri.v[2]) / 3.0;
+            let o0 = Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) * 12.0 - 1.0;
+            let spread = if k % 2 == 0 { 0.05 } else { 3.0 };
+            let rays: Vec<Ray> = (0..LANES)
+                .map(|_| {
+                    let aim = c
+                        + (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
+                            * (tri.v[1] - tri.v[0]).length()
+                            * 0.5;
+                    let o = o0
+                        + (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
+                            * spread;
+                    Ray::new(o, aim - o)
+                })
+                .collect();
+            let packet = Ray8::new(&rays);
+            let t_max = F8::from_array(std::array::from_fn(|i| {
+                if i % 3 == 0 { 1.0 } else { f32::INFINITY }
+            }));
+            let lanes = 0b1011_1111;
+            let h = I::intersect8(tri, &packet, &I::prepare8(&packet), t_max, lanes);
+            for (i, ray) in rays.iter().enumerate() {
+                let one = I::intersect(tri, ray, &I::prepare(ray), t_max.lane(i));
+                let got = (lanes >> i & 1 != 0 && h.mask >> i & 1 != 0).then(|| TriHit {
+                    t: h.t.lane(i),
+                    b1: h.b1.lane(i),
+                    b2: h.b2.lane(i),
+                });
+                let one = one.filter(|_| lanes >> i & 1 != 0);
+                assert_eq!(
+                    one.map(|x| x.t.to_bits()),
+                    got.map(|x| x.t.to_bits()),
+                    "t, ray {ray:?}"
+                );
+                assert_eq!(one.map(|x| x.b1.to_bits()), got.map(|x| x.b1.to_bits()));
+                assert_eq!(one.map(|x| x.b2.to_bits()), got.map(|x| x.b2.to_bits()));
+                agree[one.is_some() as usize] += 1;
+            }
+        }
+        // Both outcomes were exercised.
+        assert!(agree[0] > 200 && agree[1] > 200, "{agree:?}");
+    }
+
+    #[test]
+    fn eight_ray_kernels_equal_the_one_ray_tests() {
+        check_kernel8::<WatertightIntersector>(13);
+        check_kernel8::<SeedIntersector>(14);
     }
 
     #[test]

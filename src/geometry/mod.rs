@@ -3,6 +3,7 @@
 pub mod fan;
 mod offset;
 mod packet;
+pub mod ray8;
 mod seed;
 pub mod simd;
 mod triangle;
@@ -12,6 +13,7 @@ pub use offset::{
     gamma, next_float_down, next_float_up, offset_ray_origin, point_error, spawn_ray_to,
 };
 pub use packet::{Hit4, Tri4};
+pub use ray8::{Hit8, Ray8};
 pub use seed::SeedIntersector;
 pub use triangle::Triangle;
 pub use watertight::WatertightIntersector;
@@ -67,6 +69,10 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     const WATERTIGHT: bool;
     /// Precomputes per-ray data.
     fn prepare(ray: &Ray) -> Self::Prepared;
+    /// Per-packet precomputation for [`Intersector::intersect8`].
+    type Prepared8: Copy;
+    /// Precomputes per-packet data.
+    fn prepare8(rays: &Ray8) -> Self::Prepared8;
     /// Intersects the ray with a triangle for `t` in (0, `t_max`).
     fn intersect(tri: &Triangle, ray: &Ray, pre: &Self::Prepared, t_max: f32) -> Option<TriHit>;
     /// Intersects the ray with the four triangles `tris`, packed as `packet`, for `t` in
@@ -88,6 +94,20 @@ pub trait Intersector: Copy + Send + Sync + 'static {
             b2: simd::F4::splat(0.0),
         };
         scalar_lanes::<Self>(tris, ray, pre, t_max, 0b1111, none)
+    }
+    /// Intersects the rays of `rays` in the lanes `lanes` with `tri`, lane `i` for `t` in
+    /// (0, `t_max[i]`): lane `i` is bit-for-bit what [`Intersector::intersect`] returns for
+    /// ray `i`. The default tests the rays one at a time; the built-in intersectors use SIMD.
+    #[inline(always)]
+    fn intersect8(
+        tri: &Triangle,
+        rays: &Ray8,
+        pre: &Self::Prepared8,
+        t_max: simd::F8,
+        lanes: u32,
+    ) -> Hit8 {
+        let _ = pre;
+        ray8::scalar_lanes8::<Self>(tri, rays, t_max, lanes, Hit8::none())
     }
 }
 

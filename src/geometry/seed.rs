@@ -1,5 +1,5 @@
-use super::simd::F4;
-use super::{Hit4, Intersector, Ray, Tri4, TriHit, Triangle, gamma};
+use super::simd::{F4, F8};
+use super::{Hit4, Hit8, Intersector, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
 
 /// The seed's intersector: intersect the triangle's plane, then drop the dominant axis of the
 /// normal and test the projected point against each edge with 2D cross products (same sign on all
@@ -20,6 +20,10 @@ impl Intersector for SeedIntersector {
 
     #[inline(always)]
     fn prepare(_ray: &Ray) {}
+
+    type Prepared8 = ();
+    #[inline(always)]
+    fn prepare8(_rays: &Ray8) {}
 
     #[inline(always)]
     fn intersect(tri: &Triangle, ray: &Ray, _pre: &(), t_max: f32) -> Option<TriHit> {
@@ -96,6 +100,44 @@ impl Intersector for SeedIntersector {
         ok = ok & inside & !sum.eq(zero);
         Hit4 {
             mask: ok.bits(),
+            t,
+            b1: c2 / sum,
+            b2: c0 / sum,
+        }
+    }
+    /// The scalar method across eight rays, operation for operation, so every lane equals
+    /// [`Self::intersect`] for its ray.
+    #[inline(always)]
+    fn intersect8(tri: &Triangle, rays: &Ray8, _pre: &(), t_max: F8, lanes: u32) -> Hit8 {
+        let zero = F8::splat(0.0);
+        let [o, d] = [rays.o, rays.d];
+        let n = tri.n.to_array().map(F8::splat);
+        let na = tri.n.abs().to_array().map(F8::splat);
+        let dot = |a: &[F8; 3], b: &[F8; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let denom = dot(&n, &d);
+        let mut ok = !(denom.eq(zero) | !denom.abs().lt(F8::splat(f32::INFINITY)));
+        let no = dot(&n, &o);
+        let pd = F8::splat(tri.plane_d);
+        let t = (pd - no) / denom;
+        let t_err = (F8::splat(gamma(5)) * (pd.abs() + dot(&na, &o.map(F8::abs)) + no.abs())
+            + F8::splat(tri.plane_err))
+            / denom.abs();
+        ok = ok & t.gt(t_err) & (t + t_err).lt(t_max);
+        let [a, b] = tri.proj.map(|k| k as usize);
+        let (pa, pb) = (o[a] + d[a] * t, o[b] + d[b] * t);
+        let v = tri.v.map(|v| v.to_array());
+        let c = [0, 1, 2].map(|j| {
+            let (p, q) = (v[j], v[(j + 1) % 3]);
+            let (ea, eb) = (F8::splat(q[a] - p[a]), F8::splat(q[b] - p[b]));
+            ea * (pb - F8::splat(p[b])) - eb * (pa - F8::splat(p[a]))
+        });
+        let [c0, c1, c2] = c;
+        let inside =
+            (c0.ge(zero) & c1.ge(zero) & c2.ge(zero)) | (c0.le(zero) & c1.le(zero) & c2.le(zero));
+        let sum = c0 + c1 + c2;
+        ok = ok & inside & !sum.eq(zero);
+        Hit8 {
+            mask: ok.bits() & lanes,
             t,
             b1: c2 / sum,
             b2: c0 / sum,

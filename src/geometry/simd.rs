@@ -6,7 +6,7 @@
 //! intersector returns. `min`/`max` follow `minps`/`maxps`: `a.min(b)` is `if a < b { a } else
 //! { b }`, so a NaN in `a` yields `b` (the slab test relies on that to ignore NaN slabs).
 
-use std::ops::{Add, BitAnd, BitOr, Div, Mul, Not, Sub};
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 #[cfg(target_arch = "x86_64")]
 mod imp {
@@ -356,5 +356,331 @@ impl Not for M4 {
     #[inline(always)]
     fn not(self) -> M4 {
         M4::not(self)
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+mod imp8 {
+    // SAFETY (every `unsafe` block below): this module is compiled only when the target has
+    // AVX; none of the intrinsics touches memory except loadu/storeu, whose source or target
+    // is an array of exactly eight f32.
+    use std::arch::x86_64::*;
+
+    /// Eight `f32` lanes.
+    #[derive(Clone, Copy, Debug)]
+    #[repr(transparent)]
+    pub struct F8(pub(super) __m256);
+
+    /// Eight lane masks (all bits set or clear per lane).
+    #[derive(Clone, Copy, Debug)]
+    #[repr(transparent)]
+    pub struct M8(pub(super) __m256);
+
+    macro_rules! bin {
+        ($name:ident, $op:ident) => {
+            #[inline(always)]
+            pub(super) fn $name(self, o: F8) -> F8 {
+                F8(unsafe { $op(self.0, o.0) })
+            }
+        };
+    }
+    macro_rules! cmp {
+        ($name:ident, $imm:ident) => {
+            #[doc = concat!("`self ", stringify!($name), " o` per lane (ordered: false with a NaN).")]
+            #[inline(always)]
+            pub fn $name(self, o: F8) -> M8 {
+                M8(unsafe { _mm256_cmp_ps::<$imm>(self.0, o.0) })
+            }
+        };
+    }
+
+    impl F8 {
+        /// All lanes `x`.
+        #[inline(always)]
+        pub fn splat(x: f32) -> F8 {
+            F8(unsafe { _mm256_set1_ps(x) })
+        }
+        /// Lanes from an array.
+        #[inline(always)]
+        pub fn from_array(a: [f32; 8]) -> F8 {
+            F8(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        }
+        /// Lanes as an array.
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 8] {
+            let mut out = [0.0f32; 8];
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+            out
+        }
+        bin!(add, _mm256_add_ps);
+        bin!(sub, _mm256_sub_ps);
+        bin!(mul, _mm256_mul_ps);
+        bin!(div, _mm256_div_ps);
+        /// `if self < o { self } else { o }` per lane (`minps`).
+        #[inline(always)]
+        pub fn min(self, o: F8) -> F8 {
+            F8(unsafe { _mm256_min_ps(self.0, o.0) })
+        }
+        /// `if self > o { self } else { o }` per lane (`maxps`).
+        #[inline(always)]
+        pub fn max(self, o: F8) -> F8 {
+            F8(unsafe { _mm256_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn negate(self) -> F8 {
+            F8(unsafe { _mm256_xor_ps(self.0, _mm256_set1_ps(-0.0)) })
+        }
+        /// Absolute value (clears the sign bit).
+        #[inline(always)]
+        pub fn abs(self) -> F8 {
+            F8(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        }
+        cmp!(lt, _CMP_LT_OQ);
+        cmp!(le, _CMP_LE_OQ);
+        cmp!(gt, _CMP_GT_OQ);
+        cmp!(ge, _CMP_GE_OQ);
+        cmp!(eq, _CMP_EQ_OQ);
+    }
+
+    impl M8 {
+        /// One bit per lane, lane 0 in bit 0.
+        #[inline(always)]
+        pub fn bits(self) -> u32 {
+            (unsafe { _mm256_movemask_ps(self.0) }) as u32
+        }
+        /// Mask from one bit per lane.
+        #[inline(always)]
+        pub fn from_bits(bits: u32) -> M8 {
+            unsafe {
+                let b = _mm256_set1_epi32(bits as i32);
+                let sel = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+                M8(_mm256_castsi256_ps(_mm256_cmpeq_epi32(
+                    _mm256_and_si256(b, sel),
+                    sel,
+                )))
+            }
+        }
+        /// Lanes of `a` where set, of `b` elsewhere.
+        #[inline(always)]
+        pub fn select(self, a: F8, b: F8) -> F8 {
+            F8(unsafe { _mm256_blendv_ps(b.0, a.0, self.0) })
+        }
+        #[inline(always)]
+        pub(super) fn and(self, o: M8) -> M8 {
+            M8(unsafe { _mm256_and_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn or(self, o: M8) -> M8 {
+            M8(unsafe { _mm256_or_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn not(self) -> M8 {
+            M8(unsafe { _mm256_xor_ps(self.0, _mm256_castsi256_ps(_mm256_set1_epi32(-1))) })
+        }
+    }
+}
+
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+mod imp8 {
+    /// Eight `f32` lanes.
+    #[derive(Clone, Copy, Debug)]
+    #[repr(C, align(32))]
+    pub struct F8(pub(super) [f32; 8]);
+
+    /// Eight lane masks.
+    #[derive(Clone, Copy, Debug)]
+    pub struct M8(pub(super) [bool; 8]);
+
+    macro_rules! bin {
+        ($name:ident, $op:tt) => {
+            #[inline(always)]
+            pub(super) fn $name(self, o: F8) -> F8 {
+                F8(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        };
+    }
+    macro_rules! cmp {
+        ($name:ident, $op:tt) => {
+            #[doc = concat!("`self ", stringify!($op), " o` per lane.")]
+            #[inline(always)]
+            pub fn $name(self, o: F8) -> M8 {
+                M8(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        };
+    }
+
+    impl F8 {
+        /// All lanes `x`.
+        #[inline(always)]
+        pub fn splat(x: f32) -> F8 {
+            F8([x; 8])
+        }
+        /// Lanes from an array.
+        #[inline(always)]
+        pub fn from_array(a: [f32; 8]) -> F8 {
+            F8(a)
+        }
+        /// Lanes as an array.
+        #[inline(always)]
+        pub fn to_array(self) -> [f32; 8] {
+            self.0
+        }
+        bin!(add, +);
+        bin!(sub, -);
+        bin!(mul, *);
+        bin!(div, /);
+        /// `if self < o { self } else { o }` per lane (`minps`).
+        #[inline(always)]
+        pub fn min(self, o: F8) -> F8 {
+            F8(std::array::from_fn(|i| {
+                if self.0[i] < o.0[i] {
+                    self.0[i]
+                } else {
+                    o.0[i]
+                }
+            }))
+        }
+        /// `if self > o { self } else { o }` per lane (`maxps`).
+        #[inline(always)]
+        pub fn max(self, o: F8) -> F8 {
+            F8(std::array::from_fn(|i| {
+                if self.0[i] > o.0[i] {
+                    self.0[i]
+                } else {
+                    o.0[i]
+                }
+            }))
+        }
+        #[inline(always)]
+        pub(super) fn negate(self) -> F8 {
+            F8(self.0.map(|x| -x))
+        }
+        /// Absolute value (clears the sign bit).
+        #[inline(always)]
+        pub fn abs(self) -> F8 {
+            F8(self.0.map(f32::abs))
+        }
+        cmp!(lt, <);
+        cmp!(le, <=);
+        cmp!(gt, >);
+        cmp!(ge, >=);
+        cmp!(eq, ==);
+    }
+
+    impl M8 {
+        /// One bit per lane, lane 0 in bit 0.
+        #[inline(always)]
+        pub fn bits(self) -> u32 {
+            (0..8).map(|i| (self.0[i] as u32) << i).sum()
+        }
+        /// Mask from one bit per lane.
+        #[inline(always)]
+        pub fn from_bits(bits: u32) -> M8 {
+            M8(std::array::from_fn(|i| bits >> i & 1 != 0))
+        }
+        /// Lanes of `a` where set, of `b` elsewhere.
+        #[inline(always)]
+        pub fn select(self, a: F8, b: F8) -> F8 {
+            F8(std::array::from_fn(
+                |i| if self.0[i] { a.0[i] } else { b.0[i] },
+            ))
+        }
+        #[inline(always)]
+        pub(super) fn and(self, o: M8) -> M8 {
+            M8(std::array::from_fn(|i| self.0[i] && o.0[i]))
+        }
+        #[inline(always)]
+        pub(super) fn or(self, o: M8) -> M8 {
+            M8(std::array::from_fn(|i| self.0[i] || o.0[i]))
+        }
+        #[inline(always)]
+        pub(super) fn not(self) -> M8 {
+            M8(self.0.map(|b| !b))
+        }
+    }
+}
+
+/// Eight `f32` lanes for kernels that run across eight rays (lane `i` = ray `i`): AVX where the
+/// build target has it (`.cargo/config.toml` builds for the build machine), a plain array
+/// otherwise. Each lane is the scalar IEEE operation (no fused multiply-add), so a kernel
+/// written with `F8` returns bit-for-bit what the scalar code returns per ray; `min`/`max`
+/// follow `minps`/`maxps` as [`F4`]'s do.
+pub use imp8::{F8, M8};
+
+impl F8 {
+    /// Lane `i`.
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> f32 {
+        self.to_array()[i]
+    }
+    /// The smallest lane among `lanes` (one bit per lane; +inf if none).
+    #[inline(always)]
+    pub fn min_of(self, lanes: u32) -> f32 {
+        let v = M8::from_bits(lanes).select(self, F8::splat(f32::INFINITY));
+        v.to_array().into_iter().fold(f32::INFINITY, f32::min)
+    }
+    /// The largest lane among `lanes` (-inf if none).
+    #[inline(always)]
+    pub fn max_of(self, lanes: u32) -> f32 {
+        let v = M8::from_bits(lanes).select(self, F8::splat(f32::NEG_INFINITY));
+        v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max)
+    }
+}
+
+impl Neg for F8 {
+    type Output = F8;
+    /// Flips the sign bit, as the scalar `-x`.
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        self.negate()
+    }
+}
+impl Add for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn add(self, o: F8) -> F8 {
+        F8::add(self, o)
+    }
+}
+impl Sub for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn sub(self, o: F8) -> F8 {
+        F8::sub(self, o)
+    }
+}
+impl Mul for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn mul(self, o: F8) -> F8 {
+        F8::mul(self, o)
+    }
+}
+impl Div for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn div(self, o: F8) -> F8 {
+        F8::div(self, o)
+    }
+}
+impl BitAnd for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitand(self, o: M8) -> M8 {
+        self.and(o)
+    }
+}
+impl BitOr for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitor(self, o: M8) -> M8 {
+        self.or(o)
+    }
+}
+impl Not for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn not(self) -> M8 {
+        M8::not(self)
     }
 }

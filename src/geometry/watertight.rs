@@ -1,5 +1,6 @@
-use super::simd::F4;
-use super::{Hit4, Intersector, Ray, Tri4, TriHit, Triangle, gamma, scalar_lanes};
+use super::ray8::scalar_lanes8;
+use super::simd::{F4, F8};
+use super::{Hit4, Hit8, Intersector, Ray, Ray8, Tri4, TriHit, Triangle, gamma, scalar_lanes};
 use glam::Vec3;
 
 /// Woop, Benthin & Wald, "Watertight Ray/Triangle Intersection" (JCGT 2013), as in pbrt-v4:
@@ -19,6 +20,29 @@ pub struct Shear {
     s4: [F4; 3],
 }
 
+/// Per-packet shear data: the axis permutation, if every ray of the packet has the same one,
+/// and each ray's shear.
+#[derive(Clone, Copy, Debug)]
+pub struct Shear8 {
+    k: Option<[usize; 3]>,
+    s: [F8; 3],
+}
+
+/// The axis permutation of a ray with direction `d`: `kz` its dominant axis.
+#[inline(always)]
+fn axes(d: Vec3) -> [usize; 3] {
+    let a = d.abs();
+    let kz = if a.x > a.y && a.x > a.z {
+        0
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
+    let kx = (kz + 1) % 3;
+    [kx, (kx + 1) % 3, kz]
+}
+
 impl Intersector for WatertightIntersector {
     type Prepared = Shear;
     const NAME: &'static str = "watertight";
@@ -26,16 +50,7 @@ impl Intersector for WatertightIntersector {
 
     #[inline(always)]
     fn prepare(ray: &Ray) -> Shear {
-        let a = ray.d.abs();
-        let kz = if a.x > a.y && a.x > a.z {
-            0
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let kx = (kz + 1) % 3;
-        let ky = (kx + 1) % 3;
+        let [kx, ky, kz] = axes(ray.d);
         let d = ray.d.to_array();
         let dz = d[kz];
         let s = Vec3::new(-d[kx] / dz, -d[ky] / dz, 1.0 / dz);
@@ -46,6 +61,93 @@ impl Intersector for WatertightIntersector {
             o4: [kx, ky, kz].map(|k| F4::splat(o[k])),
             s4: s.to_array().map(F4::splat),
         }
+    }
+
+    type Prepared8 = Shear8;
+
+    #[inline(always)]
+    fn prepare8(rays: &Ray8) -> Shear8 {
+        let k = axes(rays.rays[0].d);
+        let mut m = rays.lanes & !1;
+        let mut same = true;
+        while m != 0 {
+            same &= axes(rays.rays[m.trailing_zeros() as usize].d) == k;
+            m &= m - 1;
+        }
+        let [kx, ky, kz] = k;
+        let d = rays.d;
+        Shear8 {
+            k: same.then_some(k),
+            s: [-d[kx] / d[kz], -d[ky] / d[kz], F8::splat(1.0) / d[kz]],
+        }
+    }
+
+    /// The scalar method across eight rays with one axis permutation, operation for
+    /// operation, so every lane equals [`Self::intersect`] for its ray; lanes with an edge
+    /// function of exactly zero, and packets whose rays' permutations differ, take the scalar
+    /// path.
+    #[inline(always)]
+    fn intersect8(tri: &Triangle, rays: &Ray8, sh: &Shear8, t_max: F8, lanes: u32) -> Hit8 {
+        let Some([kx, ky, kz]) = sh.k else {
+            return scalar_lanes8::<Self>(tri, rays, t_max, lanes, Hit8::none());
+        };
+        let zero = F8::splat(0.0);
+        let [sx, sy, sz] = sh.s;
+        let o = rays.o;
+        // p_j = v_j - o per axis, as the scalar `tri.v[j] - ray.o`.
+        let p = tri.v.map(|v| {
+            let v = v.to_array();
+            [0, 1, 2].map(|a| F8::splat(v[a]) - o[a])
+        });
+        let sheared = |q: &[F8; 3]| (q[kx] + sx * q[kz], q[ky] + sy * q[kz]);
+        let (p0x, p0y) = sheared(&p[0]);
+        let (p1x, p1y) = sheared(&p[1]);
+        let (p2x, p2y) = sheared(&p[2]);
+        let e0 = p1x * p2y - p1y * p2x;
+        let e1 = p2x * p0y - p2y * p0x;
+        let e2 = p0x * p1y - p0y * p1x;
+        let on_edge = (e0.eq(zero) | e1.eq(zero) | e2.eq(zero)).bits() & lanes;
+        let outside =
+            (e0.lt(zero) | e1.lt(zero) | e2.lt(zero)) & (e0.gt(zero) | e1.gt(zero) | e2.gt(zero));
+        let det = e0 + e1 + e2;
+        let mut ok = !(outside | det.eq(zero) | !det.abs().lt(F8::splat(f32::INFINITY)));
+        let mut hits = Hit8::none();
+        if ok.bits() & lanes & !on_edge != 0 {
+            let t_scaled = e0 * (p[0][kz] * sz) + e1 * (p[1][kz] * sz) + e2 * (p[2][kz] * sz);
+            let tmd = t_max * det;
+            let neg = det.lt(zero) & (t_scaled.ge(zero) | t_scaled.lt(tmd));
+            let pos = det.gt(zero) & (t_scaled.le(zero) | t_scaled.gt(tmd));
+            ok = ok & !(neg | pos);
+            let inv_det = F8::splat(1.0) / det;
+            let t = t_scaled * inv_det;
+            ok = ok & t.lt(t_max);
+            // The scalar's plane-distance test, term for term.
+            let n = tri.n.to_array().map(F8::splat);
+            let na = tri.n.abs().to_array().map(F8::splat);
+            let dot = |a: &[F8; 3], b: &[F8; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            let denom = dot(&n, &rays.d);
+            let dev = |v: Vec3| {
+                let e = v - tri.v[0];
+                tri.n.dot(e).abs() + gamma(4) * tri.n.abs().dot(e.abs())
+            };
+            let dev = F8::splat(dev(tri.v[1]).max(dev(tri.v[2])));
+            let to_v0 = &p[0];
+            let t_plane = dot(&n, to_v0) / denom;
+            let t_err = (F8::splat(gamma(4)) * dot(&na, &to_v0.map(F8::abs)) + dev)
+                * F8::splat(1.0 + gamma(3))
+                / denom.abs();
+            ok = ok & t_plane.gt(t_err) & (t_plane + t_err).lt(t_max);
+            hits = Hit8 {
+                mask: ok.bits() & lanes & !on_edge,
+                t,
+                b1: e1 * inv_det,
+                b2: e2 * inv_det,
+            };
+        }
+        if on_edge != 0 {
+            hits = scalar_lanes8::<Self>(tri, rays, t_max, on_edge, hits);
+        }
+        hits
     }
 
     /// The scalar method on four lanes at once, operation for operation (same order, no fused
