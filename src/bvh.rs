@@ -1158,21 +1158,41 @@ mod tests {
             let c = (tri.v[0] + tri.v[1] + tri.v[2]) / 3.0;
             let o0 = Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) * 12.0 - 1.0;
             let spread = if k % 2 == 0 { 0.05 } else { 3.0 };
+            let on_tri = |r: &mut Pcg32| {
+                let (u, v) = (uniform(r), uniform(r));
+                let (u, v) = if u + v > 1.0 {
+                    (1.0 - u, 1.0 - v)
+                } else {
+                    (u, v)
+                };
+                tri.point(u, v)
+            };
             let rays: Vec<Ray> = (0..LANES)
                 .map(|_| {
-                    let aim = c
+                    let mut aim = c
                         + (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
                             * (tri.v[1] - tri.v[0]).length()
                             * 0.5;
-                    let o = o0
+                    let mut o = o0
                         + (Vec3::new(uniform(&mut r), uniform(&mut r), uniform(&mut r)) - 0.5)
                             * spread;
+                    match k % 4 {
+                        // Leaving the triangle: the self-hit bound decides.
+                        2 => o = on_tri(&mut r),
+                        // Ending on the triangle (t_max 1): the far-end bound decides.
+                        3 => aim = on_tri(&mut r),
+                        _ => {}
+                    }
                     Ray::new(o, aim - o)
                 })
                 .collect();
             let packet = Ray8::new(&rays);
             let t_max = F8::from_array(std::array::from_fn(|i| {
-                if i % 3 == 0 { 1.0 } else { f32::INFINITY }
+                if i % 3 == 0 || k % 4 == 3 {
+                    1.0
+                } else {
+                    f32::INFINITY
+                }
             }));
             let lanes = 0b1011_1111;
             let h = I::intersect8(tri, &packet, &I::prepare8(&packet), t_max, lanes);

@@ -2,8 +2,10 @@
 //! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
 
 use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Prim};
+use crate::bvh::Hit;
 use crate::exact::{ExactScratch, LightIntegrator};
 use crate::geometry::fan::{Fan, Segments};
+use crate::geometry::ray8::LANES;
 use crate::geometry::{
     Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, spawn_ray_to,
 };
@@ -88,6 +90,7 @@ pub struct ShadingPoint {
 
 impl ShadingPoint {
     /// The point of `tri` at barycentrics `(b1, b2)`, its normal facing against `d`.
+    #[inline(always)]
     pub fn on(tri: &Triangle, b1: f32, b2: f32, d: Vec3) -> ShadingPoint {
         let b0 = 1.0 - b1 - b2;
         let n = if tri.n.dot(d) > 0.0 { -tri.n } else { tri.n };
@@ -98,7 +101,8 @@ impl ShadingPoint {
         }
     }
     /// Origin for a ray leaving toward `w`.
-    #[inline]
+    // Inlined: called right after `on`, whose scalar stores its wide loads would stall on.
+    #[inline(always)]
     pub fn spawn(&self, w: Vec3) -> Vec3 {
         offset_ray_origin(self.p, self.err, self.n, w)
     }
@@ -176,102 +180,208 @@ pub struct Scratch {
     fan: Fan,
     poly_candidates: Vec<u32>,
     exact: ExactScratch,
+    live: Vec<u32>,
 }
+
+/// A camera path in flight: the ray it traces next and what it has gathered so far. The
+/// integrator advances it one hit at a time ([`Integrator::step`]), so many paths can trace
+/// their rays together as packets ([`Integrator::radiance_packets`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Path {
+    /// The ray to trace next (meaningless once [`Path::done`]).
+    pub ray: Ray,
+    /// Radiance gathered so far.
+    pub radiance: Vec3,
+    /// Once done: the [`class_bits`] of the first hit (0: no light reaches it, or the ray hit a
+    /// light or nothing).
+    pub primary_class: u8,
+    /// Once done: a hash of the surfaces met while the weight was at least [`SURFACE_WEIGHT`]
+    /// (never 0), as [`Scratch::surfaces`].
+    pub surfaces: u64,
+    /// Whether the path has ended.
+    pub done: bool,
+    weight: f32,
+    depth: u32,
+    pixel: u64,
+    sample: u64,
+}
+
+impl Path {
+    #[inline]
+    fn end(&mut self) {
+        self.surfaces = self.surfaces.max(1);
+        self.done = true;
+    }
+}
+
+/// Up to this many paths trace their next rays one by one instead of as a packet.
+const PACKET_MIN: usize = 3;
 
 impl Integrator<'_> {
     /// Radiance along `ray` for pixel-sample `sample` of the pixel with hash `pixel`.
     pub fn radiance<I: Intersector>(
         &self,
-        mut ray: Ray,
+        ray: Ray,
         pixel: u64,
         sample: u64,
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) -> Vec3 {
-        let bvh = &self.accel.bvh;
-        let mut acc = Vec3::ZERO;
-        let mut weight = 1.0f32;
+        let mut path = self.start(ray, pixel, sample, counts);
+        while !path.done {
+            let hit = self.accel.bvh.closest::<I>(&path.ray, f32::INFINITY);
+            self.step::<I>(&mut path, hit, counts, scratch);
+        }
+        scratch.primary_class = path.primary_class;
+        scratch.surfaces = path.surfaces;
+        path.radiance
+    }
+
+    /// A path starting with the camera ray `ray` of pixel-sample `sample` of the pixel with
+    /// hash `pixel`.
+    pub fn start(&self, ray: Ray, pixel: u64, sample: u64, counts: &mut RayCounts) -> Path {
         counts.primary += 1;
-        scratch.primary_class = 0;
-        let mut sig = 1u64;
-        for depth in 0..=self.settings.max_depth {
-            let Some(hit) = bvh.closest::<I>(&ray, f32::INFINITY) else {
-                if weight >= SURFACE_WEIGHT {
-                    sig = fold_surface(sig, u64::MAX);
+        Path {
+            ray,
+            radiance: Vec3::ZERO,
+            primary_class: 0,
+            surfaces: 1,
+            done: false,
+            weight: 1.0,
+            depth: 0,
+            pixel,
+            sample,
+        }
+    }
+
+    /// Traces every path of `paths` to its end ([`Integrator::radiance`] for each), the next
+    /// rays of up to eight paths at a time as one packet: paths from neighbouring pixels or of
+    /// one pixel trace coherent rays (camera rays, then mirror rays off the same plane), which
+    /// a packet traverses in about half the time. Each path's result is the one
+    /// [`Integrator::radiance`] gives it (up to which of two triangles a ray meets exactly at
+    /// their shared edge).
+    pub fn radiance_packets<I: Intersector>(
+        &self,
+        paths: &mut [Path],
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) {
+        let bvh = &self.accel.bvh;
+        let mut live = std::mem::take(&mut scratch.live);
+        live.clear();
+        live.extend((0..paths.len() as u32).filter(|&i| !paths[i as usize].done));
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::ONE); LANES];
+        while !live.is_empty() {
+            for group in live.chunks(LANES) {
+                if group.len() < PACKET_MIN {
+                    for &i in group {
+                        let p = &mut paths[i as usize];
+                        let hit = bvh.closest::<I>(&p.ray, f32::INFINITY);
+                        self.step::<I>(p, hit, counts, scratch);
+                    }
+                    continue;
                 }
-                break;
-            };
-            let tri = *bvh.triangle(hit.prim);
-            let prim = self.accel.prims[hit.prim as usize];
-            if weight >= SURFACE_WEIGHT {
-                let id = match prim {
-                    Prim::Emitter(i) => 1 << 15 | i as u64,
-                    Prim::Surface(m) => m as u64,
-                };
-                sig = fold_surface(sig, surface_key(&tri, id));
+                for (r, &i) in rays.iter_mut().zip(group) {
+                    *r = paths[i as usize].ray;
+                }
+                let hits = bvh.closest8::<I>(&rays[..group.len()], f32::INFINITY);
+                for (&i, hit) in group.iter().zip(hits) {
+                    self.step::<I>(&mut paths[i as usize], hit, counts, scratch);
+                }
             }
-            match prim {
-                Prim::Emitter(i) => {
-                    let lt = &self.accel.lights.area_tris[i as usize];
-                    if lt.tri.n.dot(ray.d) < 0.0 {
-                        acc += weight
-                            * self
-                                .shade
-                                .emitted(&self.accel.lights.areas[lt.light as usize]);
-                    }
-                    break;
+            live.retain(|&i| !paths[i as usize].done);
+        }
+        scratch.live = live;
+    }
+
+    /// Advances `path` by `hit`, the closest hit of its ray: gathers the light at the hit,
+    /// then either sets up the mirror ray or ends the path.
+    pub fn step<I: Intersector>(
+        &self,
+        path: &mut Path,
+        hit: Option<Hit>,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) {
+        let p = path;
+        let bvh = &self.accel.bvh;
+        let Some(hit) = hit else {
+            if p.weight >= SURFACE_WEIGHT {
+                p.surfaces = fold_surface(p.surfaces, u64::MAX);
+            }
+            return p.end();
+        };
+        let depth = p.depth;
+        let ray = p.ray;
+        let tri = *bvh.triangle(hit.prim);
+        let prim = self.accel.prims[hit.prim as usize];
+        if p.weight >= SURFACE_WEIGHT {
+            let id = match prim {
+                Prim::Emitter(i) => 1 << 15 | i as u64,
+                Prim::Surface(m) => m as u64,
+            };
+            p.surfaces = fold_surface(p.surfaces, surface_key(&tri, id));
+        }
+        match prim {
+            Prim::Emitter(i) => {
+                let lt = &self.accel.lights.area_tris[i as usize];
+                if lt.tri.n.dot(ray.d) < 0.0 {
+                    p.radiance += p.weight
+                        * self
+                            .shade
+                            .emitted(&self.accel.lights.areas[lt.light as usize]);
                 }
-                Prim::Surface(m) => {
-                    let mat = &self.shade.materials[m as usize];
-                    let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
-                    scratch.classes = 0;
-                    // Shadow rays (to lights above the horizon) and the mirror ray all leave
-                    // on the normal's side: one spawned origin serves them all.
-                    let up = sp.spawn(sp.n);
-                    let direct = self.direct_from::<I>(
-                        &sp,
-                        up,
-                        hit.prim,
-                        Some((hit.tri.b1, hit.tri.b2)),
-                        PointSetKey {
-                            pixel,
-                            sample,
-                            stream: depth as u64,
-                        },
-                        counts,
-                        scratch,
-                    );
-                    if depth == 0 {
-                        scratch.primary_class = scratch.classes;
-                    }
-                    if weight >= SURFACE_WEIGHT {
-                        // A shadow's edge is an edge too.
-                        sig = fold_surface(sig, scratch.classes as u64);
-                    }
-                    acc += weight * self.shade.local(mat, direct);
-                    // Skip reflection rays that cannot contribute.
-                    if mat.ks <= 0.0 || depth == self.settings.max_depth {
-                        break;
-                    }
-                    weight *= mat.ks;
-                    if self.settings.russian_roulette && weight < RR_WEIGHT {
-                        let q = weight / RR_WEIGHT;
-                        // A stream of its own per depth, independent of the light samples.
-                        let u = unit_f32(hash(&[pixel, sample, 0x5252, depth as u64]));
-                        if u >= q {
-                            counts.reflection_skipped += 1;
-                            break;
-                        }
-                        weight = RR_WEIGHT;
-                    }
-                    let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
-                    ray = Ray::new(up, r);
-                    counts.reflection += 1;
+                p.end()
+            }
+            Prim::Surface(m) => {
+                let mat = &self.shade.materials[m as usize];
+                let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
+                scratch.classes = 0;
+                // Shadow rays (to lights above the horizon) and the mirror ray all leave on the
+                // normal's side: one spawned origin serves them all.
+                let up = sp.spawn(sp.n);
+                let direct = self.direct_from::<I>(
+                    &sp,
+                    up,
+                    hit.prim,
+                    Some((hit.tri.b1, hit.tri.b2)),
+                    PointSetKey {
+                        pixel: p.pixel,
+                        sample: p.sample,
+                        stream: depth as u64,
+                    },
+                    counts,
+                    scratch,
+                );
+                if depth == 0 {
+                    p.primary_class = scratch.classes;
                 }
+                if p.weight >= SURFACE_WEIGHT {
+                    // A shadow's edge is an edge too.
+                    p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
+                }
+                p.radiance += p.weight * self.shade.local(mat, direct);
+                // Skip reflection rays that cannot contribute.
+                if mat.ks <= 0.0 || depth == self.settings.max_depth {
+                    return p.end();
+                }
+                p.weight *= mat.ks;
+                if self.settings.russian_roulette && p.weight < RR_WEIGHT {
+                    let q = p.weight / RR_WEIGHT;
+                    // A stream of its own per depth, independent of the light samples.
+                    let u = unit_f32(hash(&[p.pixel, p.sample, 0x5252, depth as u64]));
+                    if u >= q {
+                        counts.reflection_skipped += 1;
+                        return p.end();
+                    }
+                    p.weight = RR_WEIGHT;
+                }
+                let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
+                p.ray = Ray::new(up, r);
+                p.depth += 1;
+                counts.reflection += 1;
             }
         }
-        scratch.surfaces = sig.max(1);
-        acc
     }
 
     /// The summed light term at a shading point (classic D or physical E, per SPEC §3).

@@ -26,14 +26,16 @@ pub fn next_float_down(x: f32) -> f32 {
 }
 
 /// Bound on the absolute error of the point `b0 v0 + b1 v1 + b2 v2` computed in `f32`.
-#[inline]
+#[inline(always)]
 pub fn point_error(v: &[Vec3; 3], b0: f32, b1: f32, b2: f32) -> Vec3 {
     ((v[0] * b0).abs() + (v[1] * b1).abs() + (v[2] * b2).abs()) * gamma(7)
 }
 
 /// Moves `p` (with error bound `err`) off its surface with unit normal `n`, to the side of
 /// direction `w`, far enough that a ray leaving from the result toward `w` cannot hit the surface.
-#[inline]
+// Inlined: a call passes the freshly computed point, bound and normal through memory, and the
+// callee's wide loads of the caller's scalar stores stall (no store forwarding).
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     let d = n.abs().dot(err);
     let mut offset = n * d;

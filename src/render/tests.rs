@@ -828,3 +828,67 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     s.pixel_center = true;
     assert!(none(active_mask(&all, &make(&two, &color, 4), &s)));
 }
+
+/// Paths traced together as ray packets (what tiles do) give each path exactly what tracing it
+/// alone gives: radiance, first-hit class, signature and ray counts, for both light modes,
+/// models and intersectors.
+#[test]
+fn packet_paths_equal_paths_traced_alone() {
+    use crate::camera::Camera;
+    use crate::geometry::{Intersector, SeedIntersector, WatertightIntersector};
+    use crate::integrator::*;
+    fn check<I: Intersector>(light: LightMode, model: ShadingModel) {
+        let scene = seed_scene();
+        let accel = Accel::new(&scene, light);
+        let shade = crate::shading::ShadeParams::from_scene(&scene, model);
+        let integ = Integrator {
+            accel: &accel,
+            shade: &shade,
+            settings: SampleSettings {
+                light_samples: 4,
+                sampler: SamplerKind::Halton,
+                max_depth: 4,
+                classify_shadows: true,
+                light_integrator: Default::default(),
+                russian_roulette: false,
+            },
+        };
+        let (w, h) = (80u32, 60u32);
+        let cam = Camera::new(&scene.camera, w, h);
+        let mut paths = Vec::new();
+        let mut alone = Vec::new();
+        let (mut c1, mut c2) = (RayCounts::default(), RayCounts::default());
+        let mut scratch = Scratch::default();
+        for j in 0..h {
+            for i in 0..w {
+                for sample in 0..2u64 {
+                    let pixel = crate::sampling::hash(&[7, i as u64, j as u64]);
+                    let off = crate::sampling::pixel_sample(pixel, sample);
+                    let ray = cam.ray((i as f32 + off.x) / w as f32, (j as f32 + off.y) / h as f32);
+                    let l = integ.radiance::<I>(ray, pixel, sample, &mut c1, &mut scratch);
+                    alone.push((l, scratch.primary_class, scratch.surfaces));
+                    paths.push(integ.start(ray, pixel, sample, &mut c2));
+                }
+            }
+        }
+        integ.radiance_packets::<I>(&mut paths, &mut c2, &mut scratch);
+        let mut lit = 0;
+        for (p, a) in paths.iter().zip(&alone) {
+            assert!(p.done);
+            assert_eq!(
+                p.radiance.to_array().map(f32::to_bits),
+                a.0.to_array().map(f32::to_bits)
+            );
+            assert_eq!((p.primary_class, p.surfaces), (a.1, a.2));
+            lit += (p.radiance.max_element() > 0.0) as usize;
+        }
+        assert!(lit > paths.len() / 2);
+        assert_eq!(format!("{c1:?}"), format!("{c2:?}"));
+    }
+    for light in [LightMode::Area, LightMode::Point] {
+        for model in [ShadingModel::Classic, ShadingModel::Physical] {
+            check::<WatertightIntersector>(light, model);
+            check::<SeedIntersector>(light, model);
+        }
+    }
+}

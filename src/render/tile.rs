@@ -3,7 +3,7 @@ use crate::accel::Accel;
 use crate::camera::Camera;
 use crate::exact::LightIntegrator;
 use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
-use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
+use crate::integrator::{Integrator, Path, RayCounts, SampleSettings, Scratch};
 use crate::sampling::{hash, pixel_sample};
 use crate::scene::Scene;
 use crate::shading::ShadeParams;
@@ -191,10 +191,15 @@ fn render_tile_with<I: Intersector>(
     let mut scratch = Scratch::default();
     let (fw, fh) = (ctx.camera.width, ctx.camera.height);
     let (w, h) = (fw as f32, fh as f32);
+    // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`).
+    let mut paths: Vec<Path> = Vec::with_capacity(tile.w as usize * samples.len());
+    let mut owner: Vec<u32> = Vec::with_capacity(paths.capacity());
     for ty in 0..tile.h {
         if cancelled() {
             return None;
         }
+        paths.clear();
+        owner.clear();
         for tx in 0..tile.w {
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
             // A block of a reduced pass: its first image pixel and its size (clipped at the
@@ -221,24 +226,23 @@ fn render_tile_with<I: Intersector>(
                 let ray = ctx
                     .camera
                     .ray((bx as f32 + off.x * bw) / w, (by as f32 + off.y * bh) / h);
-                let c = integrator.radiance::<I>(
-                    ray,
-                    pixel,
-                    sample as u64,
-                    &mut out.rays,
-                    &mut scratch,
-                );
-                if !c.is_finite() {
-                    out.nonfinite += 1; // never averaged in
-                    continue;
-                }
-                out.sum[k] += c;
-                let l = luminance(c);
-                out.sum_lum2[k] += l * l;
-                out.n[k] += 1;
-                out.class[k] |= scratch.primary_class;
-                out.surfaces[k] = merge_surfaces(out.surfaces[k], scratch.surfaces.min(MIXED - 1));
+                paths.push(integrator.start(ray, pixel, sample as u64, &mut out.rays));
+                owner.push(k as u32);
             }
+        }
+        integrator.radiance_packets::<I>(&mut paths, &mut out.rays, &mut scratch);
+        for (p, &k) in paths.iter().zip(&owner) {
+            let (c, k) = (p.radiance, k as usize);
+            if !c.is_finite() {
+                out.nonfinite += 1; // never averaged in
+                continue;
+            }
+            out.sum[k] += c;
+            let l = luminance(c);
+            out.sum_lum2[k] += l * l;
+            out.n[k] += 1;
+            out.class[k] |= p.primary_class;
+            out.surfaces[k] = merge_surfaces(out.surfaces[k], p.surfaces.min(MIXED - 1));
         }
     }
     Some(out)
