@@ -111,9 +111,8 @@ pub fn render_timed(
     progress: &mut dyn FnMut(BenchEvent),
 ) -> (Film, RayCounts, f64) {
     let t0 = Instant::now();
-    let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::with_accel(scene, settings, accel.clone()));
-    let rays = run_to_film(ctx, final_plan(settings), threads, &mut film, |ev| {
+    let (film, rays) = run_to_film(ctx, final_plan(settings), threads, |ev| {
         if let RenderEvent::Tile(_) = ev {
             progress(BenchEvent::Tile);
         }

@@ -492,8 +492,6 @@ pub fn render_with_progress(
     settings: &RenderSettings,
     threads: usize,
 ) -> Result<(Film, penumbra::integrator::RayCounts)> {
-    // The film first: its pages are written before the tracer threads exist.
-    let mut film = Film::new(settings.width, settings.height);
     let ctx = Arc::new(RenderContext::new(scene, settings));
     let plan = final_plan(settings);
     let ntiles =
@@ -509,7 +507,7 @@ pub fn render_with_progress(
         )
         .context("progress template")?,
     );
-    let rays = penumbra::render::run_to_film(ctx, plan, threads, &mut film, |ev| {
+    let (film, rays) = penumbra::render::run_to_film(ctx, plan, threads, |ev| {
         if let RenderEvent::Tile(_) = ev {
             bar.inc(1);
         }

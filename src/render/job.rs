@@ -279,8 +279,14 @@ impl Renderer {
 /// How often [`run_to_film`] looks at the queue between the job's own wake-ups.
 const DRAIN_INTERVAL: std::time::Duration = std::time::Duration::from_millis(25);
 
-/// Runs a whole job on a fresh `threads`-thread renderer, merging its tiles into `film`, and
-/// returns its ray counts; `on_event` sees each event after its tile (if any) is merged.
+/// Runs a whole job on a fresh `threads`-thread renderer, merging its tiles into a new film of
+/// the job's size, and returns the film and the job's ray counts; `on_event` sees each event
+/// after its tile (if any) is merged.
+///
+/// The film is made (and its pages written) while the first tiles render, instead of before:
+/// the seed's 640 x 480 film takes about 5 ms to fault in. Writing fresh pages maps them
+/// directly, without the copy-on-write faults whose TLB flushes would slow the tracers (see
+/// `Film::new`).
 ///
 /// The calling thread sleeps until the job's waker (first tile of a pass, a pass's end, the
 /// job's end) or [`DRAIN_INTERVAL`] and then merges what has arrived, instead of waking for
@@ -289,14 +295,15 @@ pub fn run_to_film(
     ctx: Arc<RenderContext>,
     plan: Vec<PassPlan>,
     threads: usize,
-    film: &mut super::Film,
     mut on_event: impl FnMut(&RenderEvent),
-) -> RayCounts {
+) -> (super::Film, RayCounts) {
+    let (width, height) = (ctx.settings.width, ctx.settings.height);
     let mut renderer = Renderer::new(threads);
     let me = std::thread::current();
     renderer.set_waker(Arc::new(move || me.unpark()));
     let (tx, rx) = crossbeam_channel::unbounded();
     renderer.start(ctx, plan, tx);
+    let mut film = super::Film::new(width, height);
     let mut rays = RayCounts::default();
     loop {
         std::thread::park_timeout(DRAIN_INTERVAL);
@@ -312,7 +319,7 @@ pub fn run_to_film(
                 }
                 Err(crossbeam_channel::TryRecvError::Empty) => break,
                 // The job sends `Finished` last, then drops its sender.
-                Err(crossbeam_channel::TryRecvError::Disconnected) => return rays,
+                Err(crossbeam_channel::TryRecvError::Disconnected) => return (film, rays),
             }
         }
     }

@@ -138,10 +138,8 @@ impl RenderSettings {
 
 /// Renders a whole image synchronously (used by tests and tools); returns the film.
 pub fn render_image(scene: &Scene, settings: &RenderSettings, threads: usize) -> Film {
-    let mut film = Film::new(settings.width, settings.height);
     let ctx = std::sync::Arc::new(RenderContext::new(scene, settings));
-    run_to_film(ctx, final_plan(settings), threads, &mut film, |_| {});
-    film
+    run_to_film(ctx, final_plan(settings), threads, |_| {}).0
 }
 
 #[cfg(test)]

@@ -199,8 +199,9 @@ pub fn sobol2(index: u64, seed: u64) -> Vec2 {
         hash(&[seed, block])
     }) as u32;
     let i = (index & 0xFFFF) as u32;
-    let x = sobol_burley::sample(i, 0, s);
-    let y = sobol_burley::sample(i, 1, s);
+    // Dimensions 0 and 1 of the four `sample_4d` computes at once (its lanes equal
+    // `sample(i, 0..4, s)`; the index is shuffled once, not twice).
+    let [x, y, _, _] = sobol_burley::sample_4d(i, 0, s);
     Vec2::new(x.min(1.0f32.next_down()), y.min(1.0f32.next_down()))
 }
 
@@ -252,6 +253,27 @@ pub fn pixel_sample(pixel: u64, sample: u64) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sobol2_equals_the_one_dimension_samples() {
+        for seed in [0u64, 1, 0x5058, u64::MAX, 0x1234_5678_9abc_def0] {
+            for index in (0..70_000u64).step_by(7).chain([65_535, 65_536, 1 << 20]) {
+                let p = sobol2(index, seed);
+                let block = index >> 16;
+                let s = if block == 0 {
+                    seed
+                } else {
+                    hash(&[seed, block])
+                } as u32;
+                let i = (index & 0xFFFF) as u32;
+                let one = |d| sobol_burley::sample(i, d, s).min(1.0f32.next_down());
+                assert_eq!(
+                    (p.x.to_bits(), p.y.to_bits()),
+                    (one(0).to_bits(), one(1).to_bits())
+                );
+            }
+        }
+    }
 
     fn mean_and_cells(kind: SamplerKind, n: usize) -> (Vec2, Vec<usize>) {
         let mut pts = vec![Vec2::ZERO; n];
