@@ -440,6 +440,30 @@ mod imp8 {
         cmp!(gt, _CMP_GT_OQ);
         cmp!(ge, _CMP_GE_OQ);
         cmp!(eq, _CMP_EQ_OQ);
+        /// The smallest lane (halving shuffles).
+        #[inline(always)]
+        pub(super) fn reduce_min(self) -> f32 {
+            unsafe {
+                let m = _mm_min_ps(
+                    _mm256_castps256_ps128(self.0),
+                    _mm256_extractf128_ps::<1>(self.0),
+                );
+                let m = _mm_min_ps(m, _mm_movehl_ps(m, m));
+                _mm_cvtss_f32(_mm_min_ss(m, _mm_shuffle_ps::<1>(m, m)))
+            }
+        }
+        /// The largest lane (halving shuffles).
+        #[inline(always)]
+        pub(super) fn reduce_max(self) -> f32 {
+            unsafe {
+                let m = _mm_max_ps(
+                    _mm256_castps256_ps128(self.0),
+                    _mm256_extractf128_ps::<1>(self.0),
+                );
+                let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
+                _mm_cvtss_f32(_mm_max_ss(m, _mm_shuffle_ps::<1>(m, m)))
+            }
+        }
     }
 
     impl M8 {
@@ -565,6 +589,14 @@ mod imp8 {
         cmp!(gt, >);
         cmp!(ge, >=);
         cmp!(eq, ==);
+        #[inline(always)]
+        pub(super) fn reduce_min(self) -> f32 {
+            self.0.into_iter().fold(f32::INFINITY, f32::min)
+        }
+        #[inline(always)]
+        pub(super) fn reduce_max(self) -> f32 {
+            self.0.into_iter().fold(f32::NEG_INFINITY, f32::max)
+        }
     }
 
     impl M8 {
@@ -613,17 +645,19 @@ impl F8 {
     pub fn lane(self, i: usize) -> f32 {
         self.to_array()[i]
     }
-    /// The smallest lane among `lanes` (one bit per lane; +inf if none).
+    /// The smallest lane among `lanes` (one bit per lane; +inf if none; no lane is NaN).
     #[inline(always)]
     pub fn min_of(self, lanes: u32) -> f32 {
-        let v = M8::from_bits(lanes).select(self, F8::splat(f32::INFINITY));
-        v.to_array().into_iter().fold(f32::INFINITY, f32::min)
+        M8::from_bits(lanes)
+            .select(self, F8::splat(f32::INFINITY))
+            .reduce_min()
     }
-    /// The largest lane among `lanes` (-inf if none).
+    /// The largest lane among `lanes` (-inf if none; no lane is NaN).
     #[inline(always)]
     pub fn max_of(self, lanes: u32) -> f32 {
-        let v = M8::from_bits(lanes).select(self, F8::splat(f32::NEG_INFINITY));
-        v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max)
+        M8::from_bits(lanes)
+            .select(self, F8::splat(f32::NEG_INFINITY))
+            .reduce_max()
     }
 }
 
@@ -682,5 +716,68 @@ impl Not for M8 {
     #[inline(always)]
     fn not(self) -> M8 {
         M8::not(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every `F8` operation is the scalar operation lane by lane (NaN and signed zeros
+    /// included), and the masks and reductions agree with their definitions.
+    #[test]
+    fn f8_lanes_are_the_scalar_operations() {
+        let a = [
+            1.5f32,
+            -0.0,
+            0.0,
+            f32::NAN,
+            -3.25,
+            f32::INFINITY,
+            1e-30,
+            7.0,
+        ];
+        let b = [2.0f32, 0.0, -0.0, 1.0, f32::NAN, -1.0, -1e-30, 7.0];
+        let (fa, fb) = (F8::from_array(a), F8::from_array(b));
+        // NaN payloads are not specified (constant folding and the vector unit differ).
+        let canon = |x: f32| if x.is_nan() { u32::MAX } else { x.to_bits() };
+        let bits = |x: F8| x.to_array().map(canon);
+        let lanes = |f: &dyn Fn(f32, f32) -> f32| {
+            std::array::from_fn::<u32, 8, _>(|i| canon(f(a[i], b[i])))
+        };
+        assert_eq!(bits(fa + fb), lanes(&|x, y| x + y));
+        assert_eq!(bits(fa - fb), lanes(&|x, y| x - y));
+        assert_eq!(bits(fa * fb), lanes(&|x, y| x * y));
+        assert_eq!(bits(fa / fb), lanes(&|x, y| x / y));
+        assert_eq!(bits(fa.min(fb)), lanes(&|x, y| if x < y { x } else { y }));
+        assert_eq!(bits(fa.max(fb)), lanes(&|x, y| if x > y { x } else { y }));
+        assert_eq!(bits(-fa), lanes(&|x, _| -x));
+        assert_eq!(bits(fa.abs()), lanes(&|x, _| x.abs()));
+        let mask =
+            |f: &dyn Fn(f32, f32) -> bool| (0..8).map(|i| (f(a[i], b[i]) as u32) << i).sum::<u32>();
+        assert_eq!(fa.lt(fb).bits(), mask(&|x, y| x < y));
+        assert_eq!(fa.le(fb).bits(), mask(&|x, y| x <= y));
+        assert_eq!(fa.gt(fb).bits(), mask(&|x, y| x > y));
+        assert_eq!(fa.ge(fb).bits(), mask(&|x, y| x >= y));
+        assert_eq!(fa.eq(fb).bits(), mask(&|x, y| x == y));
+        assert_eq!((fa.lt(fb) | fa.gt(fb)).bits(), mask(&|x, y| x < y || x > y));
+        assert_eq!((fa.le(fb) & fa.ge(fb)).bits(), mask(&|x, y| x == y));
+        assert_eq!((!fa.eq(fb)).bits(), mask(&|x, y| x != y));
+        for m in [0u32, 1, 0b1010_0110, 0xff] {
+            assert_eq!(M8::from_bits(m).bits(), m);
+            let sel = M8::from_bits(m).select(fa, fb).to_array();
+            for i in 0..8 {
+                let want = if m >> i & 1 != 0 { a[i] } else { b[i] };
+                assert_eq!(sel[i].to_bits(), want.to_bits());
+            }
+        }
+        let t = F8::from_array([3.0, -1.0, 8.0, 0.5, 2.0, -7.0, 9.0, 4.0]);
+        assert_eq!(t.min_of(0xff), -7.0);
+        assert_eq!(t.max_of(0xff), 9.0);
+        assert_eq!(t.min_of(0b0000_1101), 0.5);
+        assert_eq!(t.max_of(0b0001_0011), 3.0);
+        assert_eq!(t.min_of(0), f32::INFINITY);
+        assert_eq!(t.max_of(0), f32::NEG_INFINITY);
+        assert_eq!(t.lane(6), 9.0);
     }
 }
