@@ -32,6 +32,9 @@ pub struct SampleSettings {
     pub light_integrator: LightIntegrator,
     /// Russian roulette on low-weight mirror paths (see [`RR_WEIGHT`]).
     pub russian_roulette: bool,
+    /// Compute each path's surface signature ([`Path::surfaces`]); only adaptive sampling
+    /// reads it, so other renders skip the hashing (then every signature is 1).
+    pub signatures: bool,
 }
 
 /// Russian roulette threshold (opt-in, [`SampleSettings::russian_roulette`]): a mirror path whose
@@ -305,8 +308,9 @@ impl Integrator<'_> {
     ) {
         let p = path;
         let bvh = &self.accel.bvh;
+        let sign = self.settings.signatures;
         let Some(hit) = hit else {
-            if p.weight >= SURFACE_WEIGHT {
+            if sign && p.weight >= SURFACE_WEIGHT {
                 p.surfaces = fold_surface(p.surfaces, u64::MAX);
             }
             return p.end();
@@ -315,7 +319,7 @@ impl Integrator<'_> {
         let ray = p.ray;
         let tri = *bvh.triangle(hit.prim);
         let prim = self.accel.prims[hit.prim as usize];
-        if p.weight >= SURFACE_WEIGHT {
+        if sign && p.weight >= SURFACE_WEIGHT {
             let id = match prim {
                 Prim::Emitter(i) => 1 << 15 | i as u64,
                 Prim::Surface(m) => m as u64,
@@ -356,7 +360,7 @@ impl Integrator<'_> {
                 if depth == 0 {
                     p.primary_class = scratch.classes;
                 }
-                if p.weight >= SURFACE_WEIGHT {
+                if sign && p.weight >= SURFACE_WEIGHT {
                     // A shadow's edge is an edge too.
                     p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
                 }

@@ -82,6 +82,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             classify_shadows: false,
             light_integrator: Default::default(),
             russian_roulette: false,
+            signatures: false,
         },
     };
     let floor = Triangle::new(

@@ -297,6 +297,7 @@ fn sampled_error(
             max_depth: 0,
             light_integrator: li,
             russian_roulette: false,
+            signatures: false,
             // Trace every shadow ray: this measures the samplers themselves.
             classify_shadows: false,
         },

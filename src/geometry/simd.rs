@@ -760,7 +760,10 @@ mod tests {
         assert_eq!(fa.gt(fb).bits(), mask(&|x, y| x > y));
         assert_eq!(fa.ge(fb).bits(), mask(&|x, y| x >= y));
         assert_eq!(fa.eq(fb).bits(), mask(&|x, y| x == y));
-        assert_eq!((fa.lt(fb) | fa.gt(fb)).bits(), mask(&|x, y| x < y || x > y));
+        assert_eq!(
+            (fa.lt(fb) | fa.gt(fb)).bits(),
+            mask(&|x, y| x.partial_cmp(&y).is_some_and(|o| o.is_ne()))
+        );
         assert_eq!((fa.le(fb) & fa.ge(fb)).bits(), mask(&|x, y| x == y));
         assert_eq!((!fa.eq(fb)).bits(), mask(&|x, y| x != y));
         for m in [0u32, 1, 0b1010_0110, 0xff] {

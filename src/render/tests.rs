@@ -80,6 +80,7 @@ fn trace(scene: &Scene, o: glam::DVec3, d: Vec3) -> (Vec3, u64) {
             classify_shadows: true,
             light_integrator: Default::default(),
             russian_roulette: false,
+            signatures: true,
         },
     };
     let ray = crate::geometry::Ray::new(accel.to_local(o), d);
@@ -851,6 +852,7 @@ fn packet_paths_equal_paths_traced_alone() {
                 classify_shadows: true,
                 light_integrator: Default::default(),
                 russian_roulette: false,
+                signatures: true,
             },
         };
         let (w, h) = (80u32, 60u32);

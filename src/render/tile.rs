@@ -172,6 +172,7 @@ fn render_tile_with<I: Intersector>(
             classify_shadows: s.classify_shadows,
             light_integrator: s.light_integrator,
             russian_roulette: s.russian_roulette && s.light_integrator == LightIntegrator::Sampled,
+            signatures: s.adaptive(),
         },
     };
     let npx = (tile.w * tile.h) as usize;
