@@ -2,6 +2,9 @@
 //! rays (against the whole scene, and against the light's occluder set as the renderer traces
 //! them), for both intersectors, on one thread (`seed_scene/*`) and on a 2-thread rayon pool
 //! (`seed_scene_2threads/*`, the 2-core figure the performance targets are stated for).
+//! `*_packets`: the same rays eight at a time as ray packets (`Bvh::closest8`/`any_hit8`), in
+//! the order they were made (every 4th pixel of a row, so a packet spans 32 pixels), which is
+//! how the renderer traces its camera and mirror rays (a row's paths together).
 //! `seed_scene_fan/*`: penumbra-style shadow segments, 40 per shading point from one origin,
 //! through the shared-origin fan (what the renderer does in penumbra) and, for comparison, one by
 //! one through the occluder BVH.
