@@ -416,6 +416,11 @@ mod imp8 {
         bin!(sub, _mm256_sub_ps);
         bin!(mul, _mm256_mul_ps);
         bin!(div, _mm256_div_ps);
+        /// Square root per lane (correctly rounded, as the scalar `sqrt`).
+        #[inline(always)]
+        pub fn sqrt(self) -> F8 {
+            F8(unsafe { _mm256_sqrt_ps(self.0) })
+        }
         /// `if self < o { self } else { o }` per lane (`minps`).
         #[inline(always)]
         pub fn min(self, o: F8) -> F8 {
@@ -553,6 +558,11 @@ mod imp8 {
         bin!(sub, -);
         bin!(mul, *);
         bin!(div, /);
+        /// Square root per lane (correctly rounded, as the scalar `sqrt`).
+        #[inline(always)]
+        pub fn sqrt(self) -> F8 {
+            F8(self.0.map(f32::sqrt))
+        }
         /// `if self < o { self } else { o }` per lane (`minps`).
         #[inline(always)]
         pub fn min(self, o: F8) -> F8 {
@@ -753,6 +763,7 @@ mod tests {
         assert_eq!(bits(fa.max(fb)), lanes(&|x, y| if x > y { x } else { y }));
         assert_eq!(bits(-fa), lanes(&|x, _| -x));
         assert_eq!(bits(fa.abs()), lanes(&|x, _| x.abs()));
+        assert_eq!(bits(fb.sqrt()), lanes(&|_, y| y.sqrt()));
         let mask =
             |f: &dyn Fn(f32, f32) -> bool| (0..8).map(|i| (f(a[i], b[i]) as u32) << i).sum::<u32>();
         assert_eq!(fa.lt(fb).bits(), mask(&|x, y| x < y));

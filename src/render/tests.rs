@@ -832,13 +832,14 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
 
 /// Paths traced together as ray packets (what tiles do) give each path exactly what tracing it
 /// alone gives: radiance, first-hit class, signature and ray counts, for both light modes,
-/// models and intersectors.
+/// models and intersectors, with and without signatures (and so with and without shading in
+/// vector lanes).
 #[test]
 fn packet_paths_equal_paths_traced_alone() {
     use crate::camera::Camera;
     use crate::geometry::{Intersector, SeedIntersector, WatertightIntersector};
     use crate::integrator::*;
-    fn check<I: Intersector>(light: LightMode, model: ShadingModel) {
+    fn check<I: Intersector>(light: LightMode, model: ShadingModel, signatures: bool) {
         let scene = seed_scene();
         let accel = Accel::new(&scene, light);
         let shade = crate::shading::ShadeParams::from_scene(&scene, model);
@@ -852,7 +853,7 @@ fn packet_paths_equal_paths_traced_alone() {
                 classify_shadows: true,
                 light_integrator: Default::default(),
                 russian_roulette: false,
-                signatures: true,
+                signatures,
             },
         };
         let (w, h) = (80u32, 60u32);
@@ -889,8 +890,11 @@ fn packet_paths_equal_paths_traced_alone() {
     }
     for light in [LightMode::Area, LightMode::Point] {
         for model in [ShadingModel::Classic, ShadingModel::Physical] {
-            check::<WatertightIntersector>(light, model);
-            check::<SeedIntersector>(light, model);
+            // Without signatures, point-light scenes shade eight paths in vector lanes.
+            for signatures in [true, false] {
+                check::<WatertightIntersector>(light, model, signatures);
+                check::<SeedIntersector>(light, model, signatures);
+            }
         }
     }
 }
