@@ -335,9 +335,9 @@ impl Integrator<'_> {
                 continue;
             };
             let tri = bvh.triangle(h.prim);
-            for j in 0..3 {
-                for a in 0..3 {
-                    v[j][a][l] = tri.v[j][a];
+            for (vj, tv) in v.iter_mut().zip(tri.v) {
+                for (va, x) in vj.iter_mut().zip(tv.to_array()) {
+                    va[l] = x;
                 }
             }
             let ray = &paths[i as usize].ray;
@@ -413,8 +413,8 @@ impl Integrator<'_> {
         for l in 0..LANES {
             if simple >> l & 1 != 0 {
                 let m = &self.shade.materials[mats[l] as usize];
-                for a in 0..3 {
-                    alb[a][l] = m.albedo[a];
+                for (al, x) in alb.iter_mut().zip(m.albedo.to_array()) {
+                    al[l] = x;
                 }
                 ks[l] = m.ks;
             }
