@@ -41,12 +41,15 @@ impl Ray8 {
             "a packet holds 1 to {LANES} rays"
         );
         let all: [Ray; LANES] = std::array::from_fn(|i| rays[if i < rays.len() { i } else { 0 }]);
-        let axis = |f: &dyn Fn(&Ray) -> f32| F8::from_array(all.map(|r| f(&r)));
-        let inv = [
-            axis(&|r| 1.0 / r.d.x),
-            axis(&|r| 1.0 / r.d.y),
-            axis(&|r| 1.0 / r.d.z),
-        ];
+        let (mut o, mut d) = ([[0.0f32; LANES]; 3], [[0.0f32; LANES]; 3]);
+        for (i, r) in all.iter().enumerate() {
+            for a in 0..3 {
+                o[a][i] = r.o[a];
+                d[a][i] = r.d[a];
+            }
+        }
+        let (o, d) = (o.map(F8::from_array), d.map(F8::from_array));
+        let inv = d.map(|x| F8::splat(1.0) / x);
         let neg = inv.map(|v| v.lt(F8::splat(0.0)));
         let lanes = (1u32 << rays.len()) - 1;
         let same_sign = neg.map(|m| match m.bits() & lanes {
@@ -56,8 +59,8 @@ impl Ray8 {
         });
         Ray8 {
             rays: all,
-            o: [axis(&|r| r.o.x), axis(&|r| r.o.y), axis(&|r| r.o.z)],
-            d: [axis(&|r| r.d.x), axis(&|r| r.d.y), axis(&|r| r.d.z)],
+            o,
+            d,
             inv,
             neg,
             same_sign,

@@ -67,13 +67,13 @@ impl Intersector for WatertightIntersector {
 
     #[inline(always)]
     fn prepare8(rays: &Ray8) -> Shear8 {
+        // `axes` in lanes: which lanes have x, or else y, as the dominant axis.
+        let a = rays.d.map(F8::abs);
+        let x = (a[0].gt(a[1]) & a[0].gt(a[2])).bits();
+        let y = !x & a[1].gt(a[2]).bits();
         let k = axes(rays.rays[0].d);
-        let mut m = rays.lanes & !1;
-        let mut same = true;
-        while m != 0 {
-            same &= axes(rays.rays[m.trailing_zeros() as usize].d) == k;
-            m &= m - 1;
-        }
+        let dominant = [x, y, !(x | y)][k[2]] & rays.lanes;
+        let same = dominant == rays.lanes;
         let [kx, ky, kz] = k;
         let d = rays.d;
         Shear8 {
