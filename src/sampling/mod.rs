@@ -198,11 +198,37 @@ pub fn sobol2(index: u64, seed: u64) -> Vec2 {
     } else {
         hash(&[seed, block])
     }) as u32;
-    let i = (index & 0xFFFF) as u32;
-    // Dimensions 0 and 1 of the four `sample_4d` computes at once (its lanes equal
-    // `sample(i, 0..4, s)`; the index is shuffled once, not twice).
-    let [x, y, _, _] = sobol_burley::sample_4d(i, 0, s);
+    let [x, y] = sobol_burley_2d((index & 0xFFFF) as u32, s);
     Vec2::new(x.min(1.0f32.next_down()), y.min(1.0f32.next_down()))
+}
+
+/// The direction vectors (bit-reversed) of Sobol dimensions 0 and 1 for the 16 index bits,
+/// read from `sobol_burley` itself: `sobol_rev` of an index with one bit set is that bit's
+/// vector.
+static SOBOL_DIRECTIONS: std::sync::LazyLock<[[u32; 2]; 16]> = std::sync::LazyLock::new(|| {
+    std::array::from_fn(|b| [0, 1].map(|d| sobol_burley::parts::sobol_rev(1 << (31 - b), d)))
+});
+
+/// `[sobol_burley::sample(i, 0, s), sobol_burley::sample(i, 1, s)]` (tested equal), composed
+/// from the crate's public parts with the direction-vector lookup made branch-free: the crate's
+/// loop over the shuffled index's set bits runs a random number of times and mispredicted on
+/// every pixel (47 ns per pixel position, 12 % of a 1-spp render).
+#[inline]
+fn sobol_burley_2d(i: u32, s: u32) -> [f32; 2] {
+    use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};
+    // As `sample`: shuffle the index by the seed, Sobol, Owen-scramble per dimension.
+    let index_rev = owen_scramble_rev(i.reverse_bits(), hash(s ^ 0x79c6_8e4a));
+    let dirs = &*SOBOL_DIRECTIONS;
+    let (mut x, mut y) = (0u32, 0u32);
+    for (b, v) in dirs.iter().enumerate() {
+        let m = 0u32.wrapping_sub(index_rev >> (31 - b) & 1);
+        x ^= v[0] & m;
+        y ^= v[1] & m;
+    }
+    let seed = s.wrapping_mul(0x9c8f_2d3b);
+    let scrambled =
+        |v: u32, c: u32| u32_to_f32_norm(owen_scramble_rev(v, hash(seed ^ c)).reverse_bits());
+    [scrambled(x, 0x912f_69ba), scrambled(y, 0x174f_18ab)]
 }
 
 /// A jittered grid of `out.len()` points: `nx * ny` cells as close to square as the count allows;
