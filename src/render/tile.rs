@@ -102,7 +102,7 @@ pub struct TileResult {
     /// Per pixel: the [`crate::integrator::class_bits`] of its samples' first hits, or-ed.
     pub class: Vec<u8>,
     /// Per pixel: the surface signature ([`crate::integrator::Scratch::surfaces`]) its samples
-    /// share, [`MIXED`] if they differ, 0 without samples.
+    /// share, [`MIXED`] if they differ, 0 without samples; empty unless the render is adaptive.
     pub surfaces: Vec<u64>,
     /// Rays traced.
     pub rays: RayCounts,
@@ -185,7 +185,12 @@ fn render_tile_with<I: Intersector>(
         sum_lum2: vec![0.0; npx],
         n: vec![0; npx],
         class: vec![0; npx],
-        surfaces: vec![0; npx],
+        // Only adaptive sampling reads signatures (and only then are they computed).
+        surfaces: if s.adaptive() {
+            vec![0; npx]
+        } else {
+            Vec::new()
+        },
         rays: RayCounts::default(),
         nonfinite: 0,
     };
@@ -243,7 +248,9 @@ fn render_tile_with<I: Intersector>(
             out.sum_lum2[k] += l * l;
             out.n[k] += 1;
             out.class[k] |= p.primary_class;
-            out.surfaces[k] = merge_surfaces(out.surfaces[k], p.surfaces.min(MIXED - 1));
+            if let Some(sig) = out.surfaces.get_mut(k) {
+                *sig = merge_surfaces(*sig, p.surfaces.min(MIXED - 1));
+            }
         }
     }
     Some(out)
