@@ -898,3 +898,51 @@ fn packet_paths_equal_paths_traced_alone() {
         }
     }
 }
+
+/// A tile whose rows hold more samples than one batch of paths (32 pixels x 40 samples > 1024)
+/// traces every sample once: the same counts and, up to f32 summation order, the same sums as
+/// five passes of 8 samples (rows of 256 paths).
+#[test]
+fn batches_of_paths_trace_every_sample_once() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.light = LightMode::Point;
+    s.spp = 40;
+    let ctx = RenderContext::new(&scene, &s);
+    let tile = Tile {
+        x0: 32,
+        y0: 20,
+        w: 32,
+        h: 12,
+    };
+    let never = || false;
+    let one = render_tile(&ctx, tile, 0..40, s.light_samples, 1, None, &never).expect("tile");
+    let parts: Vec<_> = (0..5)
+        .map(|i| {
+            render_tile(
+                &ctx,
+                tile,
+                i * 8..i * 8 + 8,
+                s.light_samples,
+                1,
+                None,
+                &never,
+            )
+        })
+        .map(|t| t.expect("tile"))
+        .collect();
+    assert_eq!(one.rays.primary, 32 * 12 * 40);
+    for k in 0..(tile.w * tile.h) as usize {
+        assert_eq!(one.n[k], 40);
+        assert_eq!(parts.iter().map(|p| p.n[k]).sum::<u32>(), 40);
+        let sum: Vec3 = parts.iter().map(|p| p.sum[k]).sum();
+        let d = (one.sum[k] - sum).abs().max_element();
+        assert!(
+            d <= 1e-5 * (1.0 + sum.max_element()),
+            "pixel {k}: {} vs {sum}",
+            one.sum[k]
+        );
+    }
+    let rays: u64 = parts.iter().map(|p| p.rays.total()).sum();
+    assert_eq!(one.rays.total(), rays);
+}

@@ -197,15 +197,35 @@ fn render_tile_with<I: Intersector>(
     let mut scratch = Scratch::default();
     let (fw, fh) = (ctx.camera.width, ctx.camera.height);
     let (w, h) = (fw as f32, fh as f32);
-    // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`).
-    let mut paths: Vec<Path> = Vec::with_capacity(tile.w as usize * samples.len());
+    // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`), at
+    // most `BATCH` at a time, so memory stays small at any sample count.
+    const BATCH: usize = 1024;
+    let mut paths: Vec<Path> = Vec::with_capacity(BATCH.min(tile.w as usize * samples.len()));
     let mut owner: Vec<u32> = Vec::with_capacity(paths.capacity());
+    let mut flush = |paths: &mut Vec<Path>, owner: &mut Vec<u32>, out: &mut TileResult| {
+        integrator.radiance_packets::<I>(paths, &mut out.rays, &mut scratch);
+        for (p, &k) in paths.iter().zip(owner.iter()) {
+            let (c, k) = (p.radiance, k as usize);
+            if !c.is_finite() {
+                out.nonfinite += 1; // never averaged in
+                continue;
+            }
+            out.sum[k] += c;
+            let l = luminance(c);
+            out.sum_lum2[k] += l * l;
+            out.n[k] += 1;
+            out.class[k] |= p.primary_class;
+            if let Some(sig) = out.surfaces.get_mut(k) {
+                *sig = merge_surfaces(*sig, p.surfaces.min(MIXED - 1));
+            }
+        }
+        paths.clear();
+        owner.clear();
+    };
     for ty in 0..tile.h {
         if cancelled() {
             return None;
         }
-        paths.clear();
-        owner.clear();
         for tx in 0..tile.w {
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
             // A block of a reduced pass: its first image pixel and its size (clipped at the
@@ -234,24 +254,12 @@ fn render_tile_with<I: Intersector>(
                     .ray((bx as f32 + off.x * bw) / w, (by as f32 + off.y * bh) / h);
                 paths.push(integrator.start(ray, pixel, sample as u64, &mut out.rays));
                 owner.push(k as u32);
+                if paths.len() == BATCH {
+                    flush(&mut paths, &mut owner, &mut out);
+                }
             }
         }
-        integrator.radiance_packets::<I>(&mut paths, &mut out.rays, &mut scratch);
-        for (p, &k) in paths.iter().zip(&owner) {
-            let (c, k) = (p.radiance, k as usize);
-            if !c.is_finite() {
-                out.nonfinite += 1; // never averaged in
-                continue;
-            }
-            out.sum[k] += c;
-            let l = luminance(c);
-            out.sum_lum2[k] += l * l;
-            out.n[k] += 1;
-            out.class[k] |= p.primary_class;
-            if let Some(sig) = out.surfaces.get_mut(k) {
-                *sig = merge_surfaces(*sig, p.surfaces.min(MIXED - 1));
-            }
-        }
+        flush(&mut paths, &mut owner, &mut out);
     }
     Some(out)
 }
