@@ -1,5 +1,6 @@
 //! Radiance along one camera ray: closest hit, direct light from every light that is on (with
-//! shadow rays), mirror reflections weighted by `ks` up to the maximum depth.
+//! shadow rays), mirror reflections weighted by `ks` up to the maximum depth. A camera path is
+//! advanced one hit at a time ([`Path`]), so that many paths trace their rays as packets.
 
 use crate::accel::{Accel, LightPolygon, MAX_POLYGON, Prim};
 use crate::bvh::Hit;
@@ -201,7 +202,7 @@ pub struct Path {
     /// light or nothing).
     pub primary_class: u8,
     /// Once done: a hash of the surfaces met while the weight was at least [`SURFACE_WEIGHT`]
-    /// (never 0), as [`Scratch::surfaces`].
+    /// (never 0), as [`Scratch::surfaces`]; 1 unless [`SampleSettings::signatures`].
     pub surfaces: u64,
     /// Whether the path has ended.
     pub done: bool,
