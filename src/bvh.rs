@@ -341,13 +341,14 @@ impl Bvh {
             }
             found |= m;
         });
+        let (t, b1, b2) = (best.to_array(), b1.to_array(), b2.to_array());
         std::array::from_fn(|i| {
             (found >> i & 1 != 0).then(|| Hit {
                 prim: prim[i],
                 tri: TriHit {
-                    t: best.lane(i),
-                    b1: b1.lane(i),
-                    b2: b2.lane(i),
+                    t: t[i],
+                    b1: b1[i],
+                    b2: b2[i],
                 },
             })
         })

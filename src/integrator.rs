@@ -9,8 +9,8 @@ use crate::geometry::fan::{Fan, Segments};
 use crate::geometry::ray8::LANES;
 use crate::geometry::simd::{F8, M8};
 use crate::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, next_float_down, next_float_up,
-    offset_ray_origin, point_error, spawn_ray_to,
+    Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, round_away,
+    spawn_ray_to,
 };
 use crate::lights::AreaLight;
 use crate::sampling::{PointSetKey, hash, light_points, square_to_triangle};
@@ -383,10 +383,11 @@ impl Integrator<'_> {
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let h = hits[l].as_ref().map(|h| (h.prim, h.tri.b1, h.tri.b2));
-                if let Some((prim, hb1, hb2)) = h
-                    && !self.accel.point_unblocked(li, prim, Some((hb1, hb2)))
-                {
+                let free = hits[l].as_ref().is_some_and(|h| {
+                    self.accel
+                        .point_unblocked(li, h.prim, Some((h.tri.b1, h.tri.b2)))
+                });
+                if !free {
                     simple &= !(1 << l);
                 }
             }
@@ -420,12 +421,12 @@ impl Integrator<'_> {
                 ks[l] = m.ks;
             }
         }
-        let (alb, ks) = (alb.map(f), f(ks));
+        let (alb, ks_lanes) = (alb.map(f), f(ks));
         let amb = F8::splat(self.shade.ambient);
         let local: [F8; 3] = match self.shade.model {
             ShadingModel::Classic => std::array::from_fn(|a| alb[a] * (amb + total[a])),
             ShadingModel::Physical => {
-                let s = (F8::splat(1.0) - ks) * F8::splat(std::f32::consts::FRAC_1_PI);
+                let s = (F8::splat(1.0) - ks_lanes) * F8::splat(std::f32::consts::FRAC_1_PI);
                 std::array::from_fn(|a| s * alb[a] * total[a] + alb[a] * amb)
             }
         };
@@ -439,15 +440,8 @@ impl Integrator<'_> {
                 self.step::<I>(path, *hit, counts, scratch);
                 continue;
             }
-            let mat = &self.shade.materials[mats[l] as usize];
-            let mut up = Vec3::new(po[0][l], po[1][l], po[2][l]);
-            for a in 0..3 {
-                if offset[a][l] > 0.0 {
-                    up[a] = next_float_up(up[a]);
-                } else if offset[a][l] < 0.0 {
-                    up[a] = next_float_down(up[a]);
-                }
-            }
+            let lane = |x: &[[f32; LANES]; 3]| Vec3::new(x[0][l], x[1][l], x[2][l]);
+            let up = round_away(lane(&po), lane(&offset));
             if path.depth == 0 {
                 path.primary_class = if lit >> l & 1 != 0 {
                     class_bits::LIT
@@ -455,13 +449,13 @@ impl Integrator<'_> {
                     0
                 };
             }
-            path.radiance += path.weight * Vec3::new(local[0][l], local[1][l], local[2][l]);
-            if mat.ks <= 0.0 || path.depth == self.settings.max_depth {
+            path.radiance += path.weight * lane(&local);
+            if ks[l] <= 0.0 || path.depth == self.settings.max_depth {
                 path.end();
                 continue;
             }
-            path.weight *= mat.ks;
-            path.ray = Ray::new(up, Vec3::new(r[0][l], r[1][l], r[2][l]));
+            path.weight *= ks[l];
+            path.ray = Ray::new(up, lane(&r));
             path.depth += 1;
             counts.reflection += 1;
         }

@@ -10,7 +10,7 @@ mod triangle;
 mod watertight;
 
 pub use offset::{
-    gamma, next_float_down, next_float_up, offset_ray_origin, point_error, spawn_ray_to,
+    gamma, next_float_down, next_float_up, offset_ray_origin, point_error, round_away, spawn_ray_to,
 };
 pub use packet::{Hit4, Tri4};
 pub use ray8::{Hit8, Ray8};

@@ -42,7 +42,14 @@ pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     if w.dot(n) < 0.0 {
         offset = -offset;
     }
-    let mut po = p + offset;
+    round_away(p + offset, offset)
+}
+
+/// `po` (a point just moved by `offset`) rounded one float further along `offset` on each axis
+/// it moved: the last step of [`offset_ray_origin`], for callers that did the rest in vector
+/// lanes.
+#[inline(always)]
+pub fn round_away(mut po: Vec3, offset: Vec3) -> Vec3 {
     for i in 0..3 {
         if offset[i] > 0.0 {
             po[i] = next_float_up(po[i]);
