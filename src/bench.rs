@@ -681,7 +681,9 @@ mod tests {
             res.rows
                 .iter()
                 .map(|r| BenchRow {
-                    seconds: (r.seconds * 1e6).round() / 1e6,
+                    // The CSV's own rounding: `round()` differs from the formatter's on ties
+                    // (a median of two timings can end in exactly half a microsecond).
+                    seconds: format!("{:.6}", r.seconds).parse().expect("number"),
                     rel_rmse: format!("{:.6e}", r.rel_rmse).parse().expect("number"),
                     penumbra_rel_rmse: format!("{:.6e}", r.penumbra_rel_rmse)
                         .parse()
