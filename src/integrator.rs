@@ -9,8 +9,7 @@ use crate::geometry::fan::{Fan, Segments};
 use crate::geometry::ray8::LANES;
 use crate::geometry::simd::{F8, M8};
 use crate::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, round_away,
-    spawn_ray_to,
+    Intersector, Ray, SHADOW_T_MAX, Triangle, gamma, offset_ray_origin, point_error, spawn_ray_to,
 };
 use crate::lights::AreaLight;
 use crate::sampling::{PointSetKey, hash, light_points, square_to_triangle};
@@ -364,11 +363,11 @@ impl Integrator<'_> {
         let err: [F8; 3] = std::array::from_fn(|a| {
             ((v0[a] * b0).abs() + (v1[a] * b1).abs() + (v2[a] * b2).abs()) * g7
         });
-        // `spawn(n)`: pushed along n by the bound (toward n itself, so never flipped); the
-        // rounding away from the surface is done per lane below.
+        // `spawn(n)`: pushed along n by the bound (toward n itself, so never flipped), then
+        // rounded one float further along the offset (`round_away`).
         let off_d = dot(&n.map(F8::abs), &err);
         let offset = n.map(|x| x * off_d);
-        let po: [F8; 3] = std::array::from_fn(|a| p[a] + offset[a]);
+        let up: [F8; 3] = std::array::from_fn(|a| (p[a] + offset[a]).next_along(offset[a]));
         // Point lights: the cosine, distance and term, where the light is above the horizon.
         let mut total = [zero; 3];
         let mut lit = 0u32;
@@ -433,7 +432,7 @@ impl Integrator<'_> {
         let dn2 = F8::splat(2.0) * dot(&d, &n);
         let r: [F8; 3] = std::array::from_fn(|a| d[a] - dn2 * n[a]);
         let arr = |x: &[F8; 3]| x.map(F8::to_array);
-        let (po, offset, local, r) = (arr(&po), arr(&offset), arr(&local), arr(&r));
+        let (up, local, r) = (arr(&up), arr(&local), arr(&r));
         for (l, (&i, hit)) in group.iter().zip(hits).enumerate() {
             let path = &mut paths[i as usize];
             if simple >> l & 1 == 0 {
@@ -441,7 +440,6 @@ impl Integrator<'_> {
                 continue;
             }
             let lane = |x: &[[f32; LANES]; 3]| Vec3::new(x[0][l], x[1][l], x[2][l]);
-            let up = round_away(lane(&po), lane(&offset));
             if path.depth == 0 {
                 path.primary_class = if lit >> l & 1 != 0 {
                     class_bits::LIT
@@ -455,7 +453,7 @@ impl Integrator<'_> {
                 continue;
             }
             path.weight *= ks[l];
-            path.ray = Ray::new(up, lane(&r));
+            path.ray = Ray::new(lane(&up), lane(&r));
             path.depth += 1;
             counts.reflection += 1;
         }

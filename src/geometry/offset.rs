@@ -46,8 +46,8 @@ pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
 }
 
 /// `po` (a point just moved by `offset`) rounded one float further along `offset` on each axis
-/// it moved: the last step of [`offset_ray_origin`], for callers that did the rest in vector
-/// lanes.
+/// it moved: the last step of [`offset_ray_origin`] (`F8::next_along` does it in vector lanes,
+/// tested equal).
 #[inline(always)]
 pub fn round_away(mut po: Vec3, offset: Vec3) -> Vec3 {
     for i in 0..3 {

@@ -359,10 +359,10 @@ impl Not for M4 {
     }
 }
 
-#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp8 {
     // SAFETY (every `unsafe` block below): this module is compiled only when the target has
-    // AVX; none of the intrinsics touches memory except loadu/storeu, whose source or target
+    // AVX2 (the masks and `next_along` use its 256-bit integer instructions); none of the intrinsics touches memory except loadu/storeu, whose source or target
     // is an array of exactly eight f32.
     use std::arch::x86_64::*;
 
@@ -440,6 +440,40 @@ mod imp8 {
         pub fn abs(self) -> F8 {
             F8(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
         }
+        /// Per lane, the next float after `self` in the direction of `dir`'s sign (`next_up`
+        /// where `dir > 0`, `next_down` where `dir < 0`, unchanged where `dir` is zero or NaN):
+        /// [`crate::geometry::round_away`] in lanes, branch-free.
+        #[inline(always)]
+        pub fn next_along(self, dir: F8) -> F8 {
+            unsafe {
+                let zero = _mm256_setzero_ps();
+                let up = _mm256_cmp_ps::<_CMP_GT_OQ>(dir.0, zero);
+                let down = _mm256_cmp_ps::<_CMP_LT_OQ>(dir.0, zero);
+                let pos = _mm256_cmp_ps::<_CMP_GT_OQ>(self.0, zero);
+                let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, zero);
+                // Away from zero the bit pattern grows by one (infinity stays), toward zero it
+                // shrinks by one; a zero becomes the smallest subnormal of `dir`'s sign; a NaN
+                // is neither positive nor negative nor zero and stays.
+                let away = _mm256_or_ps(_mm256_and_ps(up, pos), _mm256_and_ps(down, neg));
+                let toward = _mm256_or_ps(_mm256_and_ps(up, neg), _mm256_and_ps(down, pos));
+                let inf = _mm256_cmp_ps::<_CMP_EQ_OQ>(self.abs().0, _mm256_set1_ps(f32::INFINITY));
+                let grow = _mm256_castps_si256(_mm256_andnot_ps(inf, away));
+                let bits = _mm256_castps_si256(self.0);
+                // A set mask is -1: subtracting it adds one, adding it subtracts one.
+                let moved =
+                    _mm256_add_epi32(_mm256_sub_epi32(bits, grow), _mm256_castps_si256(toward));
+                let tiny = _mm256_blendv_ps(
+                    _mm256_castsi256_ps(_mm256_set1_epi32(1)),
+                    _mm256_castsi256_ps(_mm256_set1_epi32(0x8000_0001u32 as i32)),
+                    down,
+                );
+                let at_zero = _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, zero),
+                    _mm256_or_ps(up, down),
+                );
+                F8(_mm256_blendv_ps(_mm256_castsi256_ps(moved), tiny, at_zero))
+            }
+        }
         cmp!(lt, _CMP_LT_OQ);
         cmp!(le, _CMP_LE_OQ);
         cmp!(gt, _CMP_GT_OQ);
@@ -509,7 +543,7 @@ mod imp8 {
     }
 }
 
-#[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 mod imp8 {
     /// Eight `f32` lanes.
     #[derive(Clone, Copy, Debug)]
@@ -593,6 +627,22 @@ mod imp8 {
         #[inline(always)]
         pub fn abs(self) -> F8 {
             F8(self.0.map(f32::abs))
+        }
+        /// Per lane, the next float after `self` in the direction of `dir`'s sign (`next_up`
+        /// where `dir > 0`, `next_down` where `dir < 0`, unchanged where `dir` is zero or NaN):
+        /// [`crate::geometry::round_away`] in lanes.
+        #[inline(always)]
+        pub fn next_along(self, dir: F8) -> F8 {
+            F8(std::array::from_fn(|i| {
+                let (x, d) = (self.0[i], dir.0[i]);
+                if d > 0.0 {
+                    x.next_up()
+                } else if d < 0.0 {
+                    x.next_down()
+                } else {
+                    x
+                }
+            }))
         }
         cmp!(lt, <);
         cmp!(le, <=);
@@ -732,6 +782,8 @@ impl Not for M8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::round_away;
+    use glam::Vec3;
 
     /// Every `F8` operation is the scalar operation lane by lane (NaN and signed zeros
     /// included), and the masks and reductions agree with their definitions.
@@ -783,6 +835,46 @@ mod tests {
             for i in 0..8 {
                 let want = if m >> i & 1 != 0 { a[i] } else { b[i] };
                 assert_eq!(sel[i].to_bits(), want.to_bits());
+            }
+        }
+        // `next_along` is `round_away`'s step, on every kind of value and direction.
+        let xs = [
+            0.0f32,
+            -0.0,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            f32::MIN_POSITIVE,
+            1.0,
+            -1.0,
+            3.7e5,
+            -2.5e-3,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            1.0f32.next_down(),
+            -8.0,
+        ];
+        let dirs = [
+            1.0f32,
+            -1.0,
+            0.0,
+            -0.0,
+            f32::NAN,
+            1e-40,
+            -1e-40,
+            f32::INFINITY,
+        ];
+        for x8 in xs.chunks(8) {
+            let x8: [f32; 8] = x8.try_into().expect("eight");
+            for r in 0..8 {
+                let d: [f32; 8] = std::array::from_fn(|i| dirs[(i + r) % 8]);
+                let got = bits(F8::from_array(x8).next_along(F8::from_array(d)));
+                let want: [u32; 8] = std::array::from_fn(|i| {
+                    canon(round_away(Vec3::splat(x8[i]), Vec3::splat(d[i])).x)
+                });
+                assert_eq!(got, want, "{x8:?} along {d:?}");
             }
         }
         let t = F8::from_array([3.0, -1.0, 8.0, 0.5, 2.0, -7.0, 9.0, 4.0]);
