@@ -253,7 +253,7 @@ impl Bridge {
                     self.dropped_stale += 1;
                     return;
                 }
-                self.apply_tile(&t);
+                self.apply_tile(t);
                 out.tiles += 1;
             }
             RenderEvent::PassDone { generation, pass } if generation == current => {
@@ -292,7 +292,7 @@ impl Bridge {
         }
     }
 
-    fn apply_tile(&mut self, t: &TileResult) {
+    fn apply_tile(&mut self, t: Box<TileResult>) {
         let Some(job) = &mut self.job else { return };
         let preview = job.plan.get(t.pass as usize).is_some_and(|p| p.preview);
         self.stats.tiles += 1;
@@ -301,16 +301,21 @@ impl Bridge {
         self.stats.first_tile.get_or_insert_with(Instant::now);
         // Only full-resolution real passes make the estimate (reduced passes are previews).
         let preview = preview || t.scale > 1;
-        if !preview {
-            job.film.merge(t);
-        }
-        let Tile { x0, y0, w, h } = t.tile;
-        let s = job.scale * t.scale.max(1);
+        let (tile, s) = (t.tile, job.scale * t.scale.max(1));
+        // A real pass's tile goes into the film (which takes its buffers over); a preview's
+        // is shown as it is.
+        let preview = if preview {
+            Some(t)
+        } else {
+            job.film.merge_owned(t);
+            None
+        };
+        let Tile { x0, y0, w, h } = tile;
         let (dw, dh) = (self.width, self.height);
         for ty in 0..h {
             for tx in 0..w {
                 // A preview shows its own samples; a real pass shows the running mean.
-                let (c, n, class) = if preview {
+                let (c, n, class) = if let Some(t) = &preview {
                     let k = (ty * w + tx) as usize;
                     let n = t.n[k];
                     if n == 0 {
@@ -343,7 +348,7 @@ impl Bridge {
                 }
             }
         }
-        if let Some(r) = scaled_rect(t.tile, s, dw, dh) {
+        if let Some(r) = scaled_rect(tile, s, dw, dh) {
             self.dirty.push(r);
         }
     }

@@ -281,12 +281,8 @@ const DRAIN_INTERVAL: std::time::Duration = std::time::Duration::from_millis(25)
 
 /// Runs a whole job on a fresh `threads`-thread renderer, merging its tiles into a new film of
 /// the job's size, and returns the film and the job's ray counts; `on_event` sees each event
-/// after its tile (if any) is merged.
-///
-/// The film is made (and its pages written) while the first tiles render, instead of before:
-/// the seed's 640 x 480 film takes about 5 ms to fault in. Writing fresh pages maps them
-/// directly, without the copy-on-write faults whose TLB flushes would slow the tracers (see
-/// `Film::new`).
+/// just before its tile (if any) goes into the film, which takes the tile's buffers over
+/// ([`super::Film::merge_owned`]).
 ///
 /// The calling thread sleeps until the job's waker (first tile of a pass, a pass's end, the
 /// job's end) or [`DRAIN_INTERVAL`] and then merges what has arrived, instead of waking for
@@ -310,12 +306,12 @@ pub fn run_to_film(
         loop {
             match rx.try_recv() {
                 Ok(ev) => {
-                    match &ev {
-                        RenderEvent::Tile(t) => film.merge(t),
-                        RenderEvent::Finished { rays: r, .. } => rays = *r,
+                    on_event(&ev);
+                    match ev {
+                        RenderEvent::Tile(t) => film.merge_owned(t),
+                        RenderEvent::Finished { rays: r, .. } => rays = r,
                         RenderEvent::PassDone { .. } => {}
                     }
-                    on_event(&ev);
                 }
                 Err(crossbeam_channel::TryRecvError::Empty) => break,
                 // The job sends `Finished` last, then drops its sender.

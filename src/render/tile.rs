@@ -154,6 +154,17 @@ pub fn render_tile(
     }
 }
 
+/// `n` copies of `v`, written. The film keeps a tile's buffers ([`super::Film::merge_owned`]),
+/// so they are often fresh memory; `vec![0; n]` leaves that mapped to the shared zero page, and
+/// the first `+=` then takes a copy-on-write fault, whose TLB flush reaches every core (it was
+/// 14 % of a 1-spp render's CPU samples when the film was made that way). `black_box` keeps the
+/// fill from being turned back into a lazily mapped `calloc`.
+fn written<T: Copy>(n: usize, v: T) -> Vec<T> {
+    let mut x = Vec::with_capacity(n);
+    x.resize(n, std::hint::black_box(v));
+    x
+}
+
 type TileArgs<'a> = (Tile, std::ops::Range<u32>, u32, u32, Option<&'a [bool]>);
 
 fn render_tile_with<I: Intersector>(
@@ -181,10 +192,10 @@ fn render_tile_with<I: Intersector>(
         pass: 0,
         tile,
         scale,
-        sum: vec![Vec3::ZERO; npx],
-        sum_lum2: vec![0.0; npx],
-        n: vec![0; npx],
-        class: vec![0; npx],
+        sum: written(npx, Vec3::ZERO),
+        sum_lum2: written(npx, 0.0),
+        n: written(npx, 0),
+        class: written(npx, 0),
         // Only adaptive sampling reads signatures (and only then are they computed).
         surfaces: if s.adaptive() {
             vec![0; npx]
