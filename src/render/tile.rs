@@ -4,7 +4,7 @@ use crate::camera::Camera;
 use crate::exact::LightIntegrator;
 use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
 use crate::integrator::{Integrator, Path, RayCounts, SampleSettings, Scratch};
-use crate::sampling::{hash, pixel_sample};
+use crate::sampling::{hash, pixel_samples4};
 use crate::scene::Scene;
 use crate::shading::ShadeParams;
 use glam::Vec3;
@@ -233,6 +233,34 @@ fn render_tile_with<I: Intersector>(
         paths.clear();
         owner.clear();
     };
+    // Pixel samples wait here in fours for their positions, which are computed four at a time
+    // (`pixel_samples4`); paths are pushed in the same order as one at a time.
+    let mut pending: Vec<(u32, u64, u64, [f32; 4])> = Vec::with_capacity(4);
+    type Flush<'f> = dyn FnMut(&mut Vec<Path>, &mut Vec<u32>, &mut TileResult) + 'f;
+    let push_pending = |pending: &mut Vec<(u32, u64, u64, [f32; 4])>,
+                        paths: &mut Vec<Path>,
+                        owner: &mut Vec<u32>,
+                        out: &mut TileResult,
+                        flush: &mut Flush| {
+        let offs = if s.pixel_center {
+            [glam::Vec2::splat(0.5); 4]
+        } else {
+            let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
+            pixel_samples4(
+                std::array::from_fn(|l| lane(l).0),
+                std::array::from_fn(|l| lane(l).1),
+            )
+        };
+        for (&(k, pixel, sample, [bx, by, bw, bh]), off) in pending.iter().zip(offs) {
+            let ray = ctx.camera.ray((bx + off.x * bw) / w, (by + off.y * bh) / h);
+            paths.push(integrator.start(ray, pixel, sample, &mut out.rays));
+            owner.push(k);
+            if paths.len() == BATCH {
+                flush(paths, owner, out);
+            }
+        }
+        pending.clear();
+    };
     for ty in 0..tile.h {
         if cancelled() {
             return None;
@@ -255,21 +283,14 @@ fn render_tile_with<I: Intersector>(
                 continue;
             }
             for sample in samples.clone() {
-                let off = if s.pixel_center {
-                    glam::Vec2::splat(0.5)
-                } else {
-                    pixel_sample(pixel, sample as u64)
-                };
-                let ray = ctx
-                    .camera
-                    .ray((bx as f32 + off.x * bw) / w, (by as f32 + off.y * bh) / h);
-                paths.push(integrator.start(ray, pixel, sample as u64, &mut out.rays));
-                owner.push(k as u32);
-                if paths.len() == BATCH {
-                    flush(&mut paths, &mut owner, &mut out);
+                let block = [bx as f32, by as f32, bw, bh];
+                pending.push((k as u32, pixel, sample as u64, block));
+                if pending.len() == 4 {
+                    push_pending(&mut pending, &mut paths, &mut owner, &mut out, &mut flush);
                 }
             }
         }
+        push_pending(&mut pending, &mut paths, &mut owner, &mut out, &mut flush);
         flush(&mut paths, &mut owner, &mut out);
     }
     Some(out)

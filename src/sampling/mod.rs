@@ -202,6 +202,49 @@ pub fn sobol2(index: u64, seed: u64) -> Vec2 {
     Vec2::new(x.min(1.0f32.next_down()), y.min(1.0f32.next_down()))
 }
 
+/// [`sobol2`] of four `(index, seed)` pairs at once, lane by lane the same points (tested):
+/// the hashes, scrambles, direction vectors and bit reversals run in the 4-wide integer lanes of
+/// `sobol_burley`'s own `Int4` (SSE). One point at a time is a chain of dependent multiplies,
+/// about 60 cycles per pixel of a 1-spp render.
+#[inline]
+pub fn sobol2x4(index: [u64; 4], seed: [u64; 4]) -> [Vec2; 4] {
+    let s: [u32; 4] = std::array::from_fn(|l| {
+        let block = index[l] >> 16;
+        (if block == 0 {
+            seed[l]
+        } else {
+            hash(&[seed[l], block])
+        }) as u32
+    });
+    let [x, y] = sobol_burley_2d_x4(index.map(|i| (i & 0xFFFF) as u32), s);
+    std::array::from_fn(|l| Vec2::new(x[l].min(1.0f32.next_down()), y[l].min(1.0f32.next_down())))
+}
+
+/// [`sobol_burley_2d`] in four lanes.
+#[inline]
+fn sobol_burley_2d_x4(i: [u32; 4], s: [u32; 4]) -> [[f32; 4]; 2] {
+    use sobol_burley::parts::{Int4, hash_int4, owen_scramble_int4_rev};
+    let splat = |v: u32| Int4::from([v; 4]);
+    let s = Int4::from(s);
+    let index_rev = owen_scramble_int4_rev(
+        Int4::from(i).reverse_bits(),
+        hash_int4(s ^ splat(0x79c6_8e4a)),
+    );
+    let (mut x, mut y) = (splat(0), splat(0));
+    for (b, v) in SOBOL_DIRECTIONS.iter().enumerate() {
+        let m = splat(0) - ((index_rev >> (31 - b as i32)) & splat(1));
+        x ^= splat(v[0]) & m;
+        y ^= splat(v[1]) & m;
+    }
+    let seed = s * splat(0x9c8f_2d3b);
+    let scrambled = |v: Int4, c: u32| {
+        owen_scramble_int4_rev(v, hash_int4(seed ^ splat(c)))
+            .reverse_bits()
+            .to_f32_norm()
+    };
+    [scrambled(x, 0x912f_69ba), scrambled(y, 0x174f_18ab)]
+}
+
 /// The direction vectors (bit-reversed) of Sobol dimensions 0 and 1 for the 16 index bits,
 /// read from `sobol_burley` itself: `sobol_rev` of an index with one bit set is that bit's
 /// vector.
@@ -273,12 +316,57 @@ fn stratified(r: &mut Rng, out: &mut [Vec2]) {
 /// prefix of a pixel's samples (one pass, or several) is well spread over the pixel.
 #[inline]
 pub fn pixel_sample(pixel: u64, sample: u64) -> Vec2 {
-    sobol2(sample, hash(&[pixel, 0x5058]))
+    sobol2(sample, pixel_seed(pixel))
+}
+
+/// [`pixel_sample`] of four pixel samples at once (the same points).
+#[inline]
+pub fn pixel_samples4(pixel: [u64; 4], sample: [u64; 4]) -> [Vec2; 4] {
+    sobol2x4(sample, pixel.map(pixel_seed))
+}
+
+#[inline]
+fn pixel_seed(pixel: u64) -> u64 {
+    hash(&[pixel, 0x5058])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn four_lane_points_equal_one_at_a_time() {
+        let mut k = 0u64;
+        let mut word = || {
+            k += 1;
+            hash(&[k])
+        };
+        let indices = (0..40u64).chain([65_535, 65_536, 65_537, 1 << 20, u64::MAX]);
+        let indices: Vec<u64> = indices.chain((0..200).map(|_| word() >> 40)).collect();
+        for (n, chunk) in indices.chunks(4).enumerate() {
+            let mut idx = [0u64; 4];
+            idx[..chunk.len()].copy_from_slice(chunk);
+            let seeds: [u64; 4] = std::array::from_fn(|l| match (n + l) % 3 {
+                0 => 0,
+                1 => u64::MAX,
+                _ => word(),
+            });
+            let lanes = sobol2x4(idx, seeds);
+            let pix = pixel_samples4(seeds, idx);
+            for l in 0..4 {
+                let one = sobol2(idx[l], seeds[l]);
+                assert_eq!(
+                    lanes[l].to_array().map(f32::to_bits),
+                    one.to_array().map(f32::to_bits)
+                );
+                let p = pixel_sample(seeds[l], idx[l]);
+                assert_eq!(
+                    pix[l].to_array().map(f32::to_bits),
+                    p.to_array().map(f32::to_bits)
+                );
+            }
+        }
+    }
 
     #[test]
     fn sobol2_equals_the_one_dimension_samples() {
