@@ -234,10 +234,24 @@ impl Film {
             let (bx, by) = (b as u32 % self.cols, b as u32 / self.cols);
             let bw = self.block_width(bx);
             let bh = TILE_SIZE.min(self.height - by * TILE_SIZE);
+            // One match per block, not per pixel.
+            let mean: &dyn Fn(usize) -> Vec3 = match block {
+                Block::Empty => continue,
+                Block::One(s) => &|k| {
+                    let n = s.n[k];
+                    if n == 0 {
+                        return Vec3::ZERO;
+                    }
+                    let n = n as f64;
+                    Vec3::from_array(s.sum[k].to_array().map(|c| (c as f64 / n) as f32))
+                },
+                Block::Sum(_) => &|k| mean_of(&block.px(k)),
+            };
             for ty in 0..bh {
                 let row = (by * TILE_SIZE + ty) as usize * w + (bx * TILE_SIZE) as usize;
-                for tx in 0..bw {
-                    out[row + tx as usize] = mean_of(&block.px((ty * bw + tx) as usize));
+                let k = (ty * bw) as usize;
+                for (tx, o) in out[row..row + bw as usize].iter_mut().enumerate() {
+                    *o = mean(k + tx);
                 }
             }
         }
