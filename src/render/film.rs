@@ -189,8 +189,10 @@ impl Film {
         if t.scale > 1 {
             return;
         }
+        let npx = (t.tile.w * t.tile.h) as usize;
+        let whole = [t.sum.len(), t.sum_lum2.len(), t.n.len(), t.class.len()] == [npx; 4];
         match self.block_of(&t) {
-            Some(b) if matches!(self.blocks[b], Block::Empty) => {
+            Some(b) if whole && matches!(self.blocks[b], Block::Empty) => {
                 self.nonfinite += t.nonfinite;
                 let TileResult {
                     sum,

@@ -242,6 +242,9 @@ fn render_tile_with<I: Intersector>(
                         owner: &mut Vec<u32>,
                         out: &mut TileResult,
                         flush: &mut Flush| {
+        if pending.is_empty() {
+            return;
+        }
         let offs = if s.pixel_center {
             [glam::Vec2::splat(0.5); 4]
         } else {
