@@ -64,6 +64,7 @@ struct Px {
 }
 
 impl Block {
+    #[inline]
     fn px(&self, k: usize) -> Px {
         match self {
             Block::Empty => Px::default(),
@@ -127,6 +128,11 @@ impl Film {
         TILE_SIZE.min(self.width - bx * TILE_SIZE)
     }
 
+    /// Height of the blocks in grid row `by` (the last row may be shorter).
+    fn block_height(&self, by: u32) -> u32 {
+        TILE_SIZE.min(self.height - by * TILE_SIZE)
+    }
+
     /// The block holding pixel `(x, y)` and the pixel's index in it.
     fn locate(&self, x: u32, y: u32) -> (usize, usize) {
         let (bx, by) = (x / TILE_SIZE, y / TILE_SIZE);
@@ -147,7 +153,7 @@ impl Film {
             && x0 < self.width
             && y0 < self.height
             && w == self.block_width(x0 / TILE_SIZE)
-            && h == TILE_SIZE.min(self.height - y0))
+            && h == self.block_height(y0 / TILE_SIZE))
         .then(|| ((y0 / TILE_SIZE) * self.cols + x0 / TILE_SIZE) as usize)
     }
 
@@ -166,9 +172,8 @@ impl Film {
                     continue;
                 }
                 let (b, k) = self.locate(x, y);
-                let len = (self.block_width(x / TILE_SIZE)
-                    * TILE_SIZE.min(self.height - y / TILE_SIZE * TILE_SIZE))
-                    as usize;
+                let len =
+                    (self.block_width(x / TILE_SIZE) * self.block_height(y / TILE_SIZE)) as usize;
                 let a = self.blocks[b].accum(len);
                 let j = (ty * w + tx) as usize;
                 let s = t.sum[j];
@@ -235,25 +240,15 @@ impl Film {
         for (b, block) in self.blocks.iter().enumerate() {
             let (bx, by) = (b as u32 % self.cols, b as u32 / self.cols);
             let bw = self.block_width(bx);
-            let bh = TILE_SIZE.min(self.height - by * TILE_SIZE);
-            // One match per block, not per pixel.
-            let mean: &dyn Fn(usize) -> Vec3 = match block {
-                Block::Empty => continue,
-                Block::One(s) => &|k| {
-                    let n = s.n[k];
-                    if n == 0 {
-                        return Vec3::ZERO;
-                    }
-                    let n = n as f64;
-                    Vec3::from_array(s.sum[k].to_array().map(|c| (c as f64 / n) as f32))
-                },
-                Block::Sum(_) => &|k| mean_of(&block.px(k)),
-            };
+            if matches!(block, Block::Empty) {
+                continue; // stays black
+            }
+            let bh = self.block_height(by);
             for ty in 0..bh {
                 let row = (by * TILE_SIZE + ty) as usize * w + (bx * TILE_SIZE) as usize;
                 let k = (ty * bw) as usize;
                 for (tx, o) in out[row..row + bw as usize].iter_mut().enumerate() {
-                    *o = mean(k + tx);
+                    *o = mean_of(&block.px(k + tx));
                 }
             }
         }
