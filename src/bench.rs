@@ -1,22 +1,22 @@
 //! `penumbra bench`: run time against error. Every sampler and intersector climbs a ladder of
-//! light-sample counts; each image is compared with the exact image ([`crate::exact`]) rendered
+//! light-sample counts; each image is compared with the exact image ([`penumbra_core::exact`]) rendered
 //! with the same pixel sample positions, so only the light-sampling error is measured.
 //!
 //! Pixel positions are kept identical by rendering every image through the pixel centres
 //! (`pixel_center`), one camera ray per pixel: the exact image is then the exact value of the very
 //! same primary (and mirror) rays.
 
-use crate::accel::Accel;
-use crate::exact::{ExactScratch, LightIntegrator, light_mean};
-use crate::geometry::{IntersectorKind, WatertightIntersector};
-use crate::integrator::{RayCounts, ShadingPoint};
-use crate::metrics::{Metrics, compare_masked};
-use crate::render::{
+use glam::Vec3;
+use penumbra_core::accel::Accel;
+use penumbra_core::exact::{ExactScratch, LightIntegrator, light_mean};
+use penumbra_core::geometry::{IntersectorKind, WatertightIntersector};
+use penumbra_core::integrator::{RayCounts, ShadingPoint};
+use penumbra_core::metrics::{Metrics, compare_masked};
+use penumbra_core::render::{
     Film, RenderContext, RenderEvent, RenderSettings, final_plan, run_to_film, tiles,
 };
-use crate::scene::{SamplerKind, Scene};
-use crate::shadow::unoccluded_irradiance;
-use glam::Vec3;
+use penumbra_core::scene::{SamplerKind, Scene};
+use penumbra_core::shadow::unoccluded_irradiance;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -123,7 +123,7 @@ pub fn render_timed(
 /// The pixels whose camera ray (through the pixel centre) hits a surface point in penumbra:
 /// between 2 % and 98 % of the area lights' unoccluded irradiance reaches it.
 pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) -> Vec<bool> {
-    let cam = crate::camera::Camera::new(&scene.camera, settings.width, settings.height);
+    let cam = penumbra_core::camera::Camera::new(&scene.camera, settings.width, settings.height);
     let mut scratch = ExactScratch::default();
     let mut out = Vec::with_capacity((settings.width * settings.height) as usize);
     for j in 0..settings.height {
@@ -135,7 +135,7 @@ pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) ->
                 .closest::<WatertightIntersector>(&ray, f32::INFINITY)
                 && matches!(
                     accel.prims[hit.prim as usize],
-                    crate::accel::Prim::Surface(_)
+                    penumbra_core::accel::Prim::Surface(_)
                 )
             {
                 let tri = accel.bvh.triangle(hit.prim);
@@ -147,7 +147,7 @@ pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) ->
                         &sp,
                         hit.prim,
                         &lt.tri,
-                        crate::scene::ShadingModel::Physical,
+                        penumbra_core::scene::ShadingModel::Physical,
                         &mut scratch,
                     );
                     e += m * lt.area as f64;
@@ -614,15 +614,16 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
 /// Writes the CSV and the plot PNG into `dir` (atomically).
 pub fn write_outputs(dir: &Path, rows: &[BenchRow], title: &str) -> Result<(), String> {
     let csv_path = dir.join("bench.csv");
-    crate::image_io::write_atomically(&csv_path, |f| {
+    penumbra_core::image_io::write_atomically(&csv_path, |f| {
         use std::io::Write;
         f.write_all(csv(rows).as_bytes())
     })
     .map_err(|e| e.to_string())?;
     let rgb = plot(rows, title)?;
     let (w, h) = PLOT_SIZE;
-    let png = crate::image_io::encode_png(w, h, &rgb, &[("Software", "penumbra bench".into())])?;
-    crate::image_io::write_atomically(&dir.join("bench.png"), |f| {
+    let png =
+        penumbra_core::image_io::encode_png(w, h, &rgb, &[("Software", "penumbra bench".into())])?;
+    penumbra_core::image_io::write_atomically(&dir.join("bench.png"), |f| {
         use std::io::Write;
         f.write_all(&png)
     })
@@ -644,11 +645,11 @@ mod tests {
 
     #[test]
     fn a_small_bench_writes_a_csv_and_a_plot() {
-        let scene = crate::scene::seed_scene();
+        let scene = penumbra_core::scene::seed_scene();
         let mut s = RenderSettings::from_scene(&scene);
         s.width = 40;
         s.height = 30;
-        s.model = crate::scene::ShadingModel::Physical;
+        s.model = penumbra_core::scene::ShadingModel::Physical;
         let cfg = BenchConfig {
             samplers: vec![SamplerKind::Halton, SamplerKind::Random],
             intersectors: IntersectorKind::ALL.to_vec(),
@@ -763,11 +764,11 @@ mod tests {
 
     #[test]
     fn skipping_spends_fewer_rays_for_no_more_error_than_naive() {
-        let scene = crate::scene::seed_scene();
+        let scene = penumbra_core::scene::seed_scene();
         let mut s = RenderSettings::from_scene(&scene);
         s.width = 40;
         s.height = 30;
-        s.model = crate::scene::ShadingModel::Physical;
+        s.model = penumbra_core::scene::ShadingModel::Physical;
         let cfg = BenchConfig {
             samplers: vec![SamplerKind::Halton],
             intersectors: vec![IntersectorKind::Watertight],

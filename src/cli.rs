@@ -2,11 +2,11 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use penumbra::exact::LightIntegrator;
-use penumbra::geometry::IntersectorKind;
-use penumbra::image_io;
-use penumbra::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
-use penumbra::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
+use penumbra_core::exact::LightIntegrator;
+use penumbra_core::geometry::IntersectorKind;
+use penumbra_core::image_io;
+use penumbra_core::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
+use penumbra_core::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -144,7 +144,7 @@ pub struct SceneOptions {
     #[arg(long, value_name = "T", default_value_t = 0.0)]
     pub noise_threshold: f32,
     /// Samples every pixel gets before adaptive supersampling may stop it.
-    #[arg(long, default_value_t = penumbra::render::DEFAULT_MIN_SPP)]
+    #[arg(long, default_value_t = penumbra_core::render::DEFAULT_MIN_SPP)]
     pub min_spp: u32,
     /// Russian roulette on mirror paths whose weight fell below 1 %: fewer reflection rays,
     /// unbiased, but a dim reflection of a bright light becomes fireflies.
@@ -491,11 +491,11 @@ pub fn render_with_progress(
     scene: &Scene,
     settings: &RenderSettings,
     threads: usize,
-) -> Result<(Film, penumbra::integrator::RayCounts)> {
+) -> Result<(Film, penumbra_core::integrator::RayCounts)> {
     let ctx = Arc::new(RenderContext::new(scene, settings));
     let plan = final_plan(settings);
-    let ntiles =
-        penumbra::render::tiles(settings.width, settings.height).len() as u64 * plan.len() as u64;
+    let ntiles = penumbra_core::render::tiles(settings.width, settings.height).len() as u64
+        * plan.len() as u64;
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         indicatif::ProgressBar::new(ntiles)
     } else {
@@ -507,7 +507,7 @@ pub fn render_with_progress(
         )
         .context("progress template")?,
     );
-    let (film, rays) = penumbra::render::run_to_film(ctx, plan, threads, |ev| {
+    let (film, rays) = penumbra_core::render::run_to_film(ctx, plan, threads, |ev| {
         if let RenderEvent::Tile(_) = ev {
             bar.inc(1);
         }
@@ -530,7 +530,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             a.reference.display()
         );
     }
-    let m = penumbra::metrics::compare(&img, &reference).map_err(|e| {
+    let m = penumbra_core::metrics::compare(&img, &reference).map_err(|e| {
         anyhow!(
             "{} against {}: {e}",
             a.image.display(),
@@ -552,9 +552,9 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
         if !(scale.is_finite() && scale >= 0.0) {
             bail!("--heatmap-scale must be a finite number >= 0, got {scale}");
         }
-        let errors =
-            penumbra::metrics::relative_errors(&img, &reference).map_err(|e| anyhow!("{e}"))?;
-        let rgb = penumbra::metrics::heatmap(&errors, scale);
+        let errors = penumbra_core::metrics::relative_errors(&img, &reference)
+            .map_err(|e| anyhow!("{e}"))?;
+        let rgb = penumbra_core::metrics::heatmap(&errors, scale);
         let png = image_io::encode_png(
             wa,
             ha,

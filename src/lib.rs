@@ -1,26 +1,9 @@
-//! penumbra: a triangle-only ray tracer with area-light soft shadows.
-//!
-//! Data flows one way: [`scene`] (description, loading) → [`accel`] (BVH and lights) →
-//! [`integrator`] (radiance of one ray) → [`render`] (tiles, progressive job, film) →
-//! [`image_io`] or the previewer.
+//! penumbra's front ends on top of [`penumbra_core`]: the egui previewer, the bench and the
+//! numerical-stability suite (the command line is the binary's own).
 
 /// The egui previewer (feature `gui`).
 #[cfg(feature = "gui")]
 pub mod app;
 
-pub mod accel;
 pub mod bench;
-pub mod bvh;
-pub mod camera;
-pub mod exact;
-pub mod geometry;
-pub mod image_io;
-pub mod integrator;
-pub mod lights;
-pub mod metrics;
-pub mod render;
-pub mod sampling;
-pub mod scene;
-pub mod shading;
-pub mod shadow;
 pub mod stress;

@@ -14,7 +14,7 @@ fn penumbra(args: &[&str], dir: &Path) -> Output {
 
 fn seed_copy(dir: &Path) -> PathBuf {
     let p = dir.join("seed.toml");
-    std::fs::write(&p, penumbra::scene::SEED_SCENE_TOML).unwrap();
+    std::fs::write(&p, penumbra_core::scene::SEED_SCENE_TOML).unwrap();
     p
 }
 
@@ -53,7 +53,7 @@ fn render_writes_png_and_exr_and_reports_rays() {
     );
     let png = image::open(dir.path().join("out.png")).unwrap();
     assert_eq!((png.width(), png.height()), (64, 48));
-    let (w, h, px) = penumbra::image_io::read_exr(&dir.path().join("out.exr")).unwrap();
+    let (w, h, px) = penumbra_core::image_io::read_exr(&dir.path().join("out.exr")).unwrap();
     assert_eq!((w, h), (64, 48));
     assert!(px.iter().all(|p| p.is_finite()));
     // No temporary files are left behind.

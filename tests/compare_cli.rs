@@ -2,7 +2,7 @@
 //! are one-line errors with exit status 1.
 
 use glam::Vec3;
-use penumbra::image_io::write_exr;
+use penumbra_core::image_io::write_exr;
 use std::process::Command;
 
 fn run(args: &[&std::path::Path]) -> std::process::Output {

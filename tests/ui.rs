@@ -8,8 +8,8 @@ use penumbra::app::PenumbraApp;
 use penumbra::app::files::DialogMode;
 use penumbra::app::status::{StatusBar, count};
 use penumbra::app::view::{CLASSES, ViewMode, class_color, heat};
-use penumbra::render::{PassPlan, RenderContext};
-use penumbra::scene::{LightMode, Scene, seed_scene};
+use penumbra_core::render::{PassPlan, RenderContext};
+use penumbra_core::scene::{LightMode, Scene, seed_scene};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -287,7 +287,7 @@ fn save_scheme_writes_a_copy_that_loads_back_and_never_the_original() {
     let copy = dir.path().join("room-mine.toml");
     app.save_scheme("mine", &copy).unwrap();
     assert_eq!(std::fs::read_to_string(&scene_path).unwrap(), original_text);
-    let back = penumbra::scene::load_scene_file(&copy).unwrap();
+    let back = penumbra_core::scene::load_scene_file(&copy).unwrap();
     let mut s = back.clone();
     assert!(s.apply_scheme("mine"));
     assert_eq!(s.materials[0].albedo, glam::Vec3::new(0.1, 0.2, 0.3));
@@ -309,7 +309,7 @@ fn exact_soft_shadows_toggle_renders_the_exact_image() {
     );
     assert_eq!(
         h.state().bridge.job_settings().map(|s| s.light_integrator),
-        Some(penumbra::exact::LightIntegrator::Exact)
+        Some(penumbra_core::exact::LightIntegrator::Exact)
     );
     settle(&mut h);
     // The exact integrator traces no shadow ray: only camera and mirror rays are counted.

@@ -3,8 +3,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use penumbra::render::{RenderSettings, render_image};
-use penumbra::scene::parse_scene;
+use penumbra_core::render::{RenderSettings, render_image};
+use penumbra_core::scene::parse_scene;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {

@@ -9,10 +9,12 @@
 //! (while the camera moves); its pixels are painted as blocks. Nothing is cleared when a job
 //! starts, so the old image stays on screen until new tiles cover it.
 
-use crate::integrator::RayCounts;
-use crate::render::{Film, PassPlan, RenderContext, RenderEvent, Renderer, Tile, TileResult};
 use crossbeam_channel::{Receiver, Sender};
 use glam::Vec3;
+use penumbra_core::integrator::RayCounts;
+use penumbra_core::render::{
+    Film, PassPlan, RenderContext, RenderEvent, Renderer, Tile, TileResult,
+};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -85,7 +87,7 @@ impl JobStats {
 
 struct Job {
     generation: u64,
-    settings: crate::render::RenderSettings,
+    settings: penumbra_core::render::RenderSettings,
     plan: Vec<PassPlan>,
     scale: u32,
     film: Film,
@@ -148,7 +150,7 @@ impl Bridge {
     }
 
     /// The settings of the job on screen (its size may be reduced while the camera moves).
-    pub fn job_settings(&self) -> Option<&crate::render::RenderSettings> {
+    pub fn job_settings(&self) -> Option<&penumbra_core::render::RenderSettings> {
         self.job.as_ref().map(|j| &j.settings)
     }
 
@@ -168,7 +170,7 @@ impl Bridge {
         &self.samples
     }
 
-    /// The [`crate::integrator::class_bits`] seen by each display pixel's samples (or-ed),
+    /// The [`penumbra_core::integrator::class_bits`] seen by each display pixel's samples (or-ed),
     /// row-major from the top, `size()` pixels.
     pub fn classes(&self) -> &[u8] {
         &self.classes
@@ -220,7 +222,7 @@ impl Bridge {
 
     /// Sets what the render jobs call when new results are worth a look (the window's repaint
     /// request), so that a change's first tiles show without waiting for the next timed frame.
-    pub fn set_waker(&mut self, waker: crate::render::Waker) {
+    pub fn set_waker(&mut self, waker: penumbra_core::render::Waker) {
         self.renderer.set_waker(waker);
     }
 
@@ -398,10 +400,10 @@ fn scaled_rect(t: Tile, s: u32, dw: u32, dh: u32) -> Option<PixelRect> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{RenderSettings, pass_plan};
-    use crate::scene::seed_scene;
+    use penumbra_core::render::{RenderSettings, pass_plan};
+    use penumbra_core::scene::seed_scene;
 
-    fn small() -> (crate::scene::Scene, RenderSettings) {
+    fn small() -> (penumbra_core::scene::Scene, RenderSettings) {
         let scene = seed_scene();
         let mut s = RenderSettings::from_scene(&scene);
         s.width = 16;
@@ -507,7 +509,7 @@ mod tests {
         let mut b = Bridge::new(1);
         let ctx = Arc::new(RenderContext::new(&scene, &s));
         let plan = pass_plan(&s);
-        assert_eq!(plan[0].scale, crate::render::PREVIEW_SCALE);
+        assert_eq!(plan[0].scale, penumbra_core::render::PREVIEW_SCALE);
         b.start(ctx, plan, 1, (192, 144));
         // One event per poll, until the blocky preview's end.
         for _ in 0..200_000 {
@@ -553,13 +555,16 @@ mod tests {
             unreachable!("fake_tile makes a tile")
         };
         t.n = vec![3; 4];
-        t.class = vec![crate::integrator::class_bits::UMBRA; 4];
+        t.class = vec![penumbra_core::integrator::class_bits::UMBRA; 4];
         t.rays.shadow_skipped = 5;
         t.rays.samples_skipped = 2;
         b.sender().send(RenderEvent::Tile(t)).unwrap();
         assert_eq!(b.poll(Duration::from_secs(1)).tiles, 1);
         assert_eq!(b.samples()[0], 4, "the film's count: 1 + 3");
-        assert_ne!(b.classes()[0] & crate::integrator::class_bits::UMBRA, 0);
+        assert_ne!(
+            b.classes()[0] & penumbra_core::integrator::class_bits::UMBRA,
+            0
+        );
         assert_eq!(b.stats.counts.shadow_skipped, before.shadow_skipped + 5);
         assert_eq!(b.stats.counts.samples_skipped, before.samples_skipped + 2);
     }

@@ -1,7 +1,7 @@
 //! Orbit / pan / dolly of the scene camera around its look-at point.
 
-use crate::scene::Camera;
 use glam::DVec3;
+use penumbra_core::scene::Camera;
 
 /// Orbits the eye around `look_at` by `yaw` (about the up axis) and `pitch` (radians), keeping
 /// the pitch away from the poles so the view never flips over `up`.
@@ -58,7 +58,7 @@ pub fn dolly(cam: &mut Camera, amount: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::seed_scene;
+    use penumbra_core::scene::seed_scene;
 
     #[test]
     fn orbit_keeps_distance_and_dolly_scales_it() {

@@ -2,10 +2,10 @@
 //! It only edits the [`Model`]; the shell notices the change and restarts the render.
 
 use super::{Action, Model};
-use crate::exact::LightIntegrator;
-use crate::integrator::RR_WEIGHT;
-use crate::scene::{LightMode, SamplerKind, ShadingModel};
 use egui::Rgba;
+use penumbra_core::exact::LightIntegrator;
+use penumbra_core::integrator::RR_WEIGHT;
+use penumbra_core::scene::{LightMode, SamplerKind, ShadingModel};
 
 /// Side-panel state that is not part of the model.
 #[derive(Default)]

@@ -23,13 +23,13 @@ pub mod scene_toml;
 pub mod status;
 pub mod view;
 
-use crate::accel::Accel;
-use crate::image_io;
-use crate::render::{PassPlan, RenderContext, RenderSettings, pass_plan};
-use crate::scene::{self, LightMode, Material, Scene};
 use bridge::Bridge;
 use files::{Files, Purpose};
 use glam::DVec3;
+use penumbra_core::accel::Accel;
+use penumbra_core::image_io;
+use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, pass_plan};
+use penumbra_core::scene::{self, LightMode, Material, Scene};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -874,7 +874,7 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::DEFAULT_MIN_SPP;
+    use penumbra_core::render::DEFAULT_MIN_SPP;
     use std::collections::HashMap;
 
     #[derive(Default)]

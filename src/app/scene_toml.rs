@@ -2,8 +2,8 @@
 //! the new scheme added). The output is the same format `parse_scene` reads, so a saved copy
 //! opens again; comments and key order of the original are not preserved.
 
-use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
 use glam::{DVec3, Vec3};
+use penumbra_core::scene::{LightMode, SamplerKind, Scene, ShadingModel};
 use std::fmt::Write;
 
 /// A TOML basic string (quoted, escaped), usable as a value or a key.
@@ -127,7 +127,7 @@ pub fn scene_to_toml(scene: &Scene) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{parse_scene, seed_scene};
+    use penumbra_core::scene::{parse_scene, seed_scene};
 
     #[test]
     fn seed_scene_round_trips() {

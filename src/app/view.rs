@@ -9,9 +9,9 @@
 use super::Model;
 use super::bridge::{Bridge, PixelRect};
 use super::camera;
-use crate::image_io::to_srgb8;
-use crate::integrator::class_bits;
 use egui::{Color32, ColorImage, TextureOptions};
+use penumbra_core::image_io::to_srgb8;
+use penumbra_core::integrator::class_bits;
 
 // Nearest when magnified, so 1:1 and reduced-resolution blocks stay crisp.
 const TEX_OPTIONS: TextureOptions = TextureOptions {

@@ -1,9 +1,9 @@
 //! Whole images: scale and translation invariance of the seed scene, and the framebuffer guard.
 
-use crate::geometry::IntersectorKind;
-use crate::render::{RenderSettings, render_image};
-use crate::scene::{LightMode, Scene, ShadingModel, seed_scene};
 use glam::{DVec3, Vec3};
+use penumbra_core::geometry::IntersectorKind;
+use penumbra_core::render::{RenderSettings, render_image};
+use penumbra_core::scene::{LightMode, Scene, ShadingModel, seed_scene};
 
 /// The transformations the seed scene is rendered under: (label, scale, translation).
 pub(crate) const TRANSFORMS: [(&str, f64, DVec3); 4] = [
@@ -111,16 +111,16 @@ pub(crate) fn framebuffer_guard(kind: IntersectorKind, width: u32, threads: usiz
     g.lost = g.samples.abs_diff(kept + g.dropped);
     // Independently: every pixel whose camera ray hits the hexahedron first must have lost its
     // sample.
-    let accel = crate::accel::Accel::new(&scene, LightMode::Area);
-    let cam = crate::camera::Camera::new(&scene.camera, st.width, st.height);
+    let accel = penumbra_core::accel::Accel::new(&scene, LightMode::Area);
+    let cam = penumbra_core::camera::Camera::new(&scene.camera, st.width, st.height);
     for y in 0..st.height {
         for x in 0..st.width {
             let ray = cam.pixel_center_ray(x, y);
             let hit = accel
                 .bvh
-                .closest::<crate::geometry::WatertightIntersector>(&ray, f32::INFINITY);
+                .closest::<penumbra_core::geometry::WatertightIntersector>(&ray, f32::INFINITY);
             if let Some(h) = hit
-                && accel.prims[h.prim as usize] == crate::accel::Prim::Surface(hex as u32)
+                && accel.prims[h.prim as usize] == penumbra_core::accel::Prim::Surface(hex as u32)
                 && film.samples(x, y) != 0
             {
                 g.missed += 1;

@@ -1,11 +1,11 @@
 //! The closed test meshes and the placements (scale, translation, camera) they are tested at.
 
-use crate::accel::Accel;
-use crate::sampling::Rng;
-use crate::scene::{
+use glam::{DVec3, Vec3};
+use penumbra_core::accel::Accel;
+use penumbra_core::sampling::Rng;
+use penumbra_core::scene::{
     Camera, LightMode, Material, RenderDefaults, SamplerKind, Scene, SceneTriangle, ShadingModel,
 };
-use glam::{DVec3, Vec3};
 
 /// Uniform index in `0..n` (`n > 0`).
 #[inline]
@@ -121,7 +121,7 @@ fn perturbed_sphere(r: &mut Rng, rings: usize, segments: usize) -> Mesh {
 /// The seed scene's hexahedron (triangular bipyramid), exactly as in `scenes/seed.toml`,
 /// centred on its equator's centroid.
 fn seed_hexahedron() -> Mesh {
-    let s = crate::scene::seed_scene();
+    let s = penumbra_core::scene::seed_scene();
     let m = s
         .material_index("hexahedron")
         .expect("the seed scene has a hexahedron") as u32;
@@ -171,7 +171,7 @@ fn needle(r: &mut Rng, m: usize) -> Mesh {
 
 /// The three test meshes: perturbed sphere, seed hexahedron, sliver needle.
 pub(crate) fn meshes(seed: u64) -> Vec<Mesh> {
-    let mut r = Rng::new(crate::sampling::hash(&[seed, 0x4d45]));
+    let mut r = Rng::new(penumbra_core::sampling::hash(&[seed, 0x4d45]));
     vec![
         perturbed_sphere(&mut r, 16, 23),
         seed_hexahedron(),
@@ -180,7 +180,7 @@ pub(crate) fn meshes(seed: u64) -> Vec<Mesh> {
 }
 
 /// Where a mesh sits in the world and where the camera (the local origin penumbra re-centres
-/// on, see [`crate::accel`]) is.
+/// on, see [`penumbra_core::accel`]) is.
 #[derive(Clone, Debug)]
 pub(crate) struct Placement {
     /// Mesh frame to world: scale.

@@ -13,9 +13,11 @@ mod meshes;
 mod rays;
 mod samplers;
 
-use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
-use crate::sampling::hash;
 use meshes::{Placed, meshes, placements};
+use penumbra_core::geometry::{
+    Intersector, IntersectorKind, SeedIntersector, WatertightIntersector,
+};
+use penumbra_core::sampling::hash;
 use rayon::prelude::*;
 pub use rays::AcneCase;
 use serde::Serialize;
@@ -202,7 +204,7 @@ fn leak_stage<I: Intersector>(
 /// mesh and placement label, exactly as a run with `cfg` traces them: to reproduce a leak.
 pub fn find_leaks<I: Intersector>(
     cfg: &StressConfig,
-) -> Vec<(String, String, crate::geometry::Ray)> {
+) -> Vec<(String, String, penumbra_core::geometry::Ray)> {
     let meshes = meshes(cfg.seed);
     let placed = place_all(&meshes);
     leak_stage::<I>(cfg, &placed)
@@ -331,7 +333,7 @@ fn run_rays<I: Intersector>(cfg: &StressConfig, f: &mut Figures) {
 
     // Grazing and degenerate rays.
     let tris = rays::degenerate_triangles(hash(&[cfg.seed, 4]));
-    let bvh = crate::bvh::Bvh::new(tris.clone());
+    let bvh = penumbra_core::bvh::Bvh::new(tris.clone());
     let deg = chunked(cfg.degenerate_rays(), CHUNK)
         .collect::<Vec<_>>()
         .par_iter()

@@ -3,13 +3,13 @@
 
 use super::Tally;
 use super::meshes::{Placed, Placement, index, rand_ball, rand_box};
-use crate::bvh::Bvh;
-use crate::geometry::{
+use glam::Vec3;
+use penumbra_core::bvh::Bvh;
+use penumbra_core::geometry::{
     Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, point_error, spawn_ray_to,
 };
-use crate::integrator::ShadingPoint;
-use crate::sampling::{Rng, square_to_triangle};
-use glam::Vec3;
+use penumbra_core::integrator::ShadingPoint;
+use penumbra_core::sampling::{Rng, square_to_triangle};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// Runs `f`, counting a panic instead of unwinding further.
@@ -73,12 +73,12 @@ pub(crate) fn leaks<I: Intersector>(pm: &Placed, rays: u64, seed: u64) -> LeakCo
 /// Segments per origin in [`fan_leaks`].
 pub(crate) const FAN_AIMS: u64 = 64;
 
-/// The renderer's shared-origin shadow test ([`crate::geometry::fan::Fan`]) on the same aims
+/// The renderer's shared-origin shadow test ([`penumbra_core::geometry::fan::Fan`]) on the same aims
 /// as [`leaks`]: from each of `origins` points strictly inside the closed mesh, a fan over all
 /// its triangles and [`FAN_AIMS`] segments aimed at vertices, points on edges and edge
 /// midpoints (and on to twice that far). Every segment must be blocked.
 pub(crate) fn fan_leaks(pm: &Placed, origins: u64, seed: u64) -> Tally {
-    use crate::geometry::fan::{Fan, Segments};
+    use penumbra_core::geometry::fan::{Fan, Segments};
     let mut r = Rng::new(seed);
     let mut t = Tally::default();
     let bvh = &pm.accel.bvh;

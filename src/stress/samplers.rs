@@ -3,12 +3,12 @@
 
 use super::Tally;
 use super::meshes::{index, rand_box};
-use crate::geometry::{Triangle, point_error};
-use crate::sampling::{
+use glam::{DVec3, Vec2};
+use penumbra_core::geometry::{Triangle, point_error};
+use penumbra_core::sampling::{
     PointSetKey, Rng, light_points, radical_inverse, sobol2, square_to_triangle,
 };
-use crate::scene::SamplerKind;
-use glam::{DVec3, Vec2};
+use penumbra_core::scene::SamplerKind;
 
 /// The distance from `p` to the triangle `a b c`, in double precision, in a form that stays
 /// accurate for slivers: the distance to the plane when `p` projects inside the triangle (edge

@@ -54,8 +54,8 @@ fn locate_full_size_leaks() {
 /// (0 x inf = NaN) culled the boxes. Reproduced bit for bit from `find_leaks`.
 #[test]
 fn axis_parallel_ray_at_1e6_does_not_leak() {
-    use crate::geometry::{Ray, WatertightIntersector};
     use glam::Vec3;
+    use penumbra_core::geometry::{Ray, WatertightIntersector};
     let v = |b: [u32; 3]| Vec3::from_array(b.map(f32::from_bits));
     let ray = Ray::new(
         v([1225947920, 1226591077, 3370803200]), // (599985, 640182.3, -480000)

@@ -5,11 +5,11 @@
 //! either end.
 
 use glam::Vec3;
-use penumbra::geometry::{
+use penumbra_core::geometry::{
     IntersectorKind, Ray, Triangle, offset_ray_origin, point_error, spawn_ray_to,
 };
-use penumbra::integrator::ShadingPoint;
-use penumbra::sampling::Rng;
+use penumbra_core::integrator::ShadingPoint;
+use penumbra_core::sampling::Rng;
 
 fn rand_vec(r: &mut Rng) -> Vec3 {
     Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0

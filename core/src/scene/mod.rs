@@ -10,7 +10,7 @@ pub use load::{SceneError, load_scene_file, parse_scene};
 use glam::{DVec3, Vec3};
 
 /// The embedded default scene (`scenes/seed.toml`).
-pub const SEED_SCENE_TOML: &str = include_str!("../../scenes/seed.toml");
+pub const SEED_SCENE_TOML: &str = include_str!("../../../scenes/seed.toml");
 
 /// Loads the embedded seed scene.
 pub fn seed_scene() -> Scene {

@@ -1037,7 +1037,7 @@ mod tests {
         // occluder, for light triangles and the light's polygon, on the many-occluder grid scene
         // and on random points and normals (grazing ones included).
         let text =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/grid.toml"))
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/grid.toml"))
                 .expect("scenes/grid.toml");
         let scene = crate::scene::parse_scene(&text, "grid.toml").expect("grid scene");
         let accel = Accel::new(&scene, LightMode::Area);

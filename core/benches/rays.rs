@@ -10,15 +10,17 @@
 //! one through the occluder BVH.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use penumbra::accel::Accel;
-use penumbra::bvh::Bvh;
-use penumbra::camera::Camera;
-use penumbra::geometry::fan::{Fan, Segments};
-use penumbra::geometry::ray8::LANES;
-use penumbra::geometry::{Intersector, Ray, SHADOW_T_MAX, SeedIntersector, WatertightIntersector};
-use penumbra::integrator::ShadingPoint;
-use penumbra::sampling::Rng;
-use penumbra::scene::{LightMode, seed_scene};
+use penumbra_core::accel::Accel;
+use penumbra_core::bvh::Bvh;
+use penumbra_core::camera::Camera;
+use penumbra_core::geometry::fan::{Fan, Segments};
+use penumbra_core::geometry::ray8::LANES;
+use penumbra_core::geometry::{
+    Intersector, Ray, SHADOW_T_MAX, SeedIntersector, WatertightIntersector,
+};
+use penumbra_core::integrator::ShadingPoint;
+use penumbra_core::sampling::Rng;
+use penumbra_core::scene::{LightMode, seed_scene};
 use rayon::prelude::*;
 use std::hint::black_box;
 

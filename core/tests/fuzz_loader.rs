@@ -6,10 +6,10 @@
 //! 10^4 files by default (a few seconds); set `PENUMBRA_FUZZ_CASES=100000` for the 10^5.
 
 use glam::Vec3;
-use penumbra::geometry::IntersectorKind;
-use penumbra::render::{RenderSettings, render_image};
-use penumbra::sampling::Rng;
-use penumbra::scene::parse_scene;
+use penumbra_core::geometry::IntersectorKind;
+use penumbra_core::render::{RenderSettings, render_image};
+use penumbra_core::sampling::Rng;
+use penumbra_core::scene::parse_scene;
 use proptest::prelude::*;
 
 /// One line of a generated scene file.
@@ -389,7 +389,7 @@ fn build(lines: &[Line], e: &Edit) -> (Vec<u8>, Option<(usize, String)>, bool) {
 }
 
 /// A tiny render of an accepted scene: nothing downstream of the loader may panic either.
-fn render_tiny(scene: &penumbra::scene::Scene) {
+fn render_tiny(scene: &penumbra_core::scene::Scene) {
     let mut st = RenderSettings::from_scene(scene);
     st.width = 3;
     st.height = 2;
@@ -415,7 +415,7 @@ proptest! {
                 let dir = tempfile::tempdir().unwrap();
                 let p = dir.path().join("fuzz.toml");
                 std::fs::write(&p, &bytes).unwrap();
-                penumbra::scene::load_scene_file(&p)
+                penumbra_core::scene::load_scene_file(&p)
             }
         };
         match result {
@@ -445,7 +445,7 @@ proptest! {
 /// naming the file, line and column of the array.
 #[test]
 fn four_component_vectors_are_rejected() {
-    let seed = penumbra::scene::SEED_SCENE_TOML;
+    let seed = penumbra_core::scene::SEED_SCENE_TOML;
     for (key, extra) in [
         ("eye = [", "9.0, "),
         ("albedo = [", "0.5, "),
