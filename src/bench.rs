@@ -1,5 +1,5 @@
 //! `penumbra bench`: run time against error. Every sampler and intersector climbs a ladder of
-//! light-sample counts; each image is compared with the exact image ([`penumbra_core::exact`]) rendered
+//! light-sample counts; each image is compared with the exact image ([`penumbra_core::integrator::exact`]) rendered
 //! with the same pixel sample positions, so only the light-sampling error is measured.
 //!
 //! Pixel positions are kept identical by rendering every image through the pixel centres
@@ -7,16 +7,18 @@
 //! same primary (and mirror) rays.
 
 use glam::Vec3;
-use penumbra_core::accel::Accel;
-use penumbra_core::exact::{ExactScratch, LightIntegrator, light_mean};
+use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::{IntersectorKind, WatertightIntersector};
-use penumbra_core::integrator::{RayCounts, ShadingPoint};
+use penumbra_core::integrator::LightIntegrator;
+use penumbra_core::integrator::RayCounts;
+use penumbra_core::integrator::exact::{ExactScratch, light_mean};
 use penumbra_core::metrics::{Metrics, compare_masked};
+use penumbra_core::prepared::PreparedScene;
+use penumbra_core::radiometry::unoccluded_irradiance;
 use penumbra_core::render::{
     Film, RenderContext, RenderEvent, RenderSettings, final_plan, run_to_film, tiles,
 };
 use penumbra_core::scene::{SamplerKind, Scene};
-use penumbra_core::shadow::unoccluded_irradiance;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -106,7 +108,7 @@ pub struct BenchResult {
 pub fn render_timed(
     scene: &Scene,
     settings: &RenderSettings,
-    accel: &Arc<Accel>,
+    accel: &Arc<PreparedScene>,
     threads: usize,
     progress: &mut dyn FnMut(BenchEvent),
 ) -> (Film, RayCounts, f64) {
@@ -122,7 +124,7 @@ pub fn render_timed(
 
 /// The pixels whose camera ray (through the pixel centre) hits a surface point in penumbra:
 /// between 2 % and 98 % of the area lights' unoccluded irradiance reaches it.
-pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) -> Vec<bool> {
+pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &PreparedScene) -> Vec<bool> {
     let cam = penumbra_core::camera::Camera::new(&scene.camera, settings.width, settings.height);
     let mut scratch = ExactScratch::default();
     let mut out = Vec::with_capacity((settings.width * settings.height) as usize);
@@ -135,7 +137,7 @@ pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) ->
                 .closest::<WatertightIntersector>(&ray, f32::INFINITY)
                 && matches!(
                     accel.prims[hit.prim as usize],
-                    penumbra_core::accel::Prim::Surface(_)
+                    penumbra_core::prepared::Prim::Surface(_)
                 )
             {
                 let tri = accel.bvh.triangle(hit.prim);
@@ -144,6 +146,7 @@ pub fn penumbra_mask(scene: &Scene, settings: &RenderSettings, accel: &Accel) ->
                 for lt in &accel.lights.area_tris {
                     let m = light_mean(
                         accel,
+                        &accel.area_occluders[lt.light as usize],
                         &sp,
                         hit.prim,
                         &lt.tri,
@@ -170,7 +173,7 @@ pub fn run(
 ) -> BenchResult {
     let mut base = base.clone();
     base.pixel_center = true;
-    let accel = Arc::new(Accel::new(scene, base.light));
+    let accel = Arc::new(PreparedScene::new(scene, base.light));
     let ntiles = tiles(base.width, base.height).len() as u64;
     let mut exact_s = base.clone();
     exact_s.light_integrator = LightIntegrator::Exact;
@@ -426,7 +429,7 @@ pub fn parse_csv(text: &str) -> Result<Vec<BenchRow>, String> {
             "sobol" => SamplerKind::Sobol,
             x => return Err(err(&format!("unknown sampler {x:?}"))),
         };
-        let intersector = IntersectorKind::ALL
+        let intersector = *IntersectorKind::ALL
             .into_iter()
             .find(|i| i.name() == f[2])
             .ok_or_else(|| err(&format!("unknown intersector {:?}", f[2])))?;

@@ -2,9 +2,9 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use penumbra_core::exact::LightIntegrator;
 use penumbra_core::geometry::IntersectorKind;
 use penumbra_core::image_io;
+use penumbra_core::integrator::LightIntegrator;
 use penumbra_core::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
 use penumbra_core::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
 use std::path::{Path, PathBuf};
@@ -337,7 +337,7 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         s.max_depth = d;
     }
     s.intersector = match o.intersector {
-        IntersectorArg::Seed => IntersectorKind::Seed,
+        IntersectorArg::Seed => IntersectorKind::Projected,
         IntersectorArg::Watertight => IntersectorKind::Watertight,
     };
     s.seed = o.seed;

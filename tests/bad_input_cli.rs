@@ -200,7 +200,7 @@ fn stress_small_run_passes_and_json_is_keyed_by_intersector() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("valid JSON");
-    for name in ["seed", "watertight"] {
+    for name in ["projected", "watertight"] {
         let f = &v[name];
         for key in [
             "leaks",

@@ -309,7 +309,7 @@ fn exact_soft_shadows_toggle_renders_the_exact_image() {
     );
     assert_eq!(
         h.state().bridge.job_settings().map(|s| s.light_integrator),
-        Some(penumbra_core::exact::LightIntegrator::Exact)
+        Some(penumbra_core::integrator::LightIntegrator::Exact)
     );
     settle(&mut h);
     // The exact integrator traces no shadow ray: only camera and mirror rays are counted.

@@ -10,15 +10,15 @@
 //! one through the occluder BVH.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use penumbra_core::accel::Accel;
 use penumbra_core::bvh::Bvh;
 use penumbra_core::camera::Camera;
+use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::fan::{Fan, Segments};
 use penumbra_core::geometry::ray8::LANES;
 use penumbra_core::geometry::{
-    Intersector, Ray, SHADOW_T_MAX, SeedIntersector, WatertightIntersector,
+    Intersector, ProjectedIntersector, Ray, SHADOW_T_MAX, WatertightIntersector,
 };
-use penumbra_core::integrator::ShadingPoint;
+use penumbra_core::prepared::PreparedScene;
 use penumbra_core::sampling::Rng;
 use penumbra_core::scene::{LightMode, seed_scene};
 use rayon::prelude::*;
@@ -32,7 +32,7 @@ struct Rays {
 
 /// Real rays of the seed scene: camera rays through every 4th pixel, and from their hits the
 /// mirror rays and shadow rays toward random points of the area light.
-fn rays(accel: &Accel) -> Rays {
+fn rays(accel: &PreparedScene) -> Rays {
     let scene = seed_scene();
     let cam = Camera::new(&scene.camera, 640, 480);
     let mut r = Rng::new(1);
@@ -65,7 +65,7 @@ fn rays(accel: &Accel) -> Rays {
     out
 }
 
-fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
+fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &PreparedScene, rays: &Rays) {
     let closest_packets = |bvh: &Bvh, rs: &[Ray]| {
         rs.chunks(LANES)
             .map(|ch| {
@@ -126,7 +126,7 @@ fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
 }
 
 /// The same rays split over a 2-thread pool, in chunks large enough that scheduling is noise.
-fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &Rays) {
+fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &PreparedScene, rays: &Rays) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
@@ -214,7 +214,7 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &Accel, rays: &
 
 /// Per shading point (every 4th pixel's first hit): its spawned origin and 40 segments to
 /// random points of the area light's first triangle above its horizon.
-fn fan_groups(accel: &Accel) -> Vec<(glam::Vec3, Segments)> {
+fn fan_groups(accel: &PreparedScene) -> Vec<(glam::Vec3, Segments)> {
     let scene = seed_scene();
     let cam = Camera::new(&scene.camera, 640, 480);
     let mut r = Rng::new(2);
@@ -252,7 +252,7 @@ fn fan_groups(accel: &Accel) -> Vec<(glam::Vec3, Segments)> {
     out
 }
 
-fn bench_fan(c: &mut Criterion, accel: &Accel) {
+fn bench_fan(c: &mut Criterion, accel: &PreparedScene) {
     let groups = fan_groups(accel);
     let total: usize = groups.iter().map(|(_, s)| s.len()).sum();
     let occ = &accel.area_occluders[0];
@@ -304,12 +304,12 @@ fn bench_fan(c: &mut Criterion, accel: &Accel) {
 }
 
 fn benches(c: &mut Criterion) {
-    let accel = Accel::new(&seed_scene(), LightMode::Area);
+    let accel = PreparedScene::new(&seed_scene(), LightMode::Area);
     let rays = rays(&accel);
     bench_kind::<WatertightIntersector>(c, &accel, &rays);
-    bench_kind::<SeedIntersector>(c, &accel, &rays);
+    bench_kind::<ProjectedIntersector>(c, &accel, &rays);
     bench_kind_2threads::<WatertightIntersector>(c, &accel, &rays);
-    bench_kind_2threads::<SeedIntersector>(c, &accel, &rays);
+    bench_kind_2threads::<ProjectedIntersector>(c, &accel, &rays);
     bench_fan(c, &accel);
 }
 

@@ -4,17 +4,21 @@
 //! [`integrator`] (radiance of one ray) → [`render`] (tiles, progressive job, film) →
 //! [`image_io`] or a front end.
 
-pub mod accel;
 pub mod bvh;
 pub mod camera;
-pub mod exact;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
 pub mod lights;
 pub mod metrics;
+pub mod names;
+pub mod prepared;
+pub mod radiometry;
 pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
-pub mod shadow;
+pub mod visibility;
+
+#[cfg(test)]
+pub(crate) mod test_support;

@@ -2,9 +2,10 @@
 //! physical model and a fine independent quadrature for the classic model's area average.
 
 use glam::{DVec3, Vec3};
-use penumbra_core::accel::Accel;
+use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::{Triangle, WatertightIntersector};
-use penumbra_core::integrator::{Integrator, RayCounts, SampleSettings, Scratch, ShadingPoint};
+use penumbra_core::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
+use penumbra_core::prepared::PreparedScene;
 use penumbra_core::sampling::{PointSetKey, hash};
 use penumbra_core::scene::{SamplerKind, ShadingModel, parse_scene};
 use penumbra_core::shading::ShadeParams;
@@ -69,7 +70,7 @@ fn classic_quadrature(x: DVec3, n: DVec3, t: [DVec3; 3]) -> f64 {
 
 fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u32) -> (f64, f64) {
     let scene = parse_scene(SCENE, "test.toml").unwrap();
-    let accel = Accel::new(&scene, penumbra_core::scene::LightMode::Area);
+    let accel = PreparedScene::new(&scene, penumbra_core::scene::LightMode::Area);
     let shade = ShadeParams::from_scene(&scene, model);
     let integ = Integrator {
         accel: &accel,

@@ -5,10 +5,10 @@
 //! either end.
 
 use glam::Vec3;
+use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::{
     IntersectorKind, Ray, Triangle, offset_ray_origin, point_error, spawn_ray_to,
 };
-use penumbra_core::integrator::ShadingPoint;
 use penumbra_core::sampling::Rng;
 
 fn rand_vec(r: &mut Rng) -> Vec3 {
@@ -82,7 +82,7 @@ fn offset_rays_never_self_hit_whatever_the_direction_length() {
             }
             let o = offset_ray_origin(p, err, tri.n, w);
             for k in [1e-6f32, 1e-3, 1.0, 1e3, 1e6] {
-                for kind in IntersectorKind::ALL {
+                for &kind in IntersectorKind::ALL {
                     assert!(
                         kind.intersect(&tri, &Ray::new(o, w * k), f32::INFINITY)
                             .is_none(),

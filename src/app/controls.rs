@@ -3,7 +3,7 @@
 
 use super::{Action, Model};
 use egui::Rgba;
-use penumbra_core::exact::LightIntegrator;
+use penumbra_core::integrator::LightIntegrator;
 use penumbra_core::integrator::RR_WEIGHT;
 use penumbra_core::scene::{LightMode, SamplerKind, ShadingModel};
 

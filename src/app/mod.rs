@@ -26,8 +26,8 @@ pub mod view;
 use bridge::Bridge;
 use files::{Files, Purpose};
 use glam::DVec3;
-use penumbra_core::accel::Accel;
 use penumbra_core::image_io;
+use penumbra_core::prepared::PreparedScene;
 use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, pass_plan};
 use penumbra_core::scene::{self, LightMode, Material, Scene};
 use std::io::Write;
@@ -192,7 +192,7 @@ pub struct PenumbraApp {
     /// The last scene file opened in an earlier run.
     pub recent: Option<PathBuf>,
     running: Option<JobKey>,
-    accel: Option<((DVec3, LightMode, u64), Arc<Accel>)>,
+    accel: Option<((DVec3, LightMode, u64), Arc<PreparedScene>)>,
     scene_version: u64,
     last_motion: Option<Instant>,
     max_passes: Option<u32>,
@@ -584,7 +584,7 @@ impl PenumbraApp {
             _ => {
                 // Geometry is re-centred on the eye, so only a new eye, light set or scene
                 // needs a new BVH; colors, samples and the model reuse it.
-                let a = Arc::new(Accel::new(&self.model.scene, s.light));
+                let a = Arc::new(PreparedScene::new(&self.model.scene, s.light));
                 self.accel = Some((akey, a.clone()));
                 a
             }

@@ -111,7 +111,7 @@ pub(crate) fn framebuffer_guard(kind: IntersectorKind, width: u32, threads: usiz
     g.lost = g.samples.abs_diff(kept + g.dropped);
     // Independently: every pixel whose camera ray hits the hexahedron first must have lost its
     // sample.
-    let accel = penumbra_core::accel::Accel::new(&scene, LightMode::Area);
+    let accel = penumbra_core::prepared::PreparedScene::new(&scene, LightMode::Area);
     let cam = penumbra_core::camera::Camera::new(&scene.camera, st.width, st.height);
     for y in 0..st.height {
         for x in 0..st.width {
@@ -120,7 +120,8 @@ pub(crate) fn framebuffer_guard(kind: IntersectorKind, width: u32, threads: usiz
                 .bvh
                 .closest::<penumbra_core::geometry::WatertightIntersector>(&ray, f32::INFINITY);
             if let Some(h) = hit
-                && accel.prims[h.prim as usize] == penumbra_core::accel::Prim::Surface(hex as u32)
+                && accel.prims[h.prim as usize]
+                    == penumbra_core::prepared::Prim::Surface(hex as u32)
                 && film.samples(x, y) != 0
             {
                 g.missed += 1;

@@ -1,7 +1,7 @@
 //! The closed test meshes and the placements (scale, translation, camera) they are tested at.
 
 use glam::{DVec3, Vec3};
-use penumbra_core::accel::Accel;
+use penumbra_core::prepared::PreparedScene;
 use penumbra_core::sampling::Rng;
 use penumbra_core::scene::{
     Camera, LightMode, Material, RenderDefaults, SamplerKind, Scene, SceneTriangle, ShadingModel,
@@ -199,7 +199,7 @@ impl Placement {
     pub fn world(&self, p: DVec3) -> DVec3 {
         p * self.scale + self.offset
     }
-    /// A world point in local (camera-relative, `f32`) coordinates, exactly as [`Accel`] does.
+    /// A world point in local (camera-relative, `f32`) coordinates, exactly as [`PreparedScene`] does.
     pub fn local(&self, p: DVec3) -> Vec3 {
         (p - self.eye).as_vec3()
     }
@@ -287,11 +287,11 @@ pub(crate) fn scene_of(tris: &[[DVec3; 3]], eye: DVec3) -> Scene {
     }
 }
 
-/// A mesh at a placement, prepared by penumbra's own pipeline ([`Accel::new`]).
+/// A mesh at a placement, prepared by penumbra's own pipeline ([`PreparedScene::new`]).
 pub(crate) struct Placed<'a> {
     pub mesh: &'a Mesh,
     pub place: Placement,
-    pub accel: Accel,
+    pub accel: PreparedScene,
 }
 
 impl<'a> Placed<'a> {
@@ -301,7 +301,7 @@ impl<'a> Placed<'a> {
             .iter()
             .map(|t| t.map(|v| place.world(v)))
             .collect();
-        let accel = Accel::new(&scene_of(&world, place.eye), LightMode::Area);
+        let accel = PreparedScene::new(&scene_of(&world, place.eye), LightMode::Area);
         Placed { mesh, place, accel }
     }
     /// A random point inside the mesh, in local coordinates.

@@ -15,7 +15,7 @@ mod samplers;
 
 use meshes::{Placed, meshes, placements};
 use penumbra_core::geometry::{
-    Intersector, IntersectorKind, SeedIntersector, WatertightIntersector,
+    Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector,
 };
 use penumbra_core::sampling::hash;
 use rayon::prelude::*;
@@ -367,7 +367,7 @@ pub fn run(cfg: &StressConfig) -> StressReport {
     .unwrap_or_default();
 
     let mut by_intersector = BTreeMap::new();
-    for kind in IntersectorKind::ALL {
+    for &kind in IntersectorKind::ALL {
         let mut f = Figures {
             samples_off_triangle: samples.count,
             light_samples: samples.of,
@@ -376,9 +376,9 @@ pub fn run(cfg: &StressConfig) -> StressReport {
         };
         let mut panics = 0;
         match kind {
-            IntersectorKind::Seed => {
-                rays::guarded(&mut panics, || run_rays::<SeedIntersector>(cfg, &mut f))
-            }
+            IntersectorKind::Projected => rays::guarded(&mut panics, || {
+                run_rays::<ProjectedIntersector>(cfg, &mut f)
+            }),
             IntersectorKind::Watertight => rays::guarded(&mut panics, || {
                 run_rays::<WatertightIntersector>(cfg, &mut f)
             }),

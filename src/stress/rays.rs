@@ -5,10 +5,10 @@ use super::Tally;
 use super::meshes::{Placed, Placement, index, rand_ball, rand_box};
 use glam::Vec3;
 use penumbra_core::bvh::Bvh;
+use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::{
     Intersector, Ray, SHADOW_T_MAX, TriHit, Triangle, point_error, spawn_ray_to,
 };
-use penumbra_core::integrator::ShadingPoint;
 use penumbra_core::sampling::{Rng, square_to_triangle};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 

@@ -1,22 +1,26 @@
-//! Rays, triangles, the two ray/triangle intersectors and robust ray offsets.
+//! Geometry: rays, triangles, bounds, the two ray/triangle intersectors (one ray, 4-triangle
+//! and 8-ray packets), robust error bounds and ray offsets, shading points, and the
+//! shared-origin fan that penumbra shadow rays use.
 
+mod bounds;
 pub mod fan;
+mod interaction;
+pub mod intersect;
 mod offset;
 mod packet;
 pub mod ray8;
-mod seed;
 pub mod simd;
 mod triangle;
-mod watertight;
 
+pub use bounds::Bounds3;
+pub use interaction::ShadingPoint;
+pub use intersect::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
 pub use offset::{
     gamma, next_float_down, next_float_up, offset_ray_origin, point_error, round_away, spawn_ray_to,
 };
 pub use packet::{Hit4, Tri4};
 pub use ray8::{Hit8, Ray8};
-pub use seed::SeedIntersector;
 pub use triangle::Triangle;
-pub use watertight::WatertightIntersector;
 
 use glam::Vec3;
 
@@ -56,135 +60,3 @@ pub struct TriHit {
     /// Barycentric weight of vertex 2.
     pub b2: f32,
 }
-
-/// A ray/triangle intersection method. `Prepared` holds per-ray data computed once and reused
-/// for every triangle the ray is tested against.
-pub trait Intersector: Copy + Send + Sync + 'static {
-    /// Per-ray precomputation.
-    type Prepared: Copy;
-    /// Name used on the command line.
-    const NAME: &'static str;
-    /// Whether no ray slips between two triangles that share an edge. Shadow segments that
-    /// share an origin may then be tested with the [`fan::Fan`], which is watertight too.
-    const WATERTIGHT: bool;
-    /// Precomputes per-ray data.
-    fn prepare(ray: &Ray) -> Self::Prepared;
-    /// Per-packet precomputation for [`Intersector::intersect8`].
-    type Prepared8: Copy;
-    /// Precomputes per-packet data.
-    fn prepare8(rays: &Ray8) -> Self::Prepared8;
-    /// Intersects the ray with a triangle for `t` in (0, `t_max`).
-    fn intersect(tri: &Triangle, ray: &Ray, pre: &Self::Prepared, t_max: f32) -> Option<TriHit>;
-    /// Intersects the ray with the four triangles `tris`, packed as `packet`, for `t` in
-    /// (0, `t_max`): lane `i` is bit-for-bit what [`Intersector::intersect`] returns for
-    /// `tris[i]`. The default tests them one at a time; the built-in intersectors use SIMD.
-    #[inline(always)]
-    fn intersect4(
-        tris: &[Triangle; 4],
-        packet: &Tri4,
-        ray: &Ray,
-        pre: &Self::Prepared,
-        t_max: f32,
-    ) -> Hit4 {
-        let _ = packet;
-        let none = Hit4 {
-            mask: 0,
-            t: simd::F4::splat(0.0),
-            b1: simd::F4::splat(0.0),
-            b2: simd::F4::splat(0.0),
-        };
-        scalar_lanes::<Self>(tris, ray, pre, t_max, 0b1111, none)
-    }
-    /// Intersects the rays of `rays` in the lanes `lanes` with `tri`, lane `i` for `t` in
-    /// (0, `t_max[i]`): lane `i` is bit-for-bit what [`Intersector::intersect`] returns for
-    /// ray `i`. The default tests the rays one at a time; the built-in intersectors use SIMD.
-    #[inline(always)]
-    fn intersect8(
-        tri: &Triangle,
-        rays: &Ray8,
-        pre: &Self::Prepared8,
-        t_max: simd::F8,
-        lanes: u32,
-    ) -> Hit8 {
-        let _ = pre;
-        ray8::scalar_lanes8::<Self>(tri, rays, t_max, lanes, Hit8::none())
-    }
-}
-
-/// Replaces the lanes `lanes` of `hits` by the scalar results for those triangles (the default
-/// packet test, and the packet kernels' exact fallback for rare lanes).
-#[inline(never)]
-#[cold]
-pub fn scalar_lanes<I: Intersector>(
-    tris: &[Triangle; 4],
-    ray: &Ray,
-    pre: &I::Prepared,
-    t_max: f32,
-    lanes: u32,
-    hits: Hit4,
-) -> Hit4 {
-    let mut t = hits.t.to_array();
-    let mut b1 = hits.b1.to_array();
-    let mut b2 = hits.b2.to_array();
-    let mut mask = hits.mask & !lanes;
-    for i in 0..4 {
-        if lanes >> i & 1 == 0 {
-            continue;
-        }
-        if let Some(h) = I::intersect(&tris[i], ray, pre, t_max) {
-            mask |= 1 << i;
-            t[i] = h.t;
-            b1[i] = h.b1;
-            b2[i] = h.b2;
-        }
-    }
-    Hit4 {
-        mask,
-        t: simd::F4::from_array(t),
-        b1: simd::F4::from_array(b1),
-        b2: simd::F4::from_array(b2),
-    }
-}
-
-/// Which intersector to use (selected at run time, dispatched once per tile).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum IntersectorKind {
-    /// The seed's plane + 2D projection test.
-    Seed,
-    /// Woop, Benthin & Wald 2013.
-    #[default]
-    Watertight,
-}
-
-impl IntersectorKind {
-    /// Both kinds.
-    pub const ALL: [IntersectorKind; 2] = [IntersectorKind::Seed, IntersectorKind::Watertight];
-    /// Command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            IntersectorKind::Seed => SeedIntersector::NAME,
-            IntersectorKind::Watertight => WatertightIntersector::NAME,
-        }
-    }
-    /// Intersects one ray with one triangle (for tests and the stress suite; the BVH uses the
-    /// statically dispatched [`Intersector`] methods).
-    pub fn intersect(self, tri: &Triangle, ray: &Ray, t_max: f32) -> Option<TriHit> {
-        match self {
-            IntersectorKind::Seed => {
-                SeedIntersector::intersect(tri, ray, &SeedIntersector::prepare(ray), t_max)
-            }
-            IntersectorKind::Watertight => WatertightIntersector::intersect(
-                tri,
-                ray,
-                &WatertightIntersector::prepare(ray),
-                t_max,
-            ),
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests;

@@ -1,3 +1,4 @@
+use super::Bounds3;
 use glam::Vec3;
 
 /// A triangle with the data both intersectors need, computed once at creation (as the seed did).
@@ -66,8 +67,9 @@ impl Triangle {
     }
 
     /// Axis-aligned bounds.
-    pub fn bounds(&self) -> (Vec3, Vec3) {
-        (
+    #[inline]
+    pub fn bounds(&self) -> Bounds3 {
+        Bounds3::new(
             self.v[0].min(self.v[1]).min(self.v[2]),
             self.v[0].max(self.v[1]).max(self.v[2]),
         )

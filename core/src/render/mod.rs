@@ -13,8 +13,8 @@ pub use job::{
 use job::{PixelStats, active_mask};
 pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
-use crate::exact::LightIntegrator;
 use crate::geometry::IntersectorKind;
+use crate::integrator::LightIntegrator;
 use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
 
 /// Everything that determines a rendered image besides the scene (SPEC §5's options).

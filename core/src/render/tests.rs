@@ -1,5 +1,5 @@
 use super::*;
-use crate::accel::Accel;
+use crate::prepared::PreparedScene;
 use crate::scene::seed_scene;
 use glam::Vec3;
 use std::sync::Arc;
@@ -68,7 +68,7 @@ fn floor_point(scene: &Scene, x: f32, z: f32) -> Vec3 {
 /// Radiance (physical, direct only) along a ray, and its path signature.
 fn trace(scene: &Scene, o: glam::DVec3, d: Vec3) -> (Vec3, u64) {
     use crate::integrator::*;
-    let accel = crate::accel::Accel::new(scene, LightMode::Area);
+    let accel = crate::prepared::PreparedScene::new(scene, LightMode::Area);
     let shade = crate::shading::ShadeParams::from_scene(scene, ShadingModel::Physical);
     let integ = Integrator {
         accel: &accel,
@@ -563,7 +563,7 @@ fn adaptive_renders_converge_to_the_exact_image_at_least_as_well_as_plain_sampli
     s.light_samples = 4;
     s.sampler = SamplerKind::Sobol;
     let mut e = s.clone();
-    e.light_integrator = crate::exact::LightIntegrator::Exact;
+    e.light_integrator = crate::integrator::LightIntegrator::Exact;
     e.spp = 1;
     let exact = render_image(&scene, &e, 2).mean();
     s.spp = 64;
@@ -644,7 +644,8 @@ fn russian_roulette_keeps_the_expected_image() {
 
 #[test]
 fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
-    use crate::integrator::{ShadingPoint, class_bits};
+    use crate::geometry::ShadingPoint;
+    use crate::integrator::class_bits;
     let scene = seed_scene();
     let mut s = RenderSettings::from_scene(&scene);
     (s.width, s.height) = (64, 48);
@@ -652,9 +653,9 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
     s.spp = 1;
     s.light_samples = 4;
     let film = render_image(&scene, &s, 2);
-    let accel = crate::accel::Accel::new(&scene, s.light);
+    let accel = crate::prepared::PreparedScene::new(&scene, s.light);
     let cam = crate::camera::Camera::new(&scene.camera, s.width, s.height);
-    let mut scratch = crate::exact::ExactScratch::default();
+    let mut scratch = crate::integrator::exact::ExactScratch::default();
     let mut seen = [0usize; 3];
     for y in 0..s.height {
         for x in 0..s.width {
@@ -667,15 +668,16 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
             };
             if !matches!(
                 accel.prims[hit.prim as usize],
-                crate::accel::Prim::Surface(_)
+                crate::prepared::Prim::Surface(_)
             ) {
                 continue;
             }
             let sp = ShadingPoint::on(accel.bvh.triangle(hit.prim), hit.tri.b1, hit.tri.b2, ray.d);
             let (mut vis, mut open) = (0.0, 0.0);
             for lt in &accel.lights.area_tris {
-                let m = crate::exact::light_mean(
+                let m = crate::integrator::exact::light_mean(
                     &accel,
+                    &accel.area_occluders[lt.light as usize],
                     &sp,
                     hit.prim,
                     &lt.tri,
@@ -683,7 +685,7 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
                     &mut scratch,
                 );
                 vis += m * lt.area as f64;
-                open += crate::shadow::unoccluded_irradiance(sp.p, sp.n, &lt.tri);
+                open += crate::radiometry::unoccluded_irradiance(sp.p, sp.n, &lt.tri);
             }
             if open <= 0.0 {
                 continue;
@@ -714,7 +716,7 @@ fn pixel_shadow_classes_agree_with_the_exact_visible_fraction() {
 }
 
 /// Renders `s` with a prepared acceleration structure.
-fn render_with(scene: &Scene, s: &RenderSettings, accel: Accel) -> Vec<Vec3> {
+fn render_with(scene: &Scene, s: &RenderSettings, accel: PreparedScene) -> Vec<Vec3> {
     let ctx = Arc::new(RenderContext::with_accel(scene, s, Arc::new(accel)));
     let renderer = Renderer::new(2);
     let (tx, rx) = crossbeam_channel::unbounded();
@@ -738,9 +740,9 @@ fn isolated_lights_end_shadow_rays_at_their_samples_and_keep_the_image() {
     s.light = crate::scene::LightMode::Area;
     for model in [ShadingModel::Classic, ShadingModel::Physical] {
         s.model = model;
-        let fast = Accel::new(&scene, s.light);
+        let fast = PreparedScene::new(&scene, s.light);
         assert!(fast.area_occluders[0].isolated);
-        let mut robust = Accel::new(&scene, s.light);
+        let mut robust = PreparedScene::new(&scene, s.light);
         robust.area_occluders[0].isolated = false;
         let a = render_with(&scene, &s, fast);
         let b = render_with(&scene, &s, robust);
@@ -766,7 +768,7 @@ fn isolated_lights_end_shadow_rays_at_their_samples_and_keep_the_image() {
             ],
             material: m,
         });
-        let accel = Accel::new(&sc, crate::scene::LightMode::Area);
+        let accel = PreparedScene::new(&sc, crate::scene::LightMode::Area);
         assert_eq!(accel.area_occluders[0].isolated, want, "gap {gap}");
     }
 }
@@ -837,11 +839,11 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
 #[test]
 fn packet_paths_equal_paths_traced_alone() {
     use crate::camera::Camera;
-    use crate::geometry::{Intersector, SeedIntersector, WatertightIntersector};
+    use crate::geometry::{Intersector, ProjectedIntersector, WatertightIntersector};
     use crate::integrator::*;
     fn check<I: Intersector>(light: LightMode, model: ShadingModel, signatures: bool) {
         let scene = seed_scene();
-        let accel = Accel::new(&scene, light);
+        let accel = PreparedScene::new(&scene, light);
         let shade = crate::shading::ShadeParams::from_scene(&scene, model);
         let integ = Integrator {
             accel: &accel,
@@ -893,7 +895,7 @@ fn packet_paths_equal_paths_traced_alone() {
             // Without signatures, point-light scenes shade eight paths in vector lanes.
             for signatures in [true, false] {
                 check::<WatertightIntersector>(light, model, signatures);
-                check::<SeedIntersector>(light, model, signatures);
+                check::<ProjectedIntersector>(light, model, signatures);
             }
         }
     }

@@ -1,9 +1,9 @@
 use super::RenderSettings;
-use crate::accel::Accel;
 use crate::camera::Camera;
-use crate::exact::LightIntegrator;
-use crate::geometry::{Intersector, IntersectorKind, SeedIntersector, WatertightIntersector};
+use crate::geometry::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
+use crate::integrator::LightIntegrator;
 use crate::integrator::{Integrator, Path, RayCounts, SampleSettings, Scratch};
+use crate::prepared::PreparedScene;
 use crate::sampling::{hash, pixel_samples4};
 use crate::scene::Scene;
 use crate::shading::ShadeParams;
@@ -54,7 +54,7 @@ pub fn tiles(width: u32, height: u32) -> Vec<Tile> {
 /// What a render needs, shared by every tile.
 pub struct RenderContext {
     /// Geometry and lights.
-    pub accel: Arc<Accel>,
+    pub accel: Arc<PreparedScene>,
     /// Materials and model.
     pub shade: ShadeParams,
     /// The settings.
@@ -66,12 +66,16 @@ pub struct RenderContext {
 impl RenderContext {
     /// Builds the acceleration structure and everything else for `scene` and `settings`.
     pub fn new(scene: &Scene, settings: &RenderSettings) -> Self {
-        Self::with_accel(scene, settings, Arc::new(Accel::new(scene, settings.light)))
+        Self::with_accel(
+            scene,
+            settings,
+            Arc::new(PreparedScene::new(scene, settings.light)),
+        )
     }
 
     /// Like [`RenderContext::new`] but reusing an acceleration structure built for this scene's
     /// geometry and `settings.light`.
-    pub fn with_accel(scene: &Scene, settings: &RenderSettings, accel: Arc<Accel>) -> Self {
+    pub fn with_accel(scene: &Scene, settings: &RenderSettings, accel: Arc<PreparedScene>) -> Self {
         RenderContext {
             accel,
             shade: ShadeParams::from_scene(scene, settings.model),
@@ -147,7 +151,9 @@ pub fn render_tile(
 ) -> Option<TileResult> {
     let args = (tile, samples, light_samples, scale.max(1), active);
     match ctx.settings.intersector {
-        IntersectorKind::Seed => render_tile_with::<SeedIntersector>(ctx, args, cancelled),
+        IntersectorKind::Projected => {
+            render_tile_with::<ProjectedIntersector>(ctx, args, cancelled)
+        }
         IntersectorKind::Watertight => {
             render_tile_with::<WatertightIntersector>(ctx, args, cancelled)
         }

@@ -1,7 +1,7 @@
 //! Scene description: camera, materials, triangles, lights and color schemes.
 //!
 //! Positions are kept in `f64` world coordinates so that a scene far from the origin loses no
-//! precision before the acceleration structure re-centres it on the camera (see [`crate::accel`]).
+//! precision before the acceleration structure re-centres it on the camera (see [`crate::prepared`]).
 
 mod load;
 

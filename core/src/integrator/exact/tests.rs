@@ -1,11 +1,12 @@
 use super::*;
 use crate::geometry::{Ray, WatertightIntersector, point_error, spawn_ray_to};
-use crate::integrator::{Integrator, RayCounts, SampleSettings, Scratch};
+use crate::integrator::{Integrator, LightIntegrator, RayCounts, SampleSettings, Scratch};
+use crate::radiometry::quadrature::{TriangleRule, integrate_ring};
+use crate::radiometry::{unoccluded_classic, unoccluded_irradiance};
 use crate::sampling::{PointSetKey, Rng, hash, square_to_triangle};
 use crate::scene::{LightMode, SamplerKind, parse_scene, seed_scene};
 use crate::shading::ShadeParams;
-use crate::shadow::unoccluded_irradiance;
-use quadrature::integrate_ring;
+use glam::Vec3;
 
 fn light() -> Triangle {
     // Emitting downward (normal -y) toward points below it.
@@ -155,7 +156,7 @@ triangles = [
 #[test]
 fn a_half_plane_occluder_on_the_axis_hides_exactly_half() {
     let scene = parse_scene(HALF, "half.toml").expect("test scene");
-    let accel = Accel::new(&scene, LightMode::Area);
+    let accel = PreparedScene::new(&scene, LightMode::Area);
     // The floor point on the light's axis, directly below its centre.
     let floor = *accel.bvh.triangle(0);
     let p = accel.to_local(glam::DVec3::ZERO);
@@ -170,7 +171,15 @@ fn a_half_plane_occluder_on_the_axis_hides_exactly_half() {
         let (mut shadowed, mut open) = (0.0, 0.0);
         for lt in &accel.lights.area_tris {
             let a = area(&lt.tri);
-            shadowed += a * light_mean(&accel, &sp, 0, &lt.tri, model, &mut s);
+            shadowed += a * light_mean(
+                &accel,
+                &accel.area_occluders[lt.light as usize],
+                &sp,
+                0,
+                &lt.tri,
+                model,
+                &mut s,
+            );
             open += a * match model {
                 ShadingModel::Physical => unoccluded_irradiance(p, sp.n, &lt.tri) / a,
                 ShadingModel::Classic => unoccluded_classic(p, sp.n, &lt.tri),
@@ -182,7 +191,13 @@ fn a_half_plane_occluder_on_the_axis_hides_exactly_half() {
 }
 
 /// A point on the first surface below `(x, y, z)` (world) of the seed scene.
-fn floor_point(accel: &Accel, x: f64, y: f64, z: f64, down: Vec3) -> Option<(ShadingPoint, u32)> {
+fn floor_point(
+    accel: &PreparedScene,
+    x: f64,
+    y: f64,
+    z: f64,
+    down: Vec3,
+) -> Option<(ShadingPoint, u32)> {
     let o = accel.to_local(glam::DVec3::new(x, y, z));
     let hit = accel
         .bvh
@@ -196,7 +211,7 @@ fn floor_point(accel: &Accel, x: f64, y: f64, z: f64, down: Vec3) -> Option<(Sha
 
 /// Brute-force Monte Carlo of the area mean with shadow rays: (mean, standard error).
 fn mc_occluded(
-    accel: &Accel,
+    accel: &PreparedScene,
     sp: &ShadingPoint,
     light: &Triangle,
     model: ShadingModel,
@@ -236,7 +251,7 @@ fn mc_occluded(
 #[test]
 fn exact_with_occluders_matches_monte_carlo_in_the_seed_scene() {
     let scene = seed_scene();
-    let accel = Accel::new(&scene, LightMode::Area);
+    let accel = PreparedScene::new(&scene, LightMode::Area);
     let mut r = Rng::new(99);
     let mut s = ExactScratch::default();
     let mut points = Vec::new();
@@ -257,7 +272,15 @@ fn exact_with_occluders_matches_monte_carlo_in_the_seed_scene() {
     for (sp, prim) in &points {
         for lt in &accel.lights.area_tris {
             for model in [ShadingModel::Physical, ShadingModel::Classic] {
-                let exact = light_mean(&accel, sp, *prim, &lt.tri, model, &mut s);
+                let exact = light_mean(
+                    &accel,
+                    &accel.area_occluders[lt.light as usize],
+                    sp,
+                    *prim,
+                    &lt.tri,
+                    model,
+                    &mut s,
+                );
                 let (mc, se) = mc_occluded(&accel, sp, &lt.tri, model, 20_000, &mut r);
                 assert!(
                     (exact - mc).abs() <= 4.0 * se + 1e-6 * mc.abs(),
@@ -281,7 +304,7 @@ fn exact_with_occluders_matches_monte_carlo_in_the_seed_scene() {
 /// Root-mean-square relative error, over `seeds` pixel keys, of the sampled direct term against
 /// exact at each point.
 fn sampled_error(
-    accel: &Accel,
+    accel: &PreparedScene,
     points: &[(ShadingPoint, u32)],
     sampler: SamplerKind,
     n: u32,
@@ -332,7 +355,7 @@ fn sampled_error(
 }
 
 /// Floor points in the hexahedron's penumbra (partly lit from both light triangles' union).
-fn penumbra_points(accel: &Accel) -> Vec<(ShadingPoint, u32)> {
+fn penumbra_points(accel: &PreparedScene) -> Vec<(ShadingPoint, u32)> {
     let mut s = ExactScratch::default();
     let mut out = Vec::new();
     for i in 0..40 {
@@ -344,7 +367,15 @@ fn penumbra_points(accel: &Accel) -> Vec<(ShadingPoint, u32)> {
             let (mut e, mut open) = (0.0, 0.0);
             for lt in &accel.lights.area_tris {
                 e += area(&lt.tri)
-                    * light_mean(accel, &sp, prim, &lt.tri, ShadingModel::Physical, &mut s);
+                    * light_mean(
+                        accel,
+                        &accel.area_occluders[lt.light as usize],
+                        &sp,
+                        prim,
+                        &lt.tri,
+                        ShadingModel::Physical,
+                        &mut s,
+                    );
                 open += unoccluded_irradiance(sp.p, sp.n, &lt.tri);
             }
             if e > 0.1 * open && e < 0.9 * open {
@@ -358,7 +389,7 @@ fn penumbra_points(accel: &Accel) -> Vec<(ShadingPoint, u32)> {
 #[test]
 fn every_sampler_converges_to_exact_and_qmc_beats_random_in_penumbra() {
     let scene = seed_scene();
-    let accel = Accel::new(&scene, LightMode::Area);
+    let accel = PreparedScene::new(&scene, LightMode::Area);
     let points = penumbra_points(&accel);
     assert!(points.len() >= 20, "{} penumbra points", points.len());
     let points: Vec<_> = points.into_iter().step_by(2).take(24).collect();

@@ -1,6 +1,7 @@
-use super::ray8::scalar_lanes8;
-use super::simd::{F4, F8};
-use super::{Hit4, Hit8, Intersector, Ray, Ray8, Tri4, TriHit, Triangle, gamma, scalar_lanes};
+use super::{Intersector, scalar_lanes};
+use crate::geometry::ray8::scalar_lanes8;
+use crate::geometry::simd::{F4, F8};
+use crate::geometry::{Hit4, Hit8, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
 use glam::Vec3;
 
 /// Woop, Benthin & Wald, "Watertight Ray/Triangle Intersection" (JCGT 2013), as in pbrt-v4:

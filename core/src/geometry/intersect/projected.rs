@@ -1,21 +1,22 @@
-use super::simd::{F4, F8};
-use super::{Hit4, Hit8, Intersector, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
+use super::Intersector;
+use crate::geometry::simd::{F4, F8};
+use crate::geometry::{Hit4, Hit8, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
 
-/// The seed's intersector: intersect the triangle's plane, then drop the dominant axis of the
+/// The original program's (the seed's) intersector: intersect the triangle's plane, then drop the dominant axis of the
 /// normal and test the projected point against each edge with 2D cross products (same sign on all
 /// three edges means inside). Simple and fast, but not watertight: the rounded hit point can fall
 /// outside both triangles sharing an edge.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct SeedIntersector;
+pub struct ProjectedIntersector;
 
 #[inline(always)]
 fn cross2(ax: f32, ay: f32, bx: f32, by: f32) -> f32 {
     ax * by - ay * bx
 }
 
-impl Intersector for SeedIntersector {
+impl Intersector for ProjectedIntersector {
     type Prepared = ();
-    const NAME: &'static str = "seed";
+    const NAME: &'static str = "projected";
     const WATERTIGHT: bool = false;
 
     #[inline(always)]

@@ -2,6 +2,7 @@
 //! values, and pbrt-v4's `TEST(Triangle, Watertight)` idea for the watertight method.
 
 use super::*;
+use crate::geometry::*;
 use crate::sampling::Rng;
 use glam::{DVec3, Vec3};
 
@@ -39,7 +40,7 @@ fn hand_computed_hit() {
         Vec3::new(0.0, 1.0, 1.0),
     );
     let ray = Ray::new(Vec3::new(0.25, 0.25, 0.0), Vec3::Z);
-    for k in IntersectorKind::ALL {
+    for &k in IntersectorKind::ALL {
         let h = k
             .intersect(&tri, &ray, f32::INFINITY)
             .unwrap_or_else(|| panic!("{k:?} missed"));
@@ -77,7 +78,7 @@ fn hand_computed_hit() {
     // A slanted ray with a hand-computed answer: o=(0,0,-1), d=(0.2,0.1,1) reaches z=1 at t=2,
     // point (0.4, 0.2): b1 = 0.4, b2 = 0.2.
     let ray = Ray::new(Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.2, 0.1, 1.0));
-    for k in IntersectorKind::ALL {
+    for &k in IntersectorKind::ALL {
         let h = k.intersect(&tri, &ray, f32::INFINITY).unwrap();
         assert!(
             (h.t - 2.0).abs() < 1e-6 && (h.b1 - 0.4).abs() < 1e-6 && (h.b2 - 0.2).abs() < 1e-6,
@@ -112,7 +113,7 @@ fn intersectors_agree_with_reference_on_random_rays() {
         let cos = (tri.n.dot(ray.d) / ray.d.length()).abs();
         let clear_hit = margin > 1e-4 && t > 1e-3 && cos > 0.05;
         let clear_miss = margin < -1e-4 || t < -1e-3;
-        for k in IntersectorKind::ALL {
+        for &k in IntersectorKind::ALL {
             let got = k.intersect(&tri, &ray, f32::INFINITY);
             if clear_hit {
                 let h = got.unwrap_or_else(|| panic!("{k:?} missed a clear hit"));
@@ -235,7 +236,7 @@ fn offset_origin_escapes_its_surface() {
                 w += tri.n * 0.1;
             }
             let o = offset_ray_origin(p, err, tri.n, w);
-            for k in IntersectorKind::ALL {
+            for &k in IntersectorKind::ALL {
                 assert!(
                     k.intersect(&tri, &Ray::new(o, w), f32::INFINITY).is_none(),
                     "{k:?} self-hit at scale {scale}"
@@ -319,7 +320,7 @@ fn packet_kernels_equal_scalar_bit_for_bit() {
         let ray = Ray::new(o, d);
         let t_max = if case % 4 == 0 { 1.0 } else { f32::INFINITY };
         check_packet::<WatertightIntersector>(&tris, &ray, t_max);
-        check_packet::<SeedIntersector>(&tris, &ray, t_max);
+        check_packet::<ProjectedIntersector>(&tris, &ray, t_max);
     }
     // A packet of fewer triangles repeats the first.
     let one = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);

@@ -4,42 +4,21 @@
 //! the upper half-space of `p`'s normal, minus the union of the central projections (from `p`
 //! onto the light's plane) of every occluder's part that lies inside the shadow volume (the cone
 //! from `p` through the light, cut off at the light's plane). The occluders come from the BVH
-//! ([`crate::shadow::classify`]); the polygon boolean is `i_overlay`'s. Then
+//! ([`crate::visibility::classify`]); the polygon boolean is `i_overlay`'s. Then
 //! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
-//!   ([`crate::shadow::lambert`]);
+//!   ([`crate::radiometry::lambert`]);
 //! - classic model: the area average of `n.w` over the visible region by Gauss product
-//!   quadrature on signed fans of its rings ([`quadrature`]).
+//!   quadrature on signed fans of its rings ([`crate::radiometry::classic_ring_integral`]).
 
-pub mod quadrature;
-
-use crate::accel::Accel;
-use crate::geometry::Triangle;
-use crate::integrator::ShadingPoint;
+use crate::geometry::{ShadingPoint, Triangle};
+use crate::prepared::PreparedScene;
+use crate::radiometry::{classic_ring_integral, clip_to_half_space, lambert};
 use crate::scene::ShadingModel;
-use crate::shadow::{ShadowClass, classify, clip_to_half_space, lambert};
-use glam::{DVec3, Vec3};
+use crate::visibility::{Occluders, ShadowClass, classify};
+use glam::DVec3;
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
-use quadrature::{TriangleRule, integrate_ring};
-
-/// Subdivision threshold of the quadrature: triangle diameter over distance from the shading
-/// point. With the 8 x 8 rule this keeps the classic integral's relative error below 1e-9
-/// (tested against a much finer rule).
-pub const KAPPA: f64 = 1.0;
-
-/// Which light integrator the renderer uses for area lights.
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum LightIntegrator {
-    /// Shadow rays toward sample points (SPEC §3's estimator).
-    #[default]
-    Sampled,
-    /// The visible polygons in closed form / by quadrature (no noise).
-    Exact,
-}
 
 /// Reusable buffers of the exact integrator (one per thread).
 #[derive(Default, Debug)]
@@ -68,9 +47,11 @@ fn light_frame(p: DVec3, light: &Triangle) -> Option<([DVec3; 3], DVec3, f64)> {
     (hp > 0.0 && hp.is_finite()).then_some((l, ln, hp))
 }
 
-/// The visible region of `light` from `sp` (which lies on triangle `self_prim`).
+/// The visible region of `light` from `sp` (which lies on triangle `self_prim`), with the
+/// occluders `occ` (those of the light, or every triangle of the scene).
 pub fn visible(
-    accel: &Accel,
+    accel: &PreparedScene,
+    occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
@@ -85,14 +66,7 @@ pub fn visible(
     if base.len() < 3 {
         return Visible::None;
     }
-    match classify(
-        accel,
-        accel.occluders_for(light),
-        sp,
-        self_prim,
-        light,
-        &mut scratch.candidates,
-    ) {
+    match classify(accel, occ, sp, self_prim, light, &mut scratch.candidates) {
         ShadowClass::Lit => return Visible::Full(base),
         ShadowClass::Umbra => return Visible::None,
         ShadowClass::Penumbra => {}
@@ -208,36 +182,22 @@ pub fn irradiance(vis: &Visible, n: DVec3) -> f64 {
 
 /// `integral of max(0, n.w) dA` over the visible region (not yet divided by the light's area).
 pub fn classic_integral(vis: &Visible, n: DVec3, ln: DVec3) -> f64 {
-    let rule = TriangleRule::default_rule();
-    let f = |y: DVec3| (n.dot(y) / y.length()).max(0.0);
-    over_region(vis, |r| integrate_ring(rule, r, ln, KAPPA, &f).abs())
-}
-
-/// The fully-lit classic value: the area average over `light` of `max(0, n.w)` seen from `p`
-/// (occlusion ignored; 0 behind the emitting side). Fast: one 64-point rule when the light is
-/// not close to `p`.
-pub fn unoccluded_classic(p: Vec3, n: Vec3, light: &Triangle) -> f64 {
-    let (p, nd) = (p.as_dvec3(), n.as_dvec3());
-    let Some((l, ln, _)) = light_frame(p, light) else {
-        return 0.0;
-    };
-    let area = 0.5 * (l[1] - l[0]).cross(l[2] - l[0]).length();
-    let ring = clip_to_half_space(&l, nd);
-    classic_integral(&Visible::Full(ring), nd, ln) / area
+    over_region(vis, |r| classic_ring_integral(r, n, ln))
 }
 
 /// The mean over `light` of the model's area integrand times visibility (what the sampled
 /// estimator's `sum / N` estimates): classic `max(0, n.w) V` averaged over the area; physical
 /// `cos cos / r^2 V` averaged over the area (irradiance from unit radiance over the area).
 pub fn light_mean(
-    accel: &Accel,
+    accel: &PreparedScene,
+    occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
     model: ShadingModel,
     scratch: &mut ExactScratch,
 ) -> f64 {
-    let vis = visible(accel, sp, self_prim, light, scratch);
+    let vis = visible(accel, occ, sp, self_prim, light, scratch);
     if vis == Visible::None {
         return 0.0;
     }

@@ -1,5 +1,9 @@
 //! Lights in local (camera-relative) coordinates: point lights and the triangles of area lights.
 
+pub(crate) mod polygon;
+
+pub use polygon::{LightPolygon, MAX_POLYGON, Outline, flat};
+
 use crate::geometry::Triangle;
 use crate::scene::{LightMode, Scene};
 use glam::{DVec3, Vec3};

@@ -1,0 +1,217 @@
+//! Direct light at a shading point: point lights by one shadow ray each (or none where the
+//! surface is known unblocked), area lights per light by classification (lit: closed form;
+//! umbra: nothing; penumbra: shadow rays, [`super::area`]) or exactly ([`super::exact`]).
+
+use super::{Integrator, LightIntegrator, RayCounts, Scratch, class_bits};
+use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, ShadingPoint, Triangle};
+use crate::lights::{AreaLight, LightPolygon, MAX_POLYGON};
+use crate::radiometry::{classic_mean_parallelogram, lambert_polygon_f32};
+use crate::sampling::PointSetKey;
+use crate::scene::ShadingModel;
+use crate::visibility::{self, ShadowClass};
+use glam::{Vec2, Vec3};
+
+impl Integrator<'_> {
+    /// The summed light term at a shading point (classic D or physical E, per SPEC §3).
+    /// `self_prim` is the triangle `sp` lies on (its BVH input index): the classification
+    /// leaves it out, and trusts [`PreparedScene::unblocked`] for it.
+    pub fn direct<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        self_prim: u32,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        self.direct_from::<I>(sp, sp.spawn(sp.n), self_prim, None, key, counts, scratch)
+    }
+
+    /// [`Self::direct`] with shadow rays leaving from `up`, `sp` spawned to its normal's side,
+    /// and `sp`'s barycentrics on `self_prim` if known.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn direct_from<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        up: Vec3,
+        self_prim: u32,
+        bary: Option<(f32, f32)>,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let lights = &self.accel.lights;
+        let bvh = &self.accel.bvh;
+        let mut total = Vec3::ZERO;
+        for (li, l) in lights.points.iter().enumerate() {
+            let w = l.p - sp.p;
+            let cos_raw = sp.n.dot(w);
+            if cos_raw <= 0.0 {
+                continue; // below the horizon: no shadow ray
+            }
+            let dist2 = w.length_squared();
+            // Nothing can stand between this part of the surface and the light: no ray.
+            let free =
+                self.settings.classify_shadows && self.accel.point_unblocked(li, self_prim, bary);
+            let blocked = if free {
+                counts.shadow_skipped += 1;
+                false
+            } else {
+                counts.shadow += 1;
+                // `up` is `sp.spawn(w)`: `w` is above the horizon.
+                let ray = Ray::new(up, l.p - up);
+                if self.settings.classify_shadows {
+                    // Only the triangles that can ever block this light need testing.
+                    self.accel.point_occluders[li]
+                        .bvh
+                        .any_hit::<I>(&ray, SHADOW_T_MAX)
+                } else {
+                    bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
+                }
+            };
+            if blocked {
+                scratch.classes |= class_bits::UMBRA;
+            } else {
+                scratch.classes |= class_bits::LIT;
+                total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
+            }
+        }
+        let n = self.settings.light_samples as usize;
+        if lights.area_tris.is_empty() || n == 0 {
+            return total;
+        }
+        scratch.points.resize(n, Vec2::ZERO);
+        // Behind the emitting side, or the whole triangle below the horizon: nothing arrives.
+        let faces = |tri: &Triangle| {
+            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
+        };
+        let exact = self.settings.light_integrator == LightIntegrator::Exact;
+        for (light, range) in self.accel.area_ranges.iter().enumerate() {
+            let occ = &self.accel.area_occluders[light];
+            let poly = self.accel.area_polygons[light]
+                .as_ref()
+                .filter(|_| self.settings.classify_shadows && !exact);
+            let Some(poly) = poly else {
+                for li in range.clone() {
+                    let lt = &lights.area_tris[li];
+                    if !faces(&lt.tri) {
+                        continue;
+                    }
+                    // Exact hook: the visible polygons replace the shadow rays (SPEC §3's
+                    // integral itself).
+                    if exact {
+                        let m = super::exact::light_mean(
+                            self.accel,
+                            occ,
+                            sp,
+                            self_prim,
+                            &lt.tri,
+                            self.shade.model,
+                            &mut scratch.exact,
+                        );
+                        total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
+                        continue;
+                    }
+                    let class = if self.settings.classify_shadows
+                        && self.accel.unblocked(light, self_prim, bary)
+                    {
+                        ShadowClass::Lit
+                    } else if self.settings.classify_shadows {
+                        // BVH traversal of the light's occluders with the shadow volume itself
+                        // as the node test: only boxes the volume can reach are opened.
+                        visibility::classify(
+                            self.accel,
+                            occ,
+                            sp,
+                            self_prim,
+                            &lt.tri,
+                            &mut scratch.candidates,
+                        )
+                    } else {
+                        ShadowClass::Penumbra
+                    };
+                    total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
+                }
+                continue;
+            };
+            // A flat light: one volume (the pyramid over its polygon) classifies all its
+            // triangles unless it is in penumbra; then each triangle is classified among the
+            // polygon's candidates.
+            if !range.clone().any(|li| faces(&lights.area_tris[li].tri)) {
+                continue;
+            }
+            // Nothing can block the light from anywhere on this triangle: no classification.
+            let poly_class = if self.accel.unblocked(light, self_prim, bary) {
+                ShadowClass::Lit
+            } else {
+                visibility::classify_polygon(
+                    self.accel,
+                    occ,
+                    sp,
+                    self_prim,
+                    poly,
+                    &mut scratch.poly_candidates,
+                )
+            };
+            if poly_class == ShadowClass::Lit
+                && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
+            {
+                // The closed form over the whole polygon (every triangle faces the point).
+                scratch.classes |= class_bits::LIT;
+                counts.shadow_skipped += (n * range.len()) as u64;
+                total += v;
+                continue;
+            }
+            for li in range.clone() {
+                let tri = &lights.area_tris[li].tri;
+                if !faces(tri) {
+                    continue;
+                }
+                // In penumbra the polygon's candidates serve each triangle: classifying the
+                // triangles again (and finding one of them lit or hidden) cost more than it
+                // saved (seed: 7-14 % more time at the same error; bigtable: even).
+                let class = poly_class;
+                if class == ShadowClass::Penumbra {
+                    scratch.candidates.clear();
+                    scratch
+                        .candidates
+                        .extend_from_slice(&scratch.poly_candidates);
+                }
+                total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
+            }
+        }
+        total
+    }
+
+    /// The light term of a flat light seen whole and unblocked from `sp`, when the polygon
+    /// allows a closed form at least as accurate as the per-triangle ones (its triangles' terms
+    /// add up to it): wholly above the horizon, Lambert's formula over the polygon (physical),
+    /// or the 16-point Gauss rule over a parallelogram farther than its size (classic).
+    fn lit_polygon(
+        &self,
+        sp: &ShadingPoint,
+        poly: &LightPolygon,
+        light: &AreaLight,
+    ) -> Option<Vec3> {
+        let k = poly.verts.len();
+        let mut r = [Vec3::ZERO; MAX_POLYGON];
+        for (r, v) in r.iter_mut().zip(&poly.verts) {
+            *r = *v - sp.p;
+            if sp.n.dot(*r) <= 0.0 {
+                return None;
+            }
+        }
+        match self.shade.model {
+            ShadingModel::Physical => Some(light.radiance * lambert_polygon_f32(&r[..k], sp.n)),
+            ShadingModel::Classic => {
+                let [c, e1, e2] = poly.parallelogram?;
+                let c = c - sp.p;
+                let near = r[..k]
+                    .iter()
+                    .map(|v| v.length())
+                    .fold(f32::INFINITY, f32::min);
+                let size = (e1 + e2).length().max((e1 - e2).length());
+                (size < near).then(|| light.color * classic_mean_parallelogram(c, e1, e2, sp.n))
+            }
+        }
+    }
+}

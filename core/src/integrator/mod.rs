@@ -1,0 +1,116 @@
+//! The integrator: radiance along camera rays. A [`Path`] is advanced one hit at a time
+//! ([`path`]), many paths trace together as packets ([`packets`]); at each hit the direct
+//! light ([`direct`]) comes from point lights, from area lights by classification and shadow
+//! rays ([`area`]) or exactly ([`exact`]).
+
+mod area;
+mod counts;
+mod direct;
+pub mod exact;
+mod packets;
+mod path;
+
+pub use counts::RayCounts;
+pub use path::{Path, SURFACE_WEIGHT};
+
+use crate::geometry::fan::{Fan, Segments};
+use crate::prepared::PreparedScene;
+use crate::scene::SamplerKind;
+use crate::shading::ShadeParams;
+use exact::ExactScratch;
+use glam::Vec2;
+
+crate::named_enum! {
+    /// Which light integrator the renderer uses for area lights.
+    #[derive(Default)]
+    pub enum LightIntegrator: "light integrator" {
+        /// Shadow rays toward sample points (SPEC §3's estimator).
+        #[default]
+        Sampled = "sampled",
+        /// The visible polygons in closed form / by quadrature (no noise).
+        Exact = "exact",
+    }
+}
+
+/// Sampling settings of the integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleSettings {
+    /// Shadow samples per light triangle.
+    pub light_samples: u32,
+    /// Light sample placement.
+    pub sampler: SamplerKind,
+    /// Maximum number of reflections.
+    pub max_depth: u32,
+    /// Classify each light triangle per shading point (lit / penumbra / umbra) and trace shadow
+    /// rays only in the penumbra, against the possible occluders only.
+    pub classify_shadows: bool,
+    /// Area lights by shadow rays or exactly ([`crate::integrator::exact`]).
+    pub light_integrator: LightIntegrator,
+    /// Russian roulette on low-weight mirror paths (see [`RR_WEIGHT`]).
+    pub russian_roulette: bool,
+    /// Compute each path's surface signature ([`Path::surfaces`]); only adaptive sampling
+    /// reads it, so other renders skip the hashing (then every signature is 1).
+    pub signatures: bool,
+}
+
+/// Russian roulette threshold (opt-in, [`SampleSettings::russian_roulette`]): a mirror path whose
+/// weight (product of the `ks` so far) falls below this continues with probability
+/// `weight / RR_WEIGHT` and, if it does, with its weight raised to `RR_WEIGHT`, so the expected
+/// contribution is unchanged (unbiased). It is not the default: mirror paths carry no noise of
+/// their own, and roulette turns a dim reflection of a bright light into fireflies (measured on
+/// the seed scene, physical, 1 sample through each pixel centre: 12 % relative RMSE against the
+/// same render without it; 0.13 % with 16 samples in the classic model, for 45 % fewer
+/// reflection rays).
+pub const RR_WEIGHT: f32 = 0.01;
+
+/// Above this many occluder candidates, penumbra shadow rays go through the light's occluder BVH
+/// instead of a loop over the candidates.
+const PACKET_CANDIDATES: usize = 4;
+
+/// Up to this many occluder candidates, penumbra shadow rays (which share their origin) go to
+/// the [`Fan`]: three dot products per candidate and ray, in vector lanes across the rays.
+const FAN_CANDIDATES: usize = 64;
+
+/// Traces radiance for one scene, shading parameters and sampling settings.
+pub struct Integrator<'a> {
+    /// Geometry and lights.
+    pub accel: &'a PreparedScene,
+    /// Materials, ambient, model.
+    pub shade: &'a ShadeParams,
+    /// Sample counts and placement.
+    pub settings: SampleSettings,
+}
+
+/// Bits of [`Scratch::primary_class`]: what the lights looked like from the camera ray's first
+/// hit. A point light counts as lit or umbra by its shadow ray; an area light triangle by its
+/// classification (unclassified, e.g. `--naive`, counts as penumbra).
+pub mod class_bits {
+    /// Some light fully visible.
+    pub const LIT: u8 = 1;
+    /// Some light partly hidden (or not classified).
+    pub const PENUMBRA: u8 = 2;
+    /// Some light wholly hidden.
+    pub const UMBRA: u8 = 4;
+}
+
+/// Reusable per-thread buffers.
+#[derive(Default)]
+pub struct Scratch {
+    /// After [`Integrator::radiance`]: the [`class_bits`] of the first hit (0: no light
+    /// reaches it, or the ray hit a light or nothing).
+    pub primary_class: u8,
+    /// After [`Integrator::radiance`]: a hash of the surfaces the path met while its weight
+    /// was at least [`SURFACE_WEIGHT`] (never 0). Two samples with different signatures saw
+    /// different surfaces, so an edge lies between them even where their colors agree.
+    pub surfaces: u64,
+    classes: u8,
+    points: Vec<Vec2>,
+    candidates: Vec<u32>,
+    segments: Segments,
+    weights: Vec<f32>,
+    blocked: Vec<bool>,
+    fan: Fan,
+    poly_candidates: Vec<u32>,
+    exact: ExactScratch,
+    live: Vec<u32>,
+}

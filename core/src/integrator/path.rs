@@ -1,0 +1,199 @@
+//! A camera path advanced one hit at a time: the radiance it gathers at each hit (direct light,
+//! emission), its mirror continuation weighted by `ks` up to the maximum depth, Russian
+//! roulette, and the surface signature adaptive sampling reads.
+
+use super::{Integrator, RR_WEIGHT, RayCounts, Scratch};
+use crate::bvh::Hit;
+use crate::geometry::{Intersector, Ray, ShadingPoint, Triangle};
+use crate::prepared::Prim;
+use crate::sampling::{PointSetKey, hash};
+use glam::Vec3;
+
+/// Path weights from which the surfaces met count in [`Scratch::surfaces`]: the first hit and
+/// mirror images that still contribute at least 4 % of it.
+pub const SURFACE_WEIGHT: f32 = 0.04;
+
+/// Folds surface `key` into a path signature.
+#[inline]
+fn fold_surface(sig: u64, key: u64) -> u64 {
+    (sig ^ key)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .rotate_left(29)
+}
+
+/// A key per surface: coplanar triangles of one material (the two halves of a wall) share it.
+#[inline]
+fn surface_key(tri: &Triangle, id: u64) -> u64 {
+    let n = tri.n + Vec3::ZERO; // -0.0 as 0.0
+    (id << 48)
+        ^ (n.x.to_bits() as u64)
+        ^ ((n.y.to_bits() as u64) << 13)
+        ^ ((n.z.to_bits() as u64) << 26)
+        ^ (((tri.plane_d + 0.0).to_bits() as u64) << 31)
+}
+
+/// A camera path in flight: the ray it traces next and what it has gathered so far. The
+/// integrator advances it one hit at a time ([`Integrator::step`]), so many paths can trace
+/// their rays together as packets ([`Integrator::radiance_packets`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Path {
+    /// The ray to trace next (meaningless once [`Path::done`]).
+    pub ray: Ray,
+    /// Radiance gathered so far.
+    pub radiance: Vec3,
+    /// Once done: the [`class_bits`] of the first hit (0: no light reaches it, or the ray hit a
+    /// light or nothing).
+    pub primary_class: u8,
+    /// Once done: a hash of the surfaces met while the weight was at least [`SURFACE_WEIGHT`]
+    /// (never 0), as [`Scratch::surfaces`]; 1 unless [`SampleSettings::signatures`].
+    pub surfaces: u64,
+    /// Whether the path has ended.
+    pub done: bool,
+    pub(super) weight: f32,
+    pub(super) depth: u32,
+    pixel: u64,
+    sample: u64,
+}
+
+impl Path {
+    #[inline]
+    pub(super) fn end(&mut self) {
+        self.surfaces = self.surfaces.max(1);
+        self.done = true;
+    }
+}
+
+/// A uniform number in [0, 1) from the top 24 bits of a hash.
+#[inline]
+fn unit_f32(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+impl Integrator<'_> {
+    /// Radiance along `ray` for pixel-sample `sample` of the pixel with hash `pixel`.
+    pub fn radiance<I: Intersector>(
+        &self,
+        ray: Ray,
+        pixel: u64,
+        sample: u64,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let mut path = self.start(ray, pixel, sample, counts);
+        while !path.done {
+            let hit = self.accel.bvh.closest::<I>(&path.ray, f32::INFINITY);
+            self.step::<I>(&mut path, hit, counts, scratch);
+        }
+        scratch.primary_class = path.primary_class;
+        scratch.surfaces = path.surfaces;
+        path.radiance
+    }
+
+    /// A path starting with the camera ray `ray` of pixel-sample `sample` of the pixel with
+    /// hash `pixel`.
+    pub fn start(&self, ray: Ray, pixel: u64, sample: u64, counts: &mut RayCounts) -> Path {
+        counts.primary += 1;
+        Path {
+            ray,
+            radiance: Vec3::ZERO,
+            primary_class: 0,
+            surfaces: 1,
+            done: false,
+            weight: 1.0,
+            depth: 0,
+            pixel,
+            sample,
+        }
+    }
+
+    /// Advances `path` by `hit`, the closest hit of its ray: gathers the light at the hit,
+    /// then either sets up the mirror ray or ends the path.
+    pub fn step<I: Intersector>(
+        &self,
+        path: &mut Path,
+        hit: Option<Hit>,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) {
+        let p = path;
+        let bvh = &self.accel.bvh;
+        let sign = self.settings.signatures;
+        let Some(hit) = hit else {
+            if sign && p.weight >= SURFACE_WEIGHT {
+                p.surfaces = fold_surface(p.surfaces, u64::MAX);
+            }
+            return p.end();
+        };
+        let depth = p.depth;
+        let ray = p.ray;
+        let tri = *bvh.triangle(hit.prim);
+        let prim = self.accel.prims[hit.prim as usize];
+        if sign && p.weight >= SURFACE_WEIGHT {
+            let id = match prim {
+                Prim::Emitter(i) => 1 << 15 | i as u64,
+                Prim::Surface(m) => m as u64,
+            };
+            p.surfaces = fold_surface(p.surfaces, surface_key(&tri, id));
+        }
+        match prim {
+            Prim::Emitter(i) => {
+                let lt = &self.accel.lights.area_tris[i as usize];
+                if lt.tri.n.dot(ray.d) < 0.0 {
+                    p.radiance += p.weight
+                        * self
+                            .shade
+                            .emitted(&self.accel.lights.areas[lt.light as usize]);
+                }
+                p.end()
+            }
+            Prim::Surface(m) => {
+                let mat = &self.shade.materials[m as usize];
+                let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
+                scratch.classes = 0;
+                // Shadow rays (to lights above the horizon) and the mirror ray all leave on the
+                // normal's side: one spawned origin serves them all.
+                let up = sp.spawn(sp.n);
+                let direct = self.direct_from::<I>(
+                    &sp,
+                    up,
+                    hit.prim,
+                    Some((hit.tri.b1, hit.tri.b2)),
+                    PointSetKey {
+                        pixel: p.pixel,
+                        sample: p.sample,
+                        stream: depth as u64,
+                    },
+                    counts,
+                    scratch,
+                );
+                if depth == 0 {
+                    p.primary_class = scratch.classes;
+                }
+                if sign && p.weight >= SURFACE_WEIGHT {
+                    // A shadow's edge is an edge too.
+                    p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
+                }
+                p.radiance += p.weight * self.shade.local(mat, direct);
+                // Skip reflection rays that cannot contribute.
+                if mat.ks <= 0.0 || depth == self.settings.max_depth {
+                    return p.end();
+                }
+                p.weight *= mat.ks;
+                if self.settings.russian_roulette && p.weight < RR_WEIGHT {
+                    let q = p.weight / RR_WEIGHT;
+                    // A stream of its own per depth, independent of the light samples.
+                    let u = unit_f32(hash(&[p.pixel, p.sample, 0x5252, depth as u64]));
+                    if u >= q {
+                        counts.reflection_skipped += 1;
+                        return p.end();
+                    }
+                    p.weight = RR_WEIGHT;
+                }
+                let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
+                p.ray = Ray::new(up, r);
+                p.depth += 1;
+                counts.reflection += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,21 @@
+//! Clipping a polygon to a half-space.
+
+use glam::DVec3;
+
+/// Clips a polygon (relative coordinates) to `n . x >= 0` (Sutherland–Hodgman, one plane).
+pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let (da, db) = (n.dot(a), n.dot(b));
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            let t = da / (da - db);
+            out.push(a + (b - a) * t);
+        }
+    }
+    out
+}

@@ -1,0 +1,388 @@
+//! Surfaces that no occluder can shadow: per light and surface triangle (or cell of one),
+//! whether nothing can stand between any of its points and the light, found at load by
+//! separating-axis tests.
+
+use super::Occluders;
+use super::separating_axis::hull_may_meet;
+use crate::geometry::Triangle;
+use glam::{DVec3, Vec3};
+
+/// Most separating-axis tests [`unblocked_surfaces`] runs per light (a few microseconds each);
+/// past them the remaining surfaces are left to the per-point classification.
+pub const UNBLOCKED_TEST_BUDGET: usize = 20_000;
+
+/// Cells per side of a triangle's barycentric grid in [`Unblocked::Cells`].
+pub const CELLS: usize = 16;
+
+/// 64-bit words of a cell mask.
+const CELL_WORDS: usize = CELLS * CELLS / 64;
+
+/// One bit per cell of a triangle's barycentric grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct CellMask(pub [u64; CELL_WORDS]);
+
+impl CellMask {
+    /// Sets cell `k`.
+    pub fn set(&mut self, k: usize) {
+        self.0[k / 64] |= 1 << (k % 64);
+    }
+    /// Whether cell `k` is set.
+    #[inline]
+    pub fn get(&self, k: usize) -> bool {
+        self.0[k / 64] >> (k % 64) & 1 == 1
+    }
+    /// Number of cells set.
+    pub fn count(&self) -> u32 {
+        self.0.iter().map(|w| w.count_ones()).sum()
+    }
+    /// Whether no cell is set.
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(|w| *w == 0)
+    }
+    /// The mask of cell `k` alone.
+    pub fn single(k: usize) -> CellMask {
+        let mut m = CellMask::default();
+        m.set(k);
+        m
+    }
+}
+
+/// Which points of a surface triangle see a light unblocked whatever their position
+/// ([`unblocked_surfaces`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unblocked {
+    /// Not known for any point: classify each.
+    No,
+    /// Every point.
+    Whole,
+    /// The points of the cells whose bit is set: cell `CELLS * i + j` holds the barycentrics
+    /// `b1` in `[i, i + 1] / CELLS` and `b2` in `[j, j + 1] / CELLS`.
+    Cells(CellMask),
+}
+
+impl Unblocked {
+    /// Whether the point at barycentrics `(b1, b2)` (none: only a whole-triangle answer) is
+    /// known unblocked.
+    #[inline]
+    pub fn at(self, bary: Option<(f32, f32)>) -> bool {
+        match (self, bary) {
+            (Unblocked::Whole, _) => true,
+            (Unblocked::Cells(bits), Some((b1, b2))) => {
+                let cell = |b: f32| ((b * CELLS as f32) as usize).min(CELLS - 1);
+                bits.get(CELLS * cell(b1) + cell(b2))
+            }
+            _ => false,
+        }
+    }
+}
+
+/// For each of `surfaces` (the first triangles of `all`): where no occluder of `occ` (other
+/// than the surface itself) meets the convex hull of the surface, or of one cell of it, and the
+/// light's triangles. A segment from a point of that region to a point of the light lies in
+/// the hull, so then nothing can block it: every shading point there is fully lit by the light
+/// (where above its horizon). `light` is the light's points: a point light's position, or an
+/// area light's vertices. A triangle that is not unblocked whole, and is much larger than the
+/// light and than an eighth of the scene, is tried cell by cell ([`Unblocked::Cells`]; a cell's four corners may lie
+/// outside the triangle, which only widens its hull). Occluders whose box misses the hull's
+/// box are passed over; the rest take [`hull_may_meet`], with a gap of `1e-6`
+/// of the coordinates' size required (f32 shading points lie within ~1e-7 of it of their
+/// triangle).
+pub fn unblocked_surfaces(
+    surfaces: &[Triangle],
+    all: &[Triangle],
+    light: &[Vec3],
+    occ: &Occluders,
+) -> Vec<Unblocked> {
+    let mut light_pts: Vec<DVec3> = Vec::new();
+    for v in light {
+        let v = v.as_dvec3();
+        if !light_pts.contains(&v) {
+            light_pts.push(v);
+        }
+    }
+    if light_pts.is_empty() {
+        return vec![Unblocked::No; surfaces.len()];
+    }
+    let size = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let (lo, hi) = pts.fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
+        (hi - lo).length()
+    };
+    let light_size = size(&mut light_pts.iter().copied());
+    let scene_size = size(&mut all.iter().flat_map(|t| t.v).map(|v| v.as_dvec3()));
+    let mut budget = UNBLOCKED_TEST_BUDGET;
+    // Whether no occluder but `s` meets the hull of `region` and the light; false once the
+    // budget is spent.
+    let mut free = |s: usize, region: &[DVec3]| {
+        let mut pts = light_pts.clone();
+        pts.extend_from_slice(region);
+        let (lo, hi) = pts.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        for &o in &occ.prims {
+            if o as usize == s {
+                continue;
+            }
+            let t = all[o as usize].v.map(|v| v.as_dvec3());
+            let (tlo, thi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            let mag = lo
+                .abs()
+                .max(hi.abs())
+                .max(tlo.abs())
+                .max(thi.abs())
+                .max_element();
+            let tol = 1e-6 * mag;
+            if (tlo - hi).max_element() > tol || (lo - thi).max_element() > tol {
+                continue;
+            }
+            if budget == 0 {
+                return false;
+            }
+            budget -= 1;
+            if hull_may_meet(&pts, &t, tol) {
+                return false;
+            }
+        }
+        true
+    };
+    let mut out: Vec<Unblocked> = surfaces
+        .iter()
+        .enumerate()
+        .map(|(s, t)| {
+            if free(s, &t.v.map(|v| v.as_dvec3())) {
+                Unblocked::Whole
+            } else {
+                Unblocked::No
+            }
+        })
+        .collect();
+    // Then the cells of large triangles, largest first (they hold the most shading points).
+    let mut large: Vec<(usize, f64)> = surfaces
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| out[*s] == Unblocked::No)
+        .map(|(s, t)| (s, size(&mut t.v.iter().map(|v| v.as_dvec3()))))
+        .filter(|(_, size)| *size > 4.0 * light_size && *size > scene_size / 8.0)
+        .collect();
+    large.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for (s, _) in large {
+        let v = surfaces[s].v.map(|v| v.as_dvec3());
+        let at = |b1: f64, b2: f64| v[0] + (v[1] - v[0]) * b1 + (v[2] - v[0]) * b2;
+        let mut bits = CellMask::default();
+        for i in 0..CELLS {
+            for j in 0..CELLS - i {
+                let (a1, a2) = (i as f64 / CELLS as f64, j as f64 / CELLS as f64);
+                let (c1, c2) = (a1 + 1.0 / CELLS as f64, a2 + 1.0 / CELLS as f64);
+                let corners = [at(a1, a2), at(c1, a2), at(c1, c2), at(a1, c2)];
+                if free(s, &corners) {
+                    bits.set(CELLS * i + j);
+                }
+            }
+        }
+        if !bits.is_empty() {
+            out[s] = Unblocked::Cells(bits);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prepared::PreparedScene;
+    use crate::sampling::{Rng, square_to_triangle};
+    use crate::scene::{LightMode, seed_scene};
+    use crate::test_support::segment_hits;
+
+    fn bary_point(t: &Triangle, [b0, b1, b2]: [f32; 3]) -> DVec3 {
+        t.v[0].as_dvec3() * b0 as f64
+            + t.v[1].as_dvec3() * b1 as f64
+            + t.v[2].as_dvec3() * b2 as f64
+    }
+
+    /// Brute force: no segment from a random point of `s` that `u` calls unblocked to a point
+    /// `target` draws crosses any triangle of `all` other than `s` and those in `skip` (the
+    /// light's own). Returns how many segments were checked.
+    fn never_blocked(
+        all: &[Triangle],
+        s: usize,
+        u: Unblocked,
+        skip: &[usize],
+        r: &mut Rng,
+        target: &dyn Fn(&mut Rng) -> DVec3,
+    ) -> usize {
+        let mut checked = 0;
+        for _ in 0..600 {
+            let b = square_to_triangle(r.uniform(), r.uniform());
+            if !u.at(Some((b[1], b[2]))) {
+                continue;
+            }
+            let a = bary_point(&all[s], b);
+            let y = target(r);
+            // Stop just short of both ends: triangles sharing the surface's edges touch it.
+            let (a2, y2) = (a + (y - a) * 1e-6, y - (y - a) * 1e-6);
+            for (i, o) in all.iter().enumerate() {
+                let o = o.v.map(|v| v.as_dvec3());
+                assert!(
+                    i == s || skip.contains(&i) || !segment_hits(a2, y2, &o),
+                    "surface {s} ({u:?}) at {a} is blocked by triangle {i}"
+                );
+            }
+            checked += 1;
+        }
+        checked
+    }
+
+    /// A random point of a random one of the `light` triangles of `all`.
+    fn on_light<'a>(all: &'a [Triangle], light: &'a [usize]) -> impl Fn(&mut Rng) -> DVec3 + 'a {
+        move |r| {
+            let li = light[(r.uniform() * light.len() as f32) as usize % light.len()];
+            bary_point(&all[li], square_to_triangle(r.uniform(), r.uniform()))
+        }
+    }
+
+    /// The seed's walls see the whole light from everywhere (the hexahedron's shadow never
+    /// reaches them), its floor only from some cells; every point flagged unblocked survives
+    /// brute force.
+    #[test]
+    fn seed_walls_are_unblocked_and_brute_force_agrees() {
+        let scene = seed_scene();
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        let mut r = Rng::new(5);
+        let nsurf = scene.triangles.len();
+        let all: Vec<Triangle> = (0..accel.prims.len() as u32)
+            .map(|i| *accel.bvh.triangle(i))
+            .collect();
+        let light: Vec<usize> = (nsurf..all.len()).collect();
+        let mut floor_cells = 0;
+        for (i, t) in scene.triangles.iter().enumerate() {
+            let name = &scene.materials[t.material as usize].name;
+            let u = accel.area_unblocked[0][i];
+            match name.as_str() {
+                "walls" => assert_eq!(u, Unblocked::Whole, "wall triangle {i}"),
+                "floor" => {
+                    let Unblocked::Cells(bits) = u else {
+                        panic!("floor triangle {i}: {u:?}");
+                    };
+                    floor_cells += bits.count();
+                }
+                _ => {}
+            }
+            if u != Unblocked::No {
+                assert!(
+                    never_blocked(&all, i, u, &light, &mut r, &on_light(&all, &light)) > 0,
+                    "triangle {i}"
+                );
+            }
+        }
+        assert!(floor_cells > 0);
+    }
+
+    /// The same for the seed's point light: its shadow rays are skipped only where brute-force
+    /// segments to the light never meet a triangle; most of the room is such.
+    #[test]
+    fn seed_point_light_unblocked_points_survive_brute_force() {
+        let scene = seed_scene();
+        let accel = PreparedScene::new(&scene, LightMode::Point);
+        let mut r = Rng::new(6);
+        let all: Vec<Triangle> = (0..accel.prims.len() as u32)
+            .map(|i| *accel.bvh.triangle(i))
+            .collect();
+        let p = accel.lights.points[0].p.as_dvec3();
+        let mut flagged = 0;
+        for (s, &u) in accel.point_unblocked[0].iter().enumerate() {
+            if u == Unblocked::No {
+                continue;
+            }
+            flagged += 1;
+            never_blocked(&all, s, u, &[], &mut r, &|_| p);
+        }
+        // The walls, ceiling and floor (in cells) at least.
+        assert!(flagged >= 10, "{flagged}");
+    }
+
+    /// Random scenes: a light, small occluders and surfaces, and a large floor and wall (cut
+    /// into cells) in a box; every point flagged unblocked survives brute force, and whole,
+    /// cell and no answers all occur.
+    #[test]
+    fn unblocked_surfaces_survive_brute_force_on_random_scenes() {
+        let mut r = Rng::new(11);
+        let (mut whole, mut cells, mut no, mut checked) = (0, 0, 0, 0);
+        for _ in 0..100 {
+            let u = |r: &mut Rng| Vec3::new(r.uniform(), r.uniform(), r.uniform());
+            let mut tris = vec![
+                Triangle::new(
+                    Vec3::ZERO,
+                    Vec3::new(0.0, 0.0, 4.0),
+                    Vec3::new(4.0, 0.0, 4.0),
+                ),
+                Triangle::new(
+                    Vec3::ZERO,
+                    Vec3::new(4.0, 0.0, 0.0),
+                    Vec3::new(4.0, 3.0, 0.0),
+                ),
+            ];
+            for _ in 0..12 {
+                let c = u(&mut r) * Vec3::new(4.0, 2.5, 4.0);
+                let t = Triangle::new(c, c + u(&mut r) - 0.5, c + u(&mut r) - 0.5);
+                if t.n.length() > 0.9 {
+                    tris.push(t);
+                }
+            }
+            let nsurf = tris.len();
+            let c = Vec3::new(1.0 + 2.0 * r.uniform(), 2.9, 1.0 + 2.0 * r.uniform());
+            let light = [
+                Triangle::new(
+                    c,
+                    c + Vec3::new(0.5, 0.0, 0.0),
+                    c + Vec3::new(0.0, 0.0, 0.5),
+                ),
+                Triangle::new(
+                    c + Vec3::new(0.5, 0.0, 0.0),
+                    c + Vec3::new(0.5, 0.0, 0.5),
+                    c + Vec3::new(0.0, 0.0, 0.5),
+                ),
+            ];
+            tris.extend(light.iter().copied());
+            let scene_box = crate::geometry::Bounds3::new(Vec3::splat(-1.0), Vec3::splat(5.0));
+            let pts: Vec<Vec3> = light.iter().flat_map(|t| t.v).collect();
+            let occ = Occluders::new(&tris, &scene_box, &pts, nsurf..nsurf + 2);
+            let flags = unblocked_surfaces(&tris[..nsurf], &tris, &pts, &occ);
+            let lights: Vec<usize> = (nsurf..nsurf + 2).collect();
+            for (s, &f) in flags.iter().enumerate() {
+                match f {
+                    Unblocked::Whole => whole += 1,
+                    Unblocked::Cells(_) => cells += 1,
+                    Unblocked::No => no += 1,
+                }
+                if f != Unblocked::No {
+                    checked +=
+                        never_blocked(&tris, s, f, &lights, &mut r, &on_light(&tris, &lights));
+                }
+            }
+        }
+        assert!(
+            whole > 50 && cells > 20 && no > 50,
+            "{whole} / {cells} / {no}"
+        );
+        assert!(checked > 50_000, "{checked}");
+    }
+
+    /// A cell lookup finds the cell whose barycentric square holds the point.
+    #[test]
+    fn cell_lookup_matches_the_grid() {
+        for i in 0..CELLS {
+            for j in 0..CELLS - i {
+                let u = Unblocked::Cells(CellMask::single(CELLS * i + j));
+                let c = |k: usize| (k as f32 + 0.5) / CELLS as f32;
+                assert!(u.at(Some((c(i), c(j)))));
+                assert!(!u.at(Some((c(j), c(i)))) || i == j);
+                assert!(!u.at(None));
+            }
+        }
+        assert!(Unblocked::Whole.at(None) && !Unblocked::No.at(Some((0.1, 0.1))));
+    }
+}
