@@ -3,15 +3,17 @@
 mod cli;
 
 use clap::Parser;
+use cli::Command;
 
 fn main() {
     let args = cli::Cli::parse();
     let result = match &args.command {
-        Some(cli::Command::Render(a)) => cli::render(a),
-        Some(cli::Command::Compare(a)) => cli::compare(a),
-        Some(cli::Command::Bench(a)) => cli::bench(a),
-        Some(cli::Command::Stress(a)) => cli::stress(a),
-        Some(cli::Command::View { scene }) => open_viewer(Some(scene.clone())),
+        Some(Command::Render(a)) => cli::render::render(a),
+        Some(Command::Compare(a)) => cli::compare::compare(a),
+        Some(Command::Bench(a)) => cli::bench::bench(a),
+        Some(Command::Stress(a)) => cli::stress::stress(a),
+        Some(Command::Scenes(a)) => cli::scenes::scenes(a),
+        Some(Command::View { scene }) => open_viewer(Some(scene.clone())),
         None => open_viewer(None),
     };
     if let Err(e) = result {

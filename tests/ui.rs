@@ -163,7 +163,7 @@ fn ctrl_s_exports_a_valid_png_of_the_image_size() {
     let scene_path = dir.path().join("room.toml");
     std::fs::write(
         &scene_path,
-        penumbra::app::scene_toml::scene_to_toml(&small_seed()),
+        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
     )
     .unwrap();
     let mut app = PenumbraApp::new(seed_scene(), None, 1);
@@ -277,7 +277,7 @@ fn a_broken_scene_file_shows_the_error_and_keeps_the_old_scene() {
 fn save_scheme_writes_a_copy_that_loads_back_and_never_the_original() {
     let dir = tempfile::tempdir().unwrap();
     let scene_path = dir.path().join("room.toml");
-    let original_text = penumbra::app::scene_toml::scene_to_toml(&small_seed());
+    let original_text = penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes");
     std::fs::write(&scene_path, &original_text).unwrap();
     let mut app = PenumbraApp::new(seed_scene(), None, 1);
     app.open(&scene_path);

@@ -11,7 +11,6 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use penumbra_core::bvh::Bvh;
-use penumbra_core::camera::Camera;
 use penumbra_core::geometry::ShadingPoint;
 use penumbra_core::geometry::fan::{Fan, Segments};
 use penumbra_core::geometry::ray8::LANES;
@@ -19,6 +18,7 @@ use penumbra_core::geometry::{
     Intersector, ProjectedIntersector, Ray, SHADOW_T_MAX, WatertightIntersector,
 };
 use penumbra_core::prepared::PreparedScene;
+use penumbra_core::render::PinholeCamera;
 use penumbra_core::sampling::Rng;
 use penumbra_core::scene::{LightMode, seed_scene};
 use rayon::prelude::*;
@@ -34,7 +34,7 @@ struct Rays {
 /// mirror rays and shadow rays toward random points of the area light.
 fn rays(accel: &PreparedScene) -> Rays {
     let scene = seed_scene();
-    let cam = Camera::new(&scene.camera, 640, 480);
+    let cam = PinholeCamera::new(&scene.camera, 640, 480);
     let mut r = Rng::new(1);
     let mut out = Rays {
         primary: vec![],
@@ -216,7 +216,7 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &PreparedScene,
 /// random points of the area light's first triangle above its horizon.
 fn fan_groups(accel: &PreparedScene) -> Vec<(glam::Vec3, Segments)> {
     let scene = seed_scene();
-    let cam = Camera::new(&scene.camera, 640, 480);
+    let cam = PinholeCamera::new(&scene.camera, 640, 480);
     let mut r = Rng::new(2);
     let light = accel.lights.area_tris[0].tri;
     let mut out = Vec::new();

@@ -5,7 +5,7 @@
 //! [`image_io`] or a front end.
 
 pub mod bvh;
-pub mod camera;
+pub mod color;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;

@@ -38,11 +38,7 @@ pub enum CompareError {
     BlackReference,
 }
 
-/// Luminance in f64.
-#[inline]
-pub fn luminance(c: Vec3) -> f64 {
-    0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64
-}
+use crate::color::luminance_f64 as luminance;
 
 /// Per-pixel relative errors of `img` against `reference` (see the module docs for the floor).
 pub fn relative_errors(img: &[Vec3], reference: &[Vec3]) -> Result<Vec<f64>, CompareError> {

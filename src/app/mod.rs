@@ -19,7 +19,6 @@ pub mod bridge;
 pub mod camera;
 pub mod controls;
 pub mod files;
-pub mod scene_toml;
 pub mod status;
 pub mod view;
 
@@ -462,7 +461,7 @@ impl PenumbraApp {
         let mut copy = self.model.original.clone();
         copy.schemes.retain(|s| s.name != name);
         copy.schemes.push(scheme.clone());
-        let text = scene_toml::scene_to_toml(&copy);
+        let text = scene::scene_to_toml(&copy, "Written by the penumbra previewer (save scheme).")?;
         image_io::write_atomically(path, |f| f.write_all(text.as_bytes()))
             .map_err(|e| e.to_string())?;
         // Offer the new scheme at once.

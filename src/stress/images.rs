@@ -112,7 +112,7 @@ pub(crate) fn framebuffer_guard(kind: IntersectorKind, width: u32, threads: usiz
     // Independently: every pixel whose camera ray hits the hexahedron first must have lost its
     // sample.
     let accel = penumbra_core::prepared::PreparedScene::new(&scene, LightMode::Area);
-    let cam = penumbra_core::camera::Camera::new(&scene.camera, st.width, st.height);
+    let cam = penumbra_core::render::PinholeCamera::new(&scene.camera, st.width, st.height);
     for y in 0..st.height {
         for x in 0..st.width {
             let ray = cam.pixel_center_ray(x, y);

@@ -1,4 +1,5 @@
-use super::tile::{TILE_SIZE, Tile, TileResult, luminance};
+use super::tile::{TILE_SIZE, Tile, TileResult};
+use crate::color::luminance;
 use glam::Vec3;
 
 /// The accumulated image: per pixel the running sum and sum of squared luminance of its samples,

@@ -1,5 +1,7 @@
-use super::RenderSettings;
-use crate::camera::Camera;
+//! Tiles: the rectangles of the image that workers render, what one tile's pass returns, and
+//! the rendering of one tile (its rows' samples traced together as packets).
+
+use super::{PinholeCamera, RenderSettings};
 use crate::geometry::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
 use crate::integrator::LightIntegrator;
 use crate::integrator::{Integrator, Path, RayCounts, SampleSettings, Scratch};
@@ -9,6 +11,8 @@ use crate::scene::Scene;
 use crate::shading::ShadeParams;
 use glam::Vec3;
 use std::sync::Arc;
+
+use crate::color::luminance;
 
 /// Tile side in pixels (Mitsuba's block size).
 pub const TILE_SIZE: u32 = 32;
@@ -60,7 +64,7 @@ pub struct RenderContext {
     /// The settings.
     pub settings: RenderSettings,
     /// The camera.
-    pub camera: Camera,
+    pub camera: PinholeCamera,
 }
 
 impl RenderContext {
@@ -80,7 +84,7 @@ impl RenderContext {
             accel,
             shade: ShadeParams::from_scene(scene, settings.model),
             settings: settings.clone(),
-            camera: Camera::new(&scene.camera, settings.width, settings.height),
+            camera: PinholeCamera::new(&scene.camera, settings.width, settings.height),
         }
     }
 }
@@ -127,12 +131,6 @@ pub fn merge_surfaces(a: u64, b: u64) -> u64 {
     } else {
         MIXED
     }
-}
-
-/// Luminance (Rec. 709 weights) of linear RGB.
-#[inline]
-pub fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
 }
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light

@@ -1,9 +1,8 @@
 //! TOML loading and validation. Every error names the file and, where it can, the line and
 //! column of the offending value (or the triangle's index).
 
+use super::raw::*;
 use super::*;
-use serde::Deserialize;
-use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
@@ -73,144 +72,11 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
     })
 }
 
-/// A TOML array of exactly `N` values. serde's `[T; N]` takes the first `N` elements and toml
-/// never checks for more, so `[1, 2, 3, 4]` would load as `[1, 2, 3]`; this refuses it (with
-/// the array's span, like any other type error).
-#[derive(Clone, Copy, Debug)]
-struct Exact<T, const N: usize>([T; N]);
-
-impl<'de, T: Deserialize<'de>, const N: usize> Deserialize<'de> for Exact<T, N> {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V<T, const N: usize>(std::marker::PhantomData<T>);
-        impl<'de, T: Deserialize<'de>, const N: usize> serde::de::Visitor<'de> for V<T, N> {
-            type Value = Exact<T, N>;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                write!(f, "an array of length {N}")
-            }
-            fn visit_seq<A: serde::de::SeqAccess<'de>>(
-                self,
-                mut a: A,
-            ) -> Result<Self::Value, A::Error> {
-                use serde::de::{Error, IgnoredAny};
-                let mut out = Vec::with_capacity(N);
-                while out.len() < N {
-                    match a.next_element()? {
-                        Some(x) => out.push(x),
-                        None => return Err(A::Error::invalid_length(out.len(), &self)),
-                    }
-                }
-                let mut len = N;
-                while a.next_element::<IgnoredAny>()?.is_some() {
-                    len += 1;
-                }
-                if len != N {
-                    return Err(A::Error::invalid_length(len, &self));
-                }
-                Ok(Exact(out.try_into().unwrap_or_else(|_| unreachable!())))
-            }
-        }
-        d.deserialize_seq(V::<T, N>(std::marker::PhantomData))
-    }
-}
-
-/// A 3-vector in the file.
-type V3<T> = Exact<T, 3>;
-/// A triangle in the file: three 3-vectors.
-type Tri3 = Exact<V3<f64>, 3>;
-
 fn line_col_bytes(bytes: &[u8], offset: usize) -> (usize, usize) {
     let before = &bytes[..offset.min(bytes.len())];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
     let col = before.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
     (line, col)
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawScene {
-    #[serde(default)]
-    name: String,
-    camera: Spanned<RawCamera>,
-    #[serde(default)]
-    ambient: Option<Spanned<f32>>,
-    #[serde(default)]
-    render: Option<RawRender>,
-    #[serde(default)]
-    materials: BTreeMap<String, Spanned<RawMaterial>>,
-    #[serde(default)]
-    triangles: Vec<Spanned<RawTriangle>>,
-    #[serde(default)]
-    point_lights: Vec<Spanned<RawPointLight>>,
-    #[serde(default)]
-    area_lights: Vec<Spanned<RawAreaLight>>,
-    #[serde(default)]
-    schemes: BTreeMap<String, BTreeMap<Spanned<String>, Spanned<RawMaterial>>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawCamera {
-    eye: Spanned<V3<f64>>,
-    look_at: Spanned<V3<f64>>,
-    #[serde(default = "default_up")]
-    up: Spanned<V3<f64>>,
-    vfov_deg: Spanned<f64>,
-    width: Spanned<i64>,
-    height: Spanned<i64>,
-}
-
-fn default_up() -> Spanned<V3<f64>> {
-    Spanned::new(0..0, Exact([0.0, 1.0, 0.0]))
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawRender {
-    light: Option<LightMode>,
-    light_samples: Option<Spanned<i64>>,
-    spp: Option<Spanned<i64>>,
-    max_depth: Option<Spanned<i64>>,
-    model: Option<ShadingModel>,
-    sampler: Option<SamplerKind>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawMaterial {
-    albedo: Spanned<V3<f32>>,
-    #[serde(default)]
-    ks: Option<Spanned<f32>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTriangle {
-    v: Spanned<Tri3>,
-    material: Spanned<String>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawPointLight {
-    position: Spanned<V3<f64>>,
-    #[serde(default = "white")]
-    color: Spanned<V3<f32>>,
-    #[serde(default)]
-    intensity: Option<Spanned<f32>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawAreaLight {
-    triangles: Spanned<Vec<Spanned<Tri3>>>,
-    #[serde(default = "white")]
-    color: Spanned<V3<f32>>,
-    #[serde(default)]
-    radiance: Option<Spanned<f32>>,
-}
-
-fn white() -> Spanned<V3<f32>> {
-    Spanned::new(0..0, Exact([1.0; 3]))
 }
 
 struct Ctx<'a> {
@@ -274,7 +140,7 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
 
     let ambient = match &raw.ambient {
         Some(a) => {
-            let v = *a.get_ref();
+            let v = a.get_ref().0;
             if !(v.is_finite() && v >= 0.0) {
                 return Err(cx.at(
                     a.span(),
@@ -474,8 +340,8 @@ fn triangle(cx: &Ctx, v: &Spanned<Tri3>, what: &str) -> Result<[DVec3; 3], Scene
     Ok(p)
 }
 
-fn color(cx: &Ctx, v: &Spanned<V3<f32>>, what: &str) -> Result<Vec3, SceneError> {
-    let a = v.get_ref().0;
+fn color(cx: &Ctx, v: &Spanned<V3<F32>>, what: &str) -> Result<Vec3, SceneError> {
+    let a = v.get_ref().0.map(|x| x.0);
     if a.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
         return Err(cx.at(
             v.span(),
@@ -485,8 +351,8 @@ fn color(cx: &Ctx, v: &Spanned<V3<f32>>, what: &str) -> Result<Vec3, SceneError>
     Ok(Vec3::from_array(a))
 }
 
-fn nonneg(cx: &Ctx, v: &Spanned<f32>, what: &str) -> Result<f32, SceneError> {
-    let x = *v.get_ref();
+fn nonneg(cx: &Ctx, v: &Spanned<F32>, what: &str) -> Result<f32, SceneError> {
+    let x = v.get_ref().0;
     if !(x.is_finite() && x >= 0.0) {
         return Err(cx.at(v.span(), format!("{what} must be finite and >= 0, got {x}")));
     }
@@ -494,7 +360,7 @@ fn nonneg(cx: &Ctx, v: &Spanned<f32>, what: &str) -> Result<f32, SceneError> {
 }
 
 fn material_values(cx: &Ctx, m: &RawMaterial, what: &str) -> Result<(Vec3, f32), SceneError> {
-    let a = m.albedo.get_ref().0;
+    let a = m.albedo.get_ref().0.map(|x| x.0);
     if a.iter()
         .any(|x| !(x.is_finite() && (0.0..=1.0).contains(x)))
     {
@@ -505,7 +371,7 @@ fn material_values(cx: &Ctx, m: &RawMaterial, what: &str) -> Result<(Vec3, f32),
     }
     let ks = match &m.ks {
         Some(k) => {
-            let x = *k.get_ref();
+            let x = k.get_ref().0;
             if !(x.is_finite() && (0.0..=1.0).contains(&x)) {
                 return Err(cx.at(k.span(), format!("{what}.ks must lie in [0, 1], got {x}")));
             }

@@ -4,8 +4,14 @@
 //! precision before the acceleration structure re-centres it on the camera (see [`crate::prepared`]).
 
 mod load;
+pub mod procedural;
+mod raw;
+mod write;
 
-pub use load::{SceneError, load_scene_file, parse_scene};
+pub use load::{MAX_IMAGE_SIDE, MAX_SCENE_BYTES, SceneError, load_scene_file, parse_scene};
+pub use write::scene_to_toml;
+
+pub use crate::sampling::SamplerKind;
 
 use glam::{DVec3, Vec3};
 
@@ -96,38 +102,24 @@ pub struct ColorScheme {
     pub entries: Vec<SchemeEntry>,
 }
 
-/// Which set of lights is switched on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LightMode {
-    /// Only the point lights (hard shadows).
-    Point,
-    /// Only the area lights (soft shadows).
-    Area,
+crate::named_enum! {
+    /// Which set of lights is switched on.
+    pub enum LightMode: "light set" {
+        /// Only the point lights (hard shadows).
+        Point = "point",
+        /// Only the area lights (soft shadows).
+        Area = "area",
+    }
 }
 
-/// Which light-transport model shades hits (SPEC §3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ShadingModel {
-    /// The seed's model: Lambert + ambient, no distance falloff.
-    Classic,
-    /// Radiometric direct illumination.
-    Physical,
-}
-
-/// Placement of light samples on a light triangle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SamplerKind {
-    /// 2D Halton points, randomly shifted per pixel (the seed's jittered Halton).
-    Halton,
-    /// Independent uniform points.
-    Random,
-    /// Jittered grid.
-    Stratified,
-    /// Owen-scrambled Sobol points.
-    Sobol,
+crate::named_enum! {
+    /// Which light-transport model shades hits (SPEC §3).
+    pub enum ShadingModel: "light-transport model" {
+        /// The seed's model: Lambert + ambient, no distance falloff.
+        Classic = "classic",
+        /// Radiometric direct illumination.
+        Physical = "physical",
+    }
 }
 
 /// Render defaults stored in the scene file (`[render]`).

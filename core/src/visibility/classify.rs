@@ -260,10 +260,7 @@ mod tests {
         // without candidates: the candidates equal those of the triangle tests over every
         // occluder, for light triangles and the light's polygon, on the many-occluder grid scene
         // and on random points and normals (grazing ones included).
-        let text =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/grid.toml"))
-                .expect("scenes/grid.toml");
-        let scene = crate::scene::parse_scene(&text, "grid.toml").expect("grid scene");
+        let scene = crate::scene::procedural::grid();
         let accel = PreparedScene::new(&scene, LightMode::Area);
         let mut r = Rng::new(11);
         let (mut cand, mut nonempty) = (Vec::new(), 0);

@@ -4,9 +4,9 @@ use crate::geometry::Ray;
 use crate::scene;
 use glam::Vec3;
 
-/// Camera ray generator.
+/// The camera's ray generator: a pinhole at the local origin (the scene's [`scene::Camera`] describes it).
 #[derive(Clone, Copy, Debug)]
-pub struct Camera {
+pub struct PinholeCamera {
     forward: Vec3,
     right: Vec3,
     up: Vec3,
@@ -16,15 +16,15 @@ pub struct Camera {
     pub height: u32,
 }
 
-impl Camera {
+impl PinholeCamera {
     /// A camera for `cam` rendering a `width` x `height` image.
-    pub fn new(cam: &scene::Camera, width: u32, height: u32) -> Camera {
+    pub fn new(cam: &scene::Camera, width: u32, height: u32) -> PinholeCamera {
         let f = (cam.look_at - cam.eye).normalize();
         let r = f.cross(cam.up).normalize();
         let u = r.cross(f);
         let th = (cam.vfov_deg.to_radians() * 0.5).tan();
         let aspect = width as f64 / height as f64;
-        Camera {
+        PinholeCamera {
             forward: f.as_vec3(),
             right: (r * th * aspect).as_vec3(),
             up: (u * th).as_vec3(),

@@ -1,0 +1,143 @@
+//! The progressive job: determinism, passes, cancellation, generations, wake-ups.
+
+use super::*;
+use crate::scene::{SamplerKind, seed_scene};
+
+#[test]
+fn deterministic_across_thread_counts() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    for sampler in [
+        SamplerKind::Halton,
+        SamplerKind::Random,
+        SamplerKind::Stratified,
+        SamplerKind::Sobol,
+    ] {
+        s.sampler = sampler;
+        let a = render_image(&scene, &s, 1).mean();
+        let b = render_image(&scene, &s, 3).mean();
+        let ab: Vec<u32> = a
+            .iter()
+            .flat_map(|p| p.to_array().map(f32::to_bits))
+            .collect();
+        let bb: Vec<u32> = b
+            .iter()
+            .flat_map(|p| p.to_array().map(f32::to_bits))
+            .collect();
+        assert!(
+            ab == bb,
+            "{sampler:?}: images differ between 1 and 3 threads"
+        );
+    }
+    // A different seed gives a different image.
+    let a = render_image(&scene, &s, 2).mean();
+    s.seed = 99;
+    let b = render_image(&scene, &s, 2).mean();
+    assert_ne!(a, b);
+}
+
+#[test]
+fn passes_accumulate_to_the_same_mean_as_one_pass() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.spp = 8;
+    let ctx = Arc::new(RenderContext::new(&scene, &s));
+    let renderer = Renderer::new(2);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let plan: Vec<PassPlan> = pass_plan(&s).into_iter().filter(|p| !p.preview).collect();
+    assert_eq!(plan.iter().map(|p| p.samples.len() as u32).sum::<u32>(), 8);
+    renderer.start(ctx, plan, tx);
+    let mut film = Film::new(s.width, s.height);
+    for ev in rx {
+        if let RenderEvent::Tile(t) = ev {
+            film.merge(&t);
+        }
+    }
+    let one = render_image(&scene, &s, 2);
+    for (a, b) in film.mean().iter().zip(one.mean()) {
+        assert!((*a - b).abs().max_element() <= 1e-5 * (1.0 + b.max_element()));
+    }
+    assert_eq!(film.samples(0, 0), 8);
+}
+
+#[test]
+fn cancellation_stops_a_render_within_one_tile() {
+    let scene = seed_scene();
+    let mut s = RenderSettings::from_scene(&scene);
+    s.spp = 64; // long enough that it cannot finish before the cancel
+    let ctx = Arc::new(RenderContext::new(&scene, &s));
+    let renderer = Renderer::new(2);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let generation = renderer.start(ctx, vec![PassPlan::full(&s)], tx);
+    // Wait for the first tile, then cancel.
+    let first = rx.recv().unwrap();
+    assert!(matches!(first, RenderEvent::Tile(_)));
+    renderer.cancel();
+    let mut tiles_after = 0;
+    let mut finished = None;
+    for ev in rx.iter() {
+        match ev {
+            RenderEvent::Tile(t) => {
+                assert_eq!(t.generation, generation);
+                tiles_after += 1;
+            }
+            RenderEvent::Finished {
+                completed,
+                generation: g,
+                ..
+            } => {
+                assert_eq!(g, generation);
+                finished = Some(completed);
+            }
+            RenderEvent::PassDone { .. } => panic!("a cancelled pass must not complete"),
+        }
+    }
+    assert_eq!(finished, Some(false));
+    // Each of the 2 workers may finish at most the tile it was in when cancelled... and a tile
+    // polls the flag per row, so usually none.
+    assert!(
+        tiles_after <= 2,
+        "{tiles_after} tiles arrived after the cancel"
+    );
+    let total = tiles(s.width, s.height).len();
+    assert!(tiles_after + 1 < total);
+}
+
+#[test]
+fn a_new_job_supersedes_the_old_generation() {
+    let scene = seed_scene();
+    let s = small(&scene);
+    let ctx = Arc::new(RenderContext::new(&scene, &s));
+    let renderer = Renderer::new(2);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let g1 = renderer.start(ctx.clone(), vec![PassPlan::full(&s)], tx.clone());
+    let g2 = renderer.start(ctx, vec![PassPlan::full(&s)], tx);
+    assert!(g2 > g1);
+    assert_eq!(renderer.generation(), g2);
+    let mut done = std::collections::HashMap::new();
+    for ev in rx {
+        if let RenderEvent::Finished {
+            generation,
+            completed,
+            ..
+        } = ev
+        {
+            done.insert(generation, completed);
+        }
+    }
+    assert_eq!(done.get(&g2), Some(&true));
+    assert_eq!(done.get(&g1), Some(&false));
+}
+
+#[test]
+fn the_waker_is_called_per_pass_not_per_tile() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    s.spp = 4;
+    let plan = pass_plan(&s);
+    let passes = plan.len();
+    let (tiles, wakes) = run_plan(&scene, &s, plan);
+    // First tile and end of every pass, and the job's end.
+    assert_eq!(wakes, 2 * passes + 1);
+    assert!(tiles.len() > wakes, "{} tiles, {wakes} wakes", tiles.len());
+}

@@ -1,0 +1,202 @@
+//! The four light-sample point sets: Halton, random, stratified and Sobol.
+
+use super::SamplerKind;
+use super::hash::{Rng, hash};
+use super::radical_inverse::radical_inverse;
+use super::sobol::sobol2;
+use glam::Vec2;
+
+/// Identifies one set of light sample points: the pixel (already hashed with the user seed),
+/// the pixel sample index and the stream (light triangle and bounce).
+#[derive(Clone, Copy, Debug)]
+pub struct PointSetKey {
+    /// Hash of the render seed and the pixel.
+    pub pixel: u64,
+    /// Index of the pixel sample.
+    pub sample: u64,
+    /// Which light triangle at which bounce.
+    pub stream: u64,
+}
+
+#[inline]
+fn wrap(x: f32) -> f32 {
+    if x >= 1.0 { x - 1.0 } else { x }
+}
+
+/// Fills `out` with `out.len()` points in [0, 1)^2 for the given key.
+///
+/// Halton and Sobol points of successive pixel samples continue one sequence (indices
+/// `sample * n ..`), so all the light samples a pixel receives over all passes stay stratified
+/// together; Halton is randomized by a per-pixel Cranley-Patterson shift (the seed's "jittered
+/// Halton"), Sobol by Owen scrambling with a per-pixel seed.
+pub fn light_points(kind: SamplerKind, key: PointSetKey, out: &mut [Vec2]) {
+    let n = out.len() as u64;
+    match kind {
+        SamplerKind::Halton => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, 0x4841]));
+            let shift = r.uniform2();
+            let base = key.sample.wrapping_mul(n);
+            for (i, p) in out.iter_mut().enumerate() {
+                let idx = base.wrapping_add(i as u64);
+                *p = Vec2::new(
+                    wrap(radical_inverse(2, idx) + shift.x),
+                    wrap(radical_inverse(3, idx) + shift.y),
+                );
+            }
+        }
+        SamplerKind::Sobol => {
+            let base = key.sample.wrapping_mul(n);
+            for (i, p) in out.iter_mut().enumerate() {
+                *p = sobol2(
+                    base.wrapping_add(i as u64),
+                    hash(&[key.pixel, key.stream, 0x5342]),
+                );
+            }
+        }
+        SamplerKind::Random => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x524E]));
+            for p in out.iter_mut() {
+                *p = r.uniform2();
+            }
+        }
+        SamplerKind::Stratified => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x5354]));
+            stratified(&mut r, out);
+        }
+    }
+}
+
+/// A jittered grid of `out.len()` points: `nx * ny` cells as close to square as the count allows;
+/// when the count does not factor well, a random subset of a slightly larger grid's cells (each
+/// point is still uniform on the square).
+fn stratified(r: &mut Rng, out: &mut [Vec2]) {
+    let n = out.len();
+    if n == 0 {
+        return;
+    }
+    let mut nx = (n as f64).sqrt() as usize;
+    while nx > 1 && !n.is_multiple_of(nx) {
+        nx -= 1;
+    }
+    let exact = nx * nx * 4 >= n; // factors into a grid no worse than 1:4
+    let (nx, ny) = if exact {
+        (nx, n / nx)
+    } else {
+        let nx = (n as f64).sqrt().ceil() as usize;
+        (nx, n.div_ceil(nx))
+    };
+    let cells = nx * ny;
+    // Pick `n` distinct cells (all of them when the grid is exact) by a partial shuffle.
+    let mut chosen: Vec<usize> = (0..cells).collect();
+    if cells > n {
+        for i in 0..n {
+            let j = i + ((r.uniform() * (cells - i) as f32) as usize).min(cells - i - 1);
+            chosen.swap(i, j);
+        }
+    }
+    for (p, &c) in out.iter_mut().zip(&chosen) {
+        let (cx, cy) = (c % nx, c / nx);
+        let j = r.uniform2();
+        *p = Vec2::new(
+            ((cx as f32 + j.x) / nx as f32).min(1.0f32.next_down()),
+            ((cy as f32 + j.y) / ny as f32).min(1.0f32.next_down()),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_and_cells(kind: SamplerKind, n: usize) -> (Vec2, Vec<usize>) {
+        let mut pts = vec![Vec2::ZERO; n];
+        let mut sum = Vec2::ZERO;
+        let mut cells = vec![0usize; 16];
+        let sets = 20_000;
+        for p in 0..sets {
+            light_points(
+                kind,
+                PointSetKey {
+                    pixel: hash(&[p]),
+                    sample: 0,
+                    stream: 0,
+                },
+                &mut pts,
+            );
+            for q in &pts {
+                assert!(
+                    (0.0..1.0).contains(&q.x) && (0.0..1.0).contains(&q.y),
+                    "{kind:?} {q}"
+                );
+                sum += *q;
+                cells[(q.x * 4.0) as usize + 4 * (q.y * 4.0) as usize] += 1;
+            }
+        }
+        (sum / (sets as usize * n) as f32, cells)
+    }
+
+    #[test]
+    fn every_sampler_is_uniform_on_the_square() {
+        for kind in [
+            SamplerKind::Halton,
+            SamplerKind::Random,
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+        ] {
+            for n in [1usize, 7, 40] {
+                let (mean, cells) = mean_and_cells(kind, n);
+                // Five standard errors, treating each set's mean as one sample (points within a
+                // set are negatively correlated, so this is conservative).
+                let sets = 20_000f32;
+                let tol_mean = 5.0 * (1.0f32 / 12.0).sqrt() / sets.sqrt();
+                assert!(
+                    (mean - Vec2::splat(0.5)).abs().max_element() < tol_mean,
+                    "{kind:?} n={n} mean {mean}"
+                );
+                let total: usize = cells.iter().sum();
+                for c in cells {
+                    let f = c as f64 / total as f64;
+                    let tol = 5.0 * (1.0 / 16.0 * 15.0 / 16.0f64).sqrt() / 20_000f64.sqrt();
+                    assert!(
+                        (f - 1.0 / 16.0).abs() < tol,
+                        "{kind:?} n={n} cell fraction {f}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stratified_fills_every_cell_once() {
+        let mut r = Rng::new(1);
+        let mut pts = vec![Vec2::ZERO; 40];
+        stratified(&mut r, &mut pts);
+        let mut seen = [[false; 8]; 5];
+        for p in &pts {
+            let (x, y) = ((p.x * 5.0) as usize, (p.y * 8.0) as usize);
+            assert!(!seen[x][y]);
+            seen[x][y] = true;
+        }
+    }
+
+    #[test]
+    fn sampling_is_deterministic() {
+        let key = PointSetKey {
+            pixel: 42,
+            sample: 3,
+            stream: 1,
+        };
+        for kind in [
+            SamplerKind::Halton,
+            SamplerKind::Random,
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+        ] {
+            let mut a = vec![Vec2::ZERO; 10];
+            let mut b = vec![Vec2::ZERO; 10];
+            light_points(kind, key, &mut a);
+            light_points(kind, key, &mut b);
+            assert_eq!(a, b);
+        }
+    }
+}

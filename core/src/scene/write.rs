@@ -1,0 +1,40 @@
+//! Writing a [`Scene`] as TOML (what "save scheme" and "save scene" write): serde over the
+//! loader's own structure ([`super::raw`]), so every key is written as it is read. Comments and
+//! key order of an original file are not kept; the written file reads back to the same scene.
+
+use super::Scene;
+use super::raw::RawScene;
+
+/// The scene as a TOML document that [`super::parse_scene`] reads back to an equal scene
+/// (schemes in name order); `header` becomes a comment at the top.
+pub fn scene_to_toml(scene: &Scene, header: &str) -> Result<String, String> {
+    let body = toml::to_string(&RawScene::of(scene)).map_err(|e| e.to_string())?;
+    let comment: String = header.lines().map(|l| format!("# {l}\n")).collect();
+    Ok(format!("{comment}{body}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{parse_scene, seed_scene};
+    use glam::Vec3;
+
+    #[test]
+    fn scenes_round_trip_through_the_writer() {
+        let mut scene = seed_scene();
+        scene.materials[0].albedo = Vec3::new(0.123_456_79, 0.5, 1.0);
+        scene.materials[1].ks = 0.1 + 0.2;
+        scene.ambient = 1.0 / 3.0;
+        let new = scene.current_scheme("my \"odd\" scheme\nwith a newline");
+        scene.schemes.push(new);
+        let text = scene_to_toml(&scene, "written by a test\nsecond line").expect("writes");
+        assert!(text.starts_with("# written by a test\n# second line\n"));
+        // Floats are written as their shortest decimal.
+        assert!(text.contains("0.8, 0.22, 0.18"), "{text}");
+        let mut back = parse_scene(&text, "copy.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        // Schemes come back in name order (the loader keeps them in a sorted map).
+        scene.schemes.sort_by(|a, b| a.name.cmp(&b.name));
+        back.schemes.sort_by(|a, b| a.name.cmp(&b.name));
+        assert_eq!(back, scene);
+    }
+}

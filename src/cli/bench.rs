@@ -1,0 +1,196 @@
+//! `penumbra bench`: run time against error.
+
+use super::named::named;
+use super::options::{MAX_SAMPLES, SceneOptions, apply_options, prepare};
+use super::outln;
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use penumbra::bench::{BenchConfig, BenchEvent, slopes};
+use penumbra_core::geometry::IntersectorKind;
+use penumbra_core::image_io;
+use penumbra_core::scene::{self, SamplerKind};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scene file (TOML); the embedded seed scene when absent.
+    pub scene: Option<PathBuf>,
+    /// Samplers to measure (comma-separated; all by default).
+    #[arg(long, value_parser = named::<SamplerKind>(), value_delimiter = ',')]
+    pub samplers: Vec<SamplerKind>,
+    /// Wall-time budget of the sampled renders in seconds, shared by the sampler/intersector lines.
+    #[arg(long, default_value_t = 120.0)]
+    pub budget: f64,
+    /// Light-sample counts of the ladder (comma-separated; default 1,2,4,...,256).
+    #[arg(long, value_delimiter = ',')]
+    pub ladder: Vec<u32>,
+    /// Only redraw DIR/bench.png from an existing CSV (no rendering).
+    #[arg(long, value_name = "CSV")]
+    pub replot: Option<PathBuf>,
+    /// Output folder for bench.csv and bench.png (created if missing).
+    #[arg(long, default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Measure skipping against naive tracing (every shadow ray through the BVH) and report the
+    /// time and rays to reach 1 % relative RMSE for each (one sampler, halton unless
+    /// --samplers is given; the watertight intersector).
+    #[arg(long)]
+    pub naive_vs_skipping: bool,
+    #[command(flatten)]
+    pub opts: SceneOptions,
+}
+
+/// `penumbra bench`.
+pub fn bench(a: &BenchArgs) -> Result<()> {
+    let (scene, settings) = match &a.scene {
+        Some(p) => prepare(p, &a.opts)?,
+        None => {
+            let mut scene = scene::seed_scene();
+            let s = apply_options(&mut scene, &a.opts)?;
+            (scene, s)
+        }
+    };
+    if !(a.budget.is_finite() && a.budget >= 0.0) {
+        bail!(
+            "--budget must be a finite number of seconds >= 0, got {}",
+            a.budget
+        );
+    }
+    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
+        bail!("--ladder: light-sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
+    }
+    if a.out.exists() && !a.out.is_dir() {
+        bail!("{}: exists and is not a folder", a.out.display());
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    if let Some(csv) = &a.replot {
+        let text = std::fs::read_to_string(csv)
+            .with_context(|| format!("{}: cannot read", csv.display()))?;
+        let rows =
+            penumbra::bench::parse_csv(&text).map_err(|e| anyhow!("{}: {e}", csv.display()))?;
+        let title = rows
+            .first()
+            .map_or(String::new(), |r| format!("{}: {} model", r.scene, r.model));
+        let png = a.out.join("bench.png");
+        let rgb = penumbra::bench::plot(&rows, &title).map_err(|e| anyhow!("{e}"))?;
+        let (w, h) = penumbra::bench::PLOT_SIZE;
+        let data = image_io::encode_png(w, h, &rgb, &[]).map_err(|e| anyhow!("{e}"))?;
+        image_io::write_atomically(&png, |f| std::io::Write::write_all(f, &data))?;
+        outln!("wrote {}", png.display());
+        return Ok(());
+    }
+    let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
+        SamplerKind::ALL.to_vec()
+    } else {
+        a.samplers.clone()
+    };
+    let ladder = if a.ladder.is_empty() {
+        BenchConfig::default_ladder()
+    } else {
+        let mut l: Vec<u32> = a.ladder.clone();
+        l.sort_unstable();
+        l.dedup();
+        l.into_iter().map(|n| (1, n)).collect()
+    };
+    let (samplers, intersectors) = if a.naive_vs_skipping {
+        (vec![samplers[0]], vec![IntersectorKind::Watertight])
+    } else {
+        (samplers, IntersectorKind::ALL.to_vec())
+    };
+    let cfg = BenchConfig {
+        samplers: samplers.clone(),
+        intersectors: intersectors.clone(),
+        ladder,
+        budget: a.budget,
+        threads: a.threads,
+        naive_too: a.naive_vs_skipping,
+    };
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(1)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {msg:<32} {wide_bar} {pos}/{len} tiles",
+        )
+        .context("progress template")?,
+    );
+    outln!(
+        "bench: {} ({}x{}, model {:?}, light {:?}, pixel centres), budget {} s",
+        scene.name,
+        settings.width,
+        settings.height,
+        settings.model,
+        settings.light,
+        a.budget
+    );
+    let res = penumbra::bench::run(&scene, &settings, &cfg, &mut |ev| match ev {
+        BenchEvent::Start(label, n) => {
+            bar.reset();
+            bar.set_length(n);
+            bar.set_message(label);
+        }
+        BenchEvent::Tile => bar.inc(1),
+        BenchEvent::Done(_) => {}
+    });
+    bar.finish_and_clear();
+    outln!(
+        "exact image: {:.3} s; penumbra pixels: {}",
+        res.exact_seconds,
+        res.penumbra_pixels
+    );
+    print!("{}", penumbra::bench::table(&res.rows));
+    if a.naive_vs_skipping {
+        let npx = (settings.width * settings.height) as f64;
+        let (s, i) = (samplers[0], IntersectorKind::Watertight);
+        let fmt = |x: Option<(f64, f64)>| match x {
+            Some((t, n)) => format!("{t:.3} s, {:.1} rays per pixel", n / npx),
+            None => "not reached".to_string(),
+        };
+        let skip = penumbra::bench::time_to(&res.rows, 0.01, s, i, false);
+        let naive = penumbra::bench::time_to(&res.rows, 0.01, s, i, true);
+        outln!(
+            "time to 1 % relative RMSE: skipping {}; naive {}",
+            fmt(skip),
+            fmt(naive)
+        );
+        if let (Some((ts, ns)), Some((tn, nn))) = (skip, naive) {
+            outln!(
+                "skipping: {:.1}x less time, {:.1}x fewer rays ({:.1} rays per pixel saved)",
+                tn / ts,
+                nn / ns,
+                (nn - ns) / npx
+            );
+        }
+    }
+    outln!("fitted log-log slopes (rel_rmse vs seconds; vs samples; penumbra vs samples):");
+    for s in &samplers {
+        for &i in &intersectors {
+            let (t, n, p) = slopes(&res.rows, *s, i);
+            outln!(
+                "  {:<11} {:<11} {:>7.3} {:>7.3} {:>7.3}",
+                s.name(),
+                i.name(),
+                t,
+                n,
+                p
+            );
+        }
+    }
+    let title = format!(
+        "{}: {:?} model, {}x{} pixel centres",
+        scene.name, settings.model, settings.width, settings.height
+    )
+    .to_lowercase();
+    penumbra::bench::write_outputs(&a.out, &res.rows, &title).map_err(|e| anyhow!("{e}"))?;
+    outln!(
+        "wrote {} and {}",
+        a.out.join("bench.csv").display(),
+        a.out.join("bench.png").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,53 @@
+//! The command line (SPEC §5). Front end only: it parses, calls the library and reports.
+
+pub mod bench;
+pub mod compare;
+pub mod named;
+pub mod options;
+pub mod render;
+pub mod scenes;
+pub mod stress;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// `println!` that ignores a closed stdout (`penumbra render ... | head -1` must not panic).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+pub(crate) use outln;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "penumbra",
+    version,
+    about = "A triangle-only ray tracer with area-light soft shadows.\n\nWith no command, opens the previewer on the embedded seed scene."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene to PNG (and optionally EXR) without a display.
+    Render(render::RenderArgs),
+    /// Compare an image with a reference (EXR files): RMSE, relative RMSE, max and 99th-percentile
+    /// relative error.
+    Compare(compare::CompareArgs),
+    /// Run time against error: every sampler and intersector against the exact image.
+    Bench(bench::BenchArgs),
+    /// Run the numerical-stability suite and print its table (exit status 1 on any failure).
+    Stress(stress::StressArgs),
+    /// Write the generated scenes (grid, bigtable) into a folder.
+    Scenes(scenes::ScenesArgs),
+    /// Open the previewer on a scene file.
+    View {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+}

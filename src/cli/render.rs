@@ -1,0 +1,130 @@
+//! `penumbra render`: a scene to PNG (and EXR) without a display.
+
+use super::options::{SceneOptions, check_output, prepare};
+use super::outln;
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use penumbra_core::image_io;
+use penumbra_core::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
+use penumbra_core::scene::Scene;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// Output PNG (8-bit sRGB).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write the linear estimate as EXR.
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// Exposure applied before the sRGB curve (PNG only).
+    #[arg(long, default_value_t = 1.0)]
+    pub exposure: f32,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub opts: SceneOptions,
+}
+
+/// `penumbra render`.
+pub fn render(a: &RenderArgs) -> Result<()> {
+    let (scene, settings) = prepare(&a.scene, &a.opts)?;
+    if !(a.exposure.is_finite() && a.exposure >= 0.0) {
+        bail!(
+            "--exposure must be a finite number >= 0, got {}",
+            a.exposure
+        );
+    }
+    check_output(&a.output, &[&a.scene])?;
+    if let Some(e) = &a.exr {
+        check_output(e, &[&a.scene, &a.output])?;
+    }
+    let t0 = Instant::now();
+    let film = render_with_progress(&scene, &settings, a.threads)?;
+    let elapsed = t0.elapsed();
+    let (film, rays) = film;
+    let mean = film.mean();
+    let text = [
+        (
+            "Software",
+            format!("penumbra {}", env!("CARGO_PKG_VERSION")),
+        ),
+        ("penumbra:scene", a.scene.display().to_string()),
+        (
+            "penumbra:settings",
+            format!("{} exposure={}", settings.describe(), a.exposure),
+        ),
+    ];
+    image_io::write_png(
+        &a.output,
+        settings.width,
+        settings.height,
+        &mean,
+        a.exposure,
+        &text,
+    )?;
+    if let Some(e) = &a.exr {
+        image_io::write_exr(e, settings.width, settings.height, &mean)?;
+    }
+    let secs = elapsed.as_secs_f64();
+    outln!(
+        "rays traced: {} (primary {}, shadow {}, reflection {}); {:.1} M rays/s; wall time {:.3} s",
+        rays.total(),
+        rays.primary,
+        rays.shadow,
+        rays.reflection,
+        rays.total() as f64 / secs / 1e6,
+        secs
+    );
+    let npx = settings.width as u64 * settings.height as u64;
+    outln!(
+        "skipped: {} shadow rays (lit or umbra), {} reflection rays (Russian roulette), {} pixel samples (adaptive; {:.2} samples per pixel taken of {})",
+        rays.shadow_skipped,
+        rays.reflection_skipped,
+        rays.samples_skipped,
+        (npx * settings.spp as u64 - rays.samples_skipped) as f64 / npx as f64,
+        settings.spp
+    );
+    if film.nonfinite > 0 {
+        eprintln!(
+            "penumbra: warning: {} non-finite samples were dropped",
+            film.nonfinite
+        );
+    }
+    Ok(())
+}
+
+/// Renders in one pass with a progress bar on a terminal.
+pub fn render_with_progress(
+    scene: &Scene,
+    settings: &RenderSettings,
+    threads: usize,
+) -> Result<(Film, penumbra_core::integrator::RayCounts)> {
+    let ctx = Arc::new(RenderContext::new(scene, settings));
+    let plan = final_plan(settings);
+    let ntiles = penumbra_core::render::tiles(settings.width, settings.height).len() as u64
+        * plan.len() as u64;
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(ntiles)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles (eta {eta})",
+        )
+        .context("progress template")?,
+    );
+    let (film, rays) = penumbra_core::render::run_to_film(ctx, plan, threads, |ev| {
+        if let RenderEvent::Tile(_) = ev {
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    Ok((film, rays))
+}
