@@ -100,8 +100,8 @@ pub fn encode_png(
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        // fdeflate, made for PNG, instead of the default (miniz): `penumbra render` of the seed
-        // at 1 spp took 0.07 s instead of 0.10 s in all, for 130 KB instead of 91 KB.
+        // fdeflate, made for PNG: much faster than the default (miniz) for slightly larger
+        // files (README, Dependencies).
         enc.set_compression(png::Compression::Fast);
         for (k, v) in text {
             enc.add_text_chunk(k.to_string(), v.clone())

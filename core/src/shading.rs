@@ -1,6 +1,6 @@
 //! The two light-transport models of SPEC §3: how a hit's local terms combine.
 
-use crate::lights::{AreaLight, LightTriangle, PointLight};
+use crate::lights::{AreaSource, LightTriangle, PointSource};
 use crate::scene::{Scene, ShadingModel};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
@@ -58,7 +58,7 @@ impl ShadeParams {
 
     /// What a ray that hits an area light's emitting side returns.
     #[inline]
-    pub fn emitted(&self, light: &AreaLight) -> Vec3 {
+    pub fn emitted(&self, light: &AreaSource) -> Vec3 {
         match self.model {
             ShadingModel::Classic => light.color,
             ShadingModel::Physical => light.radiance,
@@ -67,7 +67,7 @@ impl ShadeParams {
 
     /// The light term of an unoccluded point light at distance^2 `dist2` and cosine `cos`.
     #[inline]
-    pub fn point_term(&self, l: &PointLight, cos: f32, dist2: f32) -> Vec3 {
+    pub fn point_term(&self, l: &PointSource, cos: f32, dist2: f32) -> Vec3 {
         match self.model {
             ShadingModel::Classic => l.color * cos,
             ShadingModel::Physical => l.intensity * (cos / dist2),
@@ -87,7 +87,7 @@ impl ShadeParams {
     /// triangle's share of its light's area times the color (classic: an area average), or its
     /// area times the radiance (physical: an integral over the area).
     #[inline]
-    pub fn area_scale(&self, lt: &LightTriangle, light: &AreaLight) -> Vec3 {
+    pub fn area_scale(&self, lt: &LightTriangle, light: &AreaSource) -> Vec3 {
         match self.model {
             ShadingModel::Classic => light.color * lt.weight,
             ShadingModel::Physical => light.radiance * lt.area,

@@ -8,7 +8,7 @@
 
 use super::Model;
 use super::bridge::{Bridge, PixelRect};
-use super::camera;
+use super::orbit;
 use egui::{Color32, ColorImage, TextureOptions};
 use penumbra_core::image_io::to_srgb8;
 use penumbra_core::integrator::class_bits;
@@ -383,7 +383,7 @@ impl ViewPanel {
         if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             if d != egui::Vec2::ZERO {
-                camera::orbit(
+                orbit::orbit(
                     &mut m.scene.camera,
                     -d.x as f64 / hgt * 3.0,
                     d.y as f64 / hgt * 3.0,
@@ -395,14 +395,14 @@ impl ViewPanel {
         {
             let d = resp.drag_delta();
             if d != egui::Vec2::ZERO {
-                camera::pan(&mut m.scene.camera, d.x as f64 / hgt, d.y as f64 / hgt);
+                orbit::pan(&mut m.scene.camera, d.x as f64 / hgt, d.y as f64 / hgt);
                 out.moving = true;
             }
         }
         if resp.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
             if scroll != 0.0 {
-                camera::dolly(&mut m.scene.camera, scroll as f64 / 400.0);
+                orbit::dolly(&mut m.scene.camera, scroll as f64 / 400.0);
                 out.moving = true;
             }
         }

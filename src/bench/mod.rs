@@ -249,8 +249,8 @@ pub fn run(
                     ));
                     let (film, rays, first) =
                         render_timed(scene, &s, &accel, cfg.threads, progress);
-                    // A short render's time is at the mercy of the machine's noise (±20 % on a
-                    // shared VM): repeat it (the image is deterministic) and keep the median.
+                    // A short render's time is at the mercy of the machine's noise: repeat it
+                    // (the image is deterministic) and keep the median.
                     let mut times = vec![first];
                     while times.len() < REPEATS && times.iter().sum::<f64>() < REPEAT_WINDOW {
                         let quiet = &mut |_: BenchEvent| {};

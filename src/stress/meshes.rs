@@ -3,6 +3,7 @@
 use glam::{DVec3, Vec3};
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::sampling::Rng;
+use penumbra_core::scene::procedural::uv_sphere;
 use penumbra_core::scene::{
     Camera, LightMode, Material, RenderDefaults, SamplerKind, Scene, SceneTriangle, ShadingModel,
 };
@@ -82,37 +83,10 @@ impl Mesh {
 
 /// A UV sphere with shared vertices, each pushed to a random radius in [0.8, 1.2].
 fn perturbed_sphere(r: &mut Rng, rings: usize, segments: usize) -> Mesh {
-    let rad = |r: &mut Rng| 0.8 + 0.4 * r.uniform() as f64;
-    let mut verts = vec![DVec3::Y * rad(r)];
-    for i in 1..rings {
-        let theta = std::f64::consts::PI * i as f64 / rings as f64;
-        for j in 0..segments {
-            let phi = std::f64::consts::TAU * j as f64 / segments as f64;
-            let d = DVec3::new(
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                theta.sin() * phi.sin(),
-            );
-            verts.push(d * rad(r));
-        }
-    }
-    verts.push(-DVec3::Y * rad(r));
-    let last = verts.len() - 1;
-    let ring = |i: usize, j: usize| 1 + (i - 1) * segments + (j % segments);
-    let mut idx = Vec::new();
-    for j in 0..segments {
-        idx.push([0, ring(1, j + 1), ring(1, j)]);
-        idx.push([last, ring(rings - 1, j), ring(rings - 1, j + 1)]);
-    }
-    for i in 1..rings - 1 {
-        for j in 0..segments {
-            idx.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
-            idx.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
-        }
-    }
+    let m = uv_sphere(rings, segments, |_| 0.8 + 0.4 * r.uniform() as f64);
     Mesh {
         name: "sphere",
-        tris: idx.iter().map(|t| t.map(|i| verts[i])).collect(),
+        tris: m.triangles().collect(),
         // The facets stay farther than 0.8 cos(pi / rings) > 0.7 from the centre.
         interior: Interior::Ball(0.3),
     }

@@ -420,7 +420,7 @@ impl StressReport {
     /// Why the run fails, if it does: any leak (its own or the fan's), acne or missed near hit
     /// (camera near the geometry) of the watertight intersector (the default); for either
     /// intersector any NaN, bad hit, panic, sample off its triangle, image above
-    /// [`IMAGE_TOLERANCE`], or framebuffer-guard error. The seed intersector's leaks, acne and missed near hits, and the
+    /// [`IMAGE_TOLERANCE`], or framebuffer-guard error. The projected intersector's leaks, acne and missed near hits, and the
     /// far-camera near-hit misses, are reported, not failed.
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();

@@ -48,10 +48,9 @@ fn locate_full_size_leaks() {
     }
 }
 
-/// The one leak of an earlier full-size run (seed 0, before the 8-wide BVH): the sphere at
-/// x1e3, 10^6 away, camera at the origin. The ray is aimed at a vertex with the same `f32` z as
-/// its origin, so `d.z` is exactly 0; the intersector hits the sphere, the old BVH's slab test
-/// (0 x inf = NaN) culled the boxes. Reproduced bit for bit from `find_leaks`.
+/// A ray aimed at a vertex with the same `f32` z as its origin (the sphere at x1e3, 10^6 away,
+/// camera at the origin), so `d.z` is exactly 0: a slab test that computes 0 x inf = NaN and
+/// culls the box would leak it (a binary BVH once did; found by `find_leaks`).
 #[test]
 fn axis_parallel_ray_at_1e6_does_not_leak() {
     use glam::Vec3;

@@ -176,7 +176,6 @@ fn facet_blocks(f: &Facet, x: f32, y: f32, z: f32, l1: f32, t_max: f32) -> bool 
 mod tests {
     use super::*;
     use crate::geometry::{Intersector, Ray, WatertightIntersector, offset_ray_origin};
-    use glam::DVec3;
     use rand_core::{RngCore, SeedableRng};
     use rand_pcg::Pcg32;
 
@@ -280,39 +279,20 @@ mod tests {
     #[test]
     fn fan_is_watertight_on_a_closed_perturbed_sphere() {
         let mut r = Pcg32::seed_from_u64(11);
-        let (nt, np) = (24usize, 48usize);
-        let mut verts = vec![Vec3::Y];
-        for i in 1..nt {
-            let th = std::f64::consts::PI * i as f64 / nt as f64;
-            for j in 0..np {
-                let ph = 2.0 * std::f64::consts::PI * j as f64 / np as f64;
-                let p = DVec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
-                let rad = 1.0 + 0.1 * (uniform(&mut r) as f64 - 0.5);
-                verts.push((p * rad).as_vec3());
+        // A pole stays at radius 1; every other vertex is pushed by up to 5 %.
+        let mesh = crate::scene::procedural::uv_sphere(24, 48, |d| {
+            if d.y.abs() == 1.0 {
+                1.0
+            } else {
+                1.0 + 0.1 * (uniform(&mut r) as f64 - 0.5)
             }
-        }
-        verts.push(-Vec3::Y);
-        let ring = |i: usize, j: usize| 1 + (i - 1) * np + j % np;
-        let mut tris = Vec::new();
-        for j in 0..np {
-            tris.push([0, ring(1, j + 1), ring(1, j)]);
-            tris.push([verts.len() - 1, ring(nt - 1, j), ring(nt - 1, j + 1)]);
-        }
-        for i in 1..nt - 1 {
-            for j in 0..np {
-                let (a, b, c, d) = (
-                    ring(i, j),
-                    ring(i, j + 1),
-                    ring(i + 1, j),
-                    ring(i + 1, j + 1),
-                );
-                tris.push([a, b, d]);
-                tris.push([a, d, c]);
-            }
-        }
-        let tris: Vec<Triangle> = tris
-            .iter()
-            .map(|t| Triangle::new(verts[t[0]], verts[t[1]], verts[t[2]]))
+        });
+        let tris: Vec<Triangle> = mesh
+            .triangles()
+            .map(|t| {
+                let v = t.map(|p| p.as_vec3());
+                Triangle::new(v[0], v[1], v[2])
+            })
             .collect();
         let mut aims = 0;
         for _ in 0..20 {

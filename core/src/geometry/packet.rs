@@ -12,7 +12,7 @@ use super::simd::{F4, M4};
 pub struct Tri4 {
     /// Vertex `j`, axis `a` at `v[j][a]` (watertight test).
     pub v: [[F4; 3]; 3],
-    /// Geometric normal per axis (seed test).
+    /// Geometric normal per axis (projected test).
     pub n: [F4; 3],
     /// |normal| per axis.
     pub n_abs: [F4; 3],
@@ -26,7 +26,7 @@ pub struct Tri4 {
     pub drop_y: M4,
     /// Vertices projected to the two kept axes: `pv[j] = (v_j[a], v_j[b])`.
     pub pv: [[F4; 2]; 3],
-    /// Projected edges `pe[j] = pv[(j + 1) % 3] - pv[j]`, as the seed test computes them.
+    /// Projected edges `pe[j] = pv[(j + 1) % 3] - pv[j]`, as the projected test computes them.
     pub pe: [[F4; 2]; 3],
 }
 

@@ -1,7 +1,8 @@
 use super::Bounds3;
 use glam::Vec3;
 
-/// A triangle with the data both intersectors need, computed once at creation (as the seed did).
+/// A triangle with the data both intersectors need, computed once at creation (as the original
+/// program did).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Triangle {
     /// Vertices.
@@ -9,11 +10,11 @@ pub struct Triangle {
     /// Unit geometric normal `normalize((v1 - v0) x (v2 - v0))`, computed in `f64` from the
     /// `f32` vertices and rounded: each component is within about half an ulp of the exact one.
     pub n: Vec3,
-    /// Plane offset `n . v0` (seed intersector).
+    /// Plane offset `n . v0` (projected intersector).
     pub plane_d: f32,
-    /// Axes kept by the seed's 2D projection: the dominant normal axis is dropped.
+    /// Axes kept by the projected intersector's 2D projection: the dominant normal axis is dropped.
     pub proj: [u8; 2],
-    /// How far the vertices lie from the stored (rounded) plane `n . x = plane_d`: the seed
+    /// How far the vertices lie from the stored (rounded) plane `n . x = plane_d`: the projected
     /// intersector widens its self-hit bound by this.
     pub plane_err: f32,
 }
@@ -22,10 +23,10 @@ impl Triangle {
     /// Builds a triangle; the caller guarantees a non-degenerate triangle.
     pub fn new(v0: Vec3, v1: Vec3, v2: Vec3) -> Self {
         // In f32 the cross product of a sliver's two long, nearly parallel edges loses about
-        // log2(aspect) bits, so its direction was off by ~eps x aspect, and the intersectors'
+        // log2(aspect) bits: its direction would be off by ~eps x aspect, and the intersectors'
         // plane-distance bounds (which include the vertices' distance from the stored plane)
-        // grew with the aspect ratio: walls 1e-4 x size from a sliver were missed. In f64
-        // (where products of f32 values are exact) it is exact to f32 precision.
+        // would grow with the aspect ratio. In f64 (where products of f32 values are exact) it
+        // is exact to f32 precision.
         let (p0, p1, p2) = (v0.as_dvec3(), v1.as_dvec3(), v2.as_dvec3());
         let n = (p1 - p0).cross(p2 - p0).normalize_or_zero().as_vec3();
         let a = n.abs();

@@ -4,7 +4,7 @@
 
 use super::{Integrator, LightIntegrator, RayCounts, Scratch, class_bits};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, ShadingPoint, Triangle};
-use crate::lights::{AreaLight, LightPolygon, MAX_POLYGON};
+use crate::lights::{AreaSource, LightPolygon, MAX_POLYGON};
 use crate::radiometry::{classic_mean_parallelogram, lambert_polygon_f32};
 use crate::sampling::PointSetKey;
 use crate::scene::ShadingModel;
@@ -119,7 +119,7 @@ impl Integrator<'_> {
                         // BVH traversal of the light's occluders with the shadow volume itself
                         // as the node test: only boxes the volume can reach are opened.
                         visibility::classify(
-                            self.accel,
+                            &self.accel.bvh,
                             occ,
                             sp,
                             self_prim,
@@ -144,7 +144,7 @@ impl Integrator<'_> {
                 ShadowClass::Lit
             } else {
                 visibility::classify_polygon(
-                    self.accel,
+                    &self.accel.bvh,
                     occ,
                     sp,
                     self_prim,
@@ -166,9 +166,9 @@ impl Integrator<'_> {
                 if !faces(tri) {
                     continue;
                 }
-                // In penumbra the polygon's candidates serve each triangle: classifying the
-                // triangles again (and finding one of them lit or hidden) cost more than it
-                // saved (seed: 7-14 % more time at the same error; bigtable: even).
+                // In penumbra the polygon's candidates serve each triangle: they hold every
+                // occluder of every triangle, so no per-triangle classification is needed
+                // (README, Skipping, says why none is made).
                 let class = poly_class;
                 if class == ShadowClass::Penumbra {
                     scratch.candidates.clear();
@@ -190,7 +190,7 @@ impl Integrator<'_> {
         &self,
         sp: &ShadingPoint,
         poly: &LightPolygon,
-        light: &AreaLight,
+        light: &AreaSource,
     ) -> Option<Vec3> {
         let k = poly.verts.len();
         let mut r = [Vec3::ZERO; MAX_POLYGON];

@@ -57,10 +57,8 @@ pub struct SampleSettings {
 /// weight (product of the `ks` so far) falls below this continues with probability
 /// `weight / RR_WEIGHT` and, if it does, with its weight raised to `RR_WEIGHT`, so the expected
 /// contribution is unchanged (unbiased). It is not the default: mirror paths carry no noise of
-/// their own, and roulette turns a dim reflection of a bright light into fireflies (measured on
-/// the seed scene, physical, 1 sample through each pixel centre: 12 % relative RMSE against the
-/// same render without it; 0.13 % with 16 samples in the classic model, for 45 % fewer
-/// reflection rays).
+/// their own, and roulette turns a dim reflection of a bright light into fireflies (README,
+/// Skipping, has the figures).
 pub const RR_WEIGHT: f32 = 0.01;
 
 /// Above this many occluder candidates, penumbra shadow rays go through the light's occluder BVH

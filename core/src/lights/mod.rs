@@ -10,7 +10,7 @@ use glam::{DVec3, Vec3};
 
 /// A point light.
 #[derive(Clone, Copy, Debug)]
-pub struct PointLight {
+pub struct PointSource {
     /// Position.
     pub p: Vec3,
     /// Classic color.
@@ -34,7 +34,7 @@ pub struct LightTriangle {
 
 /// An area light.
 #[derive(Clone, Copy, Debug)]
-pub struct AreaLight {
+pub struct AreaSource {
     /// Classic color.
     pub color: Vec3,
     /// Physical radiance (RGB).
@@ -45,9 +45,9 @@ pub struct AreaLight {
 #[derive(Clone, Debug, Default)]
 pub struct Lights {
     /// Point lights (point mode).
-    pub points: Vec<PointLight>,
+    pub points: Vec<PointSource>,
     /// Area lights (area mode).
-    pub areas: Vec<AreaLight>,
+    pub areas: Vec<AreaSource>,
     /// All triangles of the area lights.
     pub area_tris: Vec<LightTriangle>,
 }
@@ -60,7 +60,7 @@ impl Lights {
         match mode {
             LightMode::Point => {
                 for l in &scene.point_lights {
-                    out.points.push(PointLight {
+                    out.points.push(PointSource {
                         p: local(l.position),
                         color: l.color,
                         intensity: l.color * l.intensity,
@@ -69,7 +69,7 @@ impl Lights {
             }
             LightMode::Area => {
                 for (i, l) in scene.area_lights.iter().enumerate() {
-                    out.areas.push(AreaLight {
+                    out.areas.push(AreaSource {
                         color: l.color,
                         radiance: l.color * l.radiance,
                     });

@@ -1,7 +1,7 @@
 //! A branch-free `atan2` for the upper half-plane, for Lambert's formula in vector lanes.
 
 /// `atan2(y, x)` for `y >= 0` (an angle in [0, pi]) without a libm call: the lit closed forms
-/// take one per light edge per shading point, and libm's atan2f was a fifth of a render's time.
+/// take one per light edge per shading point, and a call cannot run in vector lanes.
 /// Cephes' `atanf` (reduction to [0, tan(pi/8)], degree-9 odd polynomial; relative error below
 /// 2e-7) of min/max of |x| and y, then the octant's reflections. Error below 3e-7 (tested).
 /// Selects only, no branches, so that loops over it vectorise.

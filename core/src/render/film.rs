@@ -8,9 +8,8 @@ use glam::Vec3;
 /// It is kept block by block, one block per tile of the image's grid ([`super::tiles`]). A
 /// block that has received one tile *is* that tile's buffers, taken over by
 /// [`Film::merge_owned`] without a copy; only a second merge gives it sums in `f64`. A
-/// one-pass render (the command line's usual job) thus never writes a second image: the film
-/// used to be a 37-bytes-per-pixel copy whose page faults and merges took a tenth of the
-/// 1-spp seed render's CPU time, on the thread that competes with the tracers.
+/// one-pass render (the command line's usual job) thus never writes a second image, whose
+/// page faults and merges would cost the thread that competes with the tracers.
 #[derive(Clone, Debug)]
 pub struct Film {
     /// Width in pixels.
@@ -302,7 +301,7 @@ mod tests {
     use crate::render::tiles;
     use crate::sampling::Rng;
 
-    /// A plain image of `f64` sums, one entry per pixel: the film as it was before blocks.
+    /// A plain image of `f64` sums, one entry per pixel: what the block film must equal.
     struct Flat {
         w: u32,
         sum: Vec<[f64; 3]>,

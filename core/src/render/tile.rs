@@ -160,9 +160,8 @@ pub fn render_tile(
 
 /// `n` copies of `v`, written. The film keeps a tile's buffers ([`super::Film::merge_owned`]),
 /// so they are often fresh memory; `vec![0; n]` leaves that mapped to the shared zero page, and
-/// the first `+=` then takes a copy-on-write fault, whose TLB flush reaches every core (it was
-/// 14 % of a 1-spp render's CPU samples when the film was made that way). `black_box` keeps the
-/// fill from being turned back into a lazily mapped `calloc`.
+/// the first `+=` then takes a copy-on-write fault, whose TLB flush reaches every core.
+/// `black_box` keeps the fill from being turned back into a lazily mapped `calloc`.
 fn written<T: Copy>(n: usize, v: T) -> Vec<T> {
     let mut x = Vec::with_capacity(n);
     x.resize(n, std::hint::black_box(v));

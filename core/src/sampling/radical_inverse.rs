@@ -41,8 +41,8 @@ static RI3_TABLE: [f64; RI3_SIZE as usize] = {
 };
 
 /// Base-3 radical inverse by two table lookups (indices below `3^14`, every light sample of a
-/// pixel at up to 119 000 samples of 40 points): the per-digit division loop was the seed
-/// renders' main cost of placing light samples.
+/// pixel at up to 119 000 samples of 40 points), instead of a division per digit in the hot
+/// loop that places light samples.
 #[inline]
 fn radical_inverse_3(i: u64) -> f32 {
     if i >= RI3_SIZE * RI3_SIZE {
@@ -117,7 +117,7 @@ mod tests {
 
     #[test]
     fn radical_inverse_is_exact_beyond_2_pow_32() {
-        // Indices where reversing the base-3 digits used to overflow u64.
+        // Indices where a naive reversal of the base-3 digits overflows u64.
         for base in [2u64, 3] {
             for i in [
                 (1u64 << 32) + 7,

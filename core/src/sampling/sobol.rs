@@ -70,8 +70,8 @@ static SOBOL_DIRECTIONS: std::sync::LazyLock<[[u32; 2]; 16]> = std::sync::LazyLo
 
 /// `[sobol_burley::sample(i, 0, s), sobol_burley::sample(i, 1, s)]` (tested equal), composed
 /// from the crate's public parts with the direction-vector lookup made branch-free: the crate's
-/// loop over the shuffled index's set bits runs a random number of times and mispredicted on
-/// every pixel (47 ns per pixel position, 12 % of a 1-spp render).
+/// loop over the shuffled index's set bits runs a random number of times, a branch that
+/// mispredicts on almost every pixel.
 #[inline]
 fn sobol_burley_2d(i: u32, s: u32) -> [f32; 2] {
     use sobol_burley::parts::{hash, owen_scramble_rev, u32_to_f32_norm};

@@ -4,11 +4,13 @@
 //! precision before the acceleration structure re-centres it on the camera (see [`crate::prepared`]).
 
 mod load;
+mod mesh;
 pub mod procedural;
 mod raw;
 mod write;
 
 pub use load::{MAX_IMAGE_SIDE, MAX_SCENE_BYTES, SceneError, load_scene_file, parse_scene};
+pub use mesh::TriangleMesh;
 pub use write::scene_to_toml;
 
 pub use crate::sampling::SamplerKind;

@@ -6,7 +6,7 @@
 
 use super::{
     AreaLight, Camera, LightMode, Material, PointLight, RenderDefaults, SamplerKind, Scene,
-    SceneTriangle, ShadingModel,
+    SceneTriangle, ShadingModel, TriangleMesh,
 };
 use glam::{DVec3, Vec3};
 
@@ -228,6 +228,49 @@ pub fn bigtable() -> Scene {
     b.scene
 }
 
+/// A closed UV sphere around the origin with shared vertices: a vertex at each pole and
+/// `rings - 1` rings of `segments` vertices, the vertex in unit direction `d` at distance
+/// `radius(d)` (called once per vertex, north pole first, ring by ring, south pole last).
+/// Normals face outward.
+pub fn uv_sphere(
+    rings: usize,
+    segments: usize,
+    mut radius: impl FnMut(DVec3) -> f64,
+) -> TriangleMesh {
+    assert!(
+        rings >= 2 && segments >= 3,
+        "a sphere needs 2 rings and 3 segments"
+    );
+    let mut positions = vec![DVec3::Y * radius(DVec3::Y)];
+    for i in 1..rings {
+        let theta = std::f64::consts::PI * i as f64 / rings as f64;
+        for j in 0..segments {
+            let phi = std::f64::consts::TAU * j as f64 / segments as f64;
+            let d = DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            positions.push(d * radius(d));
+        }
+    }
+    positions.push(-DVec3::Y * radius(-DVec3::Y));
+    let last = (positions.len() - 1) as u32;
+    let ring = |i: usize, j: usize| (1 + (i - 1) * segments + (j % segments)) as u32;
+    let mut indices = Vec::with_capacity(2 * rings * segments);
+    for j in 0..segments {
+        indices.push([0, ring(1, j + 1), ring(1, j)]);
+        indices.push([last, ring(rings - 1, j), ring(rings - 1, j + 1)]);
+    }
+    for i in 1..rings - 1 {
+        for j in 0..segments {
+            indices.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
+            indices.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
+        }
+    }
+    TriangleMesh { positions, indices }
+}
+
 /// The generated scenes by file stem, with the comment their files start with.
 pub fn generated() -> Vec<(&'static str, Scene, &'static str)> {
     vec![
@@ -267,6 +310,28 @@ mod tests {
             let written = scene_to_toml(&scene, comment).expect("writes");
             let back = parse_scene(&written, stem).expect("the written file loads");
             assert_eq!(back, scene);
+        }
+    }
+
+    #[test]
+    fn uv_spheres_are_closed_and_face_outward() {
+        let m = uv_sphere(6, 7, |d| 1.0 + 0.1 * d.x);
+        assert_eq!(m.positions.len(), 2 + 5 * 7);
+        assert_eq!(m.indices.len(), 2 * 6 * 7);
+        // Closed: every edge is shared by exactly two triangles, in opposite directions.
+        let mut edges = std::collections::HashMap::new();
+        for t in &m.indices {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        for (&(a, b), &n) in &edges {
+            assert_eq!(n, 1, "edge {a}-{b}");
+            assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a}-{b} has no twin");
+        }
+        for t in m.triangles() {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
         }
     }
 

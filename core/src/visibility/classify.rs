@@ -13,9 +13,9 @@
 
 use super::volume::ShadowVolume;
 use super::{FastVolume, Occluders};
+use crate::bvh::Bvh;
 use crate::geometry::{Bounds3, ShadingPoint, Triangle};
 use crate::lights::{LightPolygon, Outline};
-use crate::prepared::PreparedScene;
 use glam::Vec3;
 
 /// What a light (triangle or polygon) looks like from a shading point.
@@ -120,9 +120,10 @@ pub fn covers_polygon(p: Vec3, verts: &[Vec3], occluder: &Triangle) -> bool {
     })
 }
 
-/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders.
+/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders
+/// (indices of `scene`, the BVH of the whole scene).
 pub fn classify(
-    accel: &PreparedScene,
+    scene: &Bvh,
     occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
@@ -130,7 +131,7 @@ pub fn classify(
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
     occluder_candidates(occ, sp, self_prim, light, candidates);
-    class_of(accel, sp.p, &light.v, candidates)
+    class_of(scene, sp.p, &light.v, candidates)
 }
 
 /// Classifies a flat light's polygon `poly` as seen from `sp`, filling `candidates` with the
@@ -139,7 +140,7 @@ pub fn classify(
 /// and Umbra hold for every triangle of the light; Penumbra says nothing about a single triangle
 /// (its shadow rays are then tested against all of `candidates`).
 pub fn classify_polygon(
-    accel: &PreparedScene,
+    scene: &Bvh,
     occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
@@ -147,16 +148,16 @@ pub fn classify_polygon(
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
     gather(occ, sp, self_prim, &poly.outline, poly.n, candidates);
-    class_of(accel, sp.p, &poly.verts, candidates)
+    class_of(scene, sp.p, &poly.verts, candidates)
 }
 
 /// The class given the possible occluders of the light with vertices `verts` seen from `p`.
-fn class_of(accel: &PreparedScene, p: Vec3, verts: &[Vec3], candidates: &[u32]) -> ShadowClass {
+fn class_of(scene: &Bvh, p: Vec3, verts: &[Vec3], candidates: &[u32]) -> ShadowClass {
     if candidates.is_empty() {
         ShadowClass::Lit
     } else if candidates
         .iter()
-        .any(|&c| covers_polygon(p, verts, accel.bvh.triangle(c)))
+        .any(|&c| covers_polygon(p, verts, scene.triangle(c)))
     {
         ShadowClass::Umbra
     } else {
@@ -168,6 +169,7 @@ fn class_of(accel: &PreparedScene, p: Vec3, verts: &[Vec3], candidates: &[u32]) 
 mod tests {
     use super::*;
     use crate::geometry::{IntersectorKind, Ray, SHADOW_T_MAX, point_error, spawn_ray_to};
+    use crate::prepared::PreparedScene;
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
 
@@ -218,7 +220,7 @@ mod tests {
                     continue;
                 }
                 let occ = &accel.area_occluders[lt.light as usize];
-                let class = classify(&accel, occ, &sp, prim, &lt.tri, &mut cand);
+                let class = classify(&accel.bvh, occ, &sp, prim, &lt.tri, &mut cand);
                 let blocked = brute_blocked(&accel, &sp, &lt.tri, &mut r, 64);
                 if class == ShadowClass::Lit {
                     lit += 1;
@@ -359,14 +361,14 @@ mod tests {
             let (mut pc, mut c1) = (Vec::new(), Vec::new());
             let mut tally = [[0usize; 3]; 3];
             for (prim, sp) in surface_points(&accel, &mut r, npts) {
-                let pclass = classify_polygon(&accel, occ, &sp, prim, poly, &mut pc);
+                let pclass = classify_polygon(&accel.bvh, occ, &sp, prim, poly, &mut pc);
                 for lt in &accel.lights.area_tris {
                     if lt.tri.n.dot(sp.p - lt.tri.v[0]) <= 0.0
                         || lt.tri.v.iter().all(|v| sp.n.dot(*v - sp.p) <= 0.0)
                     {
                         continue;
                     }
-                    let per_tri = classify(&accel, occ, &sp, prim, &lt.tri, &mut c1);
+                    let per_tri = classify(&accel.bvh, occ, &sp, prim, &lt.tri, &mut c1);
                     let class = pclass;
                     if class == ShadowClass::Penumbra {
                         // Whatever blocks a segment to this triangle is among the polygon's

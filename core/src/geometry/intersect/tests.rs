@@ -135,7 +135,8 @@ fn intersectors_agree_with_reference_on_random_rays() {
     assert!(hits > 10_000, "too few hits exercised: {hits}");
 }
 
-/// A closed UV sphere with shared vertices, each vertex pushed to a random radius.
+/// A closed UV sphere with shared vertices, each vertex pushed to a random radius in
+/// `scale` x [0.8, 1.2], around `center`.
 pub(crate) fn perturbed_sphere(
     r: &mut Rng,
     rings: usize,
@@ -143,39 +144,13 @@ pub(crate) fn perturbed_sphere(
     scale: f32,
     center: Vec3,
 ) -> Vec<Triangle> {
-    let mut verts = vec![center + Vec3::Y * scale * (0.8 + 0.4 * r.uniform())];
-    for i in 1..rings {
-        let theta = std::f32::consts::PI * i as f32 / rings as f32;
-        for j in 0..segments {
-            let phi = std::f32::consts::TAU * j as f32 / segments as f32;
-            let rad = scale * (0.8 + 0.4 * r.uniform());
-            verts.push(
-                center
-                    + rad
-                        * Vec3::new(
-                            theta.sin() * phi.cos(),
-                            theta.cos(),
-                            theta.sin() * phi.sin(),
-                        ),
-            );
-        }
-    }
-    verts.push(center - Vec3::Y * scale * (0.8 + 0.4 * r.uniform()));
-    let last = verts.len() - 1;
-    let ring = |i: usize, j: usize| 1 + (i - 1) * segments + (j % segments);
-    let mut tris = Vec::new();
-    for j in 0..segments {
-        tris.push([0, ring(1, j + 1), ring(1, j)]);
-        tris.push([last, ring(rings - 1, j), ring(rings - 1, j + 1)]);
-    }
-    for i in 1..rings - 1 {
-        for j in 0..segments {
-            tris.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
-            tris.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
-        }
-    }
-    tris.iter()
-        .map(|t| Triangle::new(verts[t[0]], verts[t[1]], verts[t[2]]))
+    let m =
+        crate::scene::procedural::uv_sphere(rings, segments, |_| 0.8 + 0.4 * r.uniform() as f64);
+    m.triangles()
+        .map(|t| {
+            let v = t.map(|p| center + (p * scale as f64).as_vec3());
+            Triangle::new(v[0], v[1], v[2])
+        })
         .collect()
 }
 

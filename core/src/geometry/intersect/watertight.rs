@@ -273,7 +273,7 @@ impl Intersector for WatertightIntersector {
         // Is the hit clearly in front of the origin? pbrt-v4's bound on the error of the sheared
         // `t` (§6.8.7) grows with the triangle's projected extent over its projected area, so on
         // slivers it rejects real hits closer than ~aspect x eps x size (a wall 1e-4 x scale away
-        // goes missing) while still letting some self-hits through. Decide instead, as the seed
+        // goes missing) while still letting some self-hits through. Decide instead, as the projected
         // intersector does, from the plane distance `(d - n.o) / n.d` against a conservative
         // bound of its own rounding error plus the vertices' distance from the stored plane
         // (`penumbra stress` measures both; see the README's "Numerical robustness").

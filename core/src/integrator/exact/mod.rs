@@ -66,7 +66,14 @@ pub fn visible(
     if base.len() < 3 {
         return Visible::None;
     }
-    match classify(accel, occ, sp, self_prim, light, &mut scratch.candidates) {
+    match classify(
+        &accel.bvh,
+        occ,
+        sp,
+        self_prim,
+        light,
+        &mut scratch.candidates,
+    ) {
         ShadowClass::Lit => return Visible::Full(base),
         ShadowClass::Umbra => return Visible::None,
         ShadowClass::Penumbra => {}

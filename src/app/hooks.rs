@@ -1,0 +1,74 @@
+//! Environment-variable hooks, for the screenshot script and measurements (the README lists
+//! them): read once, at start.
+
+use super::{PenumbraApp, view};
+use penumbra_core::scene::LightMode;
+use std::time::Instant;
+
+pub(super) fn env_flag(name: &str) -> bool {
+    std::env::var_os(name).is_some_and(|v| !v.is_empty() && v != "0")
+}
+
+pub(super) fn env_u32(name: &str) -> Option<u32> {
+    std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
+}
+
+pub(super) fn env_f32(name: &str) -> Option<f32> {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.trim().parse::<f32>().ok())
+        .filter(|v| v.is_finite())
+}
+
+/// Tracing threads: one per core but one, so the UI thread always has a core (with every core
+/// tracing, frames stretch when the compositor competes for one).
+pub fn default_threads() -> usize {
+    if let Some(n) = env_u32("PENUMBRA_THREADS") {
+        return n.max(1) as usize;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_sub(1).max(1)
+}
+
+impl PenumbraApp {
+    pub(super) fn apply_env_hooks(&mut self) {
+        if let Ok(name) = std::env::var("PENUMBRA_SCHEME") {
+            if self.model.scene.apply_scheme(&name) {
+                self.model.scheme = Some(name);
+            } else {
+                self.error = Some(format!("PENUMBRA_SCHEME: no scheme named \"{name}\""));
+            }
+        }
+        match std::env::var("PENUMBRA_LIGHT").as_deref() {
+            Ok("point") => self.model.settings.light = LightMode::Point,
+            Ok("area") => self.model.settings.light = LightMode::Area,
+            _ => {}
+        }
+        if let Some(n) = env_u32("PENUMBRA_SPP") {
+            self.model.settings.spp = n.clamp(1, 256);
+        }
+        if let Some(n) = env_u32("PENUMBRA_LIGHT_SAMPLES") {
+            self.model.settings.light_samples = n.clamp(1, 256);
+        }
+        if let Some(t) = env_f32("PENUMBRA_NOISE_THRESHOLD") {
+            self.model.settings.noise_threshold = t.clamp(0.0, 0.1);
+        }
+        match std::env::var("PENUMBRA_VIEW").as_deref() {
+            Ok("image") => self.view.mode = view::ViewMode::Image,
+            Ok("samples") => self.view.mode = view::ViewMode::Samples,
+            Ok("class") => self.view.mode = view::ViewMode::Class,
+            Ok(other) => {
+                self.error = Some(format!(
+                    "PENUMBRA_VIEW: \"{other}\" is not one of image, samples, class"
+                ))
+            }
+            Err(_) => {}
+        }
+        self.max_passes = env_u32("PENUMBRA_MAX_PASSES");
+        self.timing.enabled = env_flag("PENUMBRA_TRACE_TIMING");
+        if env_flag("PENUMBRA_TIMING_SCRIPT") {
+            self.timing.enabled = true;
+            self.timing.script_start = Some(Instant::now());
+        }
+    }
+}
