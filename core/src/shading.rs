@@ -1,5 +1,6 @@
 //! The two light-transport models of SPEC §3: how a hit's local terms combine.
 
+use crate::geometry::lanes::{Lane, V3, zip};
 use crate::lights::{AreaSource, LightTriangle, PointSource};
 use crate::scene::{Scene, ShadingModel};
 use glam::Vec3;
@@ -48,10 +49,19 @@ impl ShadeParams {
     /// (classic: sum of D_l; physical: sum of irradiances E_l).
     #[inline]
     pub fn local(&self, m: &MaterialParams, direct: Vec3) -> Vec3 {
+        Vec3::from(self.local_lanes(&m.albedo.to_array(), m.ks, &direct.to_array()))
+    }
+
+    /// [`Self::local`] over [`Lane`]s (one hit, or eight in vector lanes): the material's
+    /// `albedo` and `ks` per lane.
+    #[inline(always)]
+    pub fn local_lanes<L: Lane>(&self, albedo: &V3<L>, ks: L, direct: &V3<L>) -> V3<L> {
+        let amb = L::splat(self.ambient);
         match self.model {
-            ShadingModel::Classic => m.albedo * (Vec3::splat(self.ambient) + direct),
+            ShadingModel::Classic => zip(albedo, direct, |a, d| a * (amb + d)),
             ShadingModel::Physical => {
-                (1.0 - m.ks) * FRAC_1_PI * m.albedo * direct + m.albedo * self.ambient
+                let s = (L::splat(1.0) - ks) * L::splat(FRAC_1_PI);
+                zip(albedo, direct, |a, d| s * a * d + a * amb)
             }
         }
     }
@@ -68,9 +78,18 @@ impl ShadeParams {
     /// The light term of an unoccluded point light at distance^2 `dist2` and cosine `cos`.
     #[inline]
     pub fn point_term(&self, l: &PointSource, cos: f32, dist2: f32) -> Vec3 {
+        Vec3::from(self.point_term_lanes(l, cos, dist2))
+    }
+
+    /// [`Self::point_term`] over [`Lane`]s.
+    #[inline(always)]
+    pub fn point_term_lanes<L: Lane>(&self, l: &PointSource, cos: L, dist2: L) -> V3<L> {
         match self.model {
-            ShadingModel::Classic => l.color * cos,
-            ShadingModel::Physical => l.intensity * (cos / dist2),
+            ShadingModel::Classic => l.color.to_array().map(|c| L::splat(c) * cos),
+            ShadingModel::Physical => {
+                let s = cos / dist2;
+                l.intensity.to_array().map(|c| L::splat(c) * s)
+            }
         }
     }
 

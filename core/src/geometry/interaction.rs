@@ -2,7 +2,8 @@
 //! facing the ray. It owns the spawning of secondary rays (pbrt-v4's `Interaction`): every ray
 //! that leaves it starts at [`ShadingPoint::spawn`], so integrators never offset by hand.
 
-use super::{Triangle, offset_ray_origin, point_error};
+use super::lanes::{Lane, V3, dot, map};
+use super::{Triangle, gamma, offset_ray_origin};
 use glam::Vec3;
 
 /// A shading point: position with its rounding-error bound and the normal facing the ray.
@@ -20,12 +21,12 @@ impl ShadingPoint {
     /// The point of `tri` at barycentrics `(b1, b2)`, its normal facing against `d`.
     #[inline(always)]
     pub fn on(tri: &Triangle, b1: f32, b2: f32, d: Vec3) -> ShadingPoint {
-        let b0 = 1.0 - b1 - b2;
-        let n = if tri.n.dot(d) > 0.0 { -tri.n } else { tri.n };
+        let v = tri.v.map(|x| x.to_array());
+        let (p, err, n) = shading_frame(&v, &tri.n.to_array(), &d.to_array(), b1, b2);
         ShadingPoint {
-            p: tri.point(b1, b2),
-            err: point_error(&tri.v, b0, b1, b2),
-            n,
+            p: Vec3::from(p),
+            err: Vec3::from(err),
+            n: Vec3::from(n),
         }
     }
     /// Origin for a ray leaving toward `w`.
@@ -34,4 +35,25 @@ impl ShadingPoint {
     pub fn spawn(&self, w: Vec3) -> Vec3 {
         offset_ray_origin(self.p, self.err, self.n, w)
     }
+}
+
+/// [`ShadingPoint::on`] over [`Lane`]s, for one hit or eight: the point at barycentrics
+/// `(b1, b2)` of the triangle with vertices `v` and unit normal `tn` hit along `d`, its
+/// rounding-error bound ([`super::point_error`]) and the normal facing against `d`.
+#[inline(always)]
+pub fn shading_frame<L: Lane>(
+    v: &[V3<L>; 3],
+    tn: &V3<L>,
+    d: &V3<L>,
+    b1: L,
+    b2: L,
+) -> (V3<L>, V3<L>, V3<L>) {
+    let b0 = L::splat(1.0) - b1 - b2;
+    let flip = dot(tn, d).gt(L::splat(0.0));
+    let n = map(tn, |x| L::select(flip, x.neg(), x));
+    let p = [0, 1, 2].map(|a| v[0][a] * b0 + v[1][a] * b1 + v[2][a] * b2);
+    let g7 = L::splat(gamma(7));
+    let err = [0, 1, 2]
+        .map(|a| ((v[0][a] * b0).abs() + (v[1][a] * b1).abs() + (v[2][a] * b2).abs()) * g7);
+    (p, err, n)
 }

@@ -6,6 +6,7 @@ mod bounds;
 pub mod fan;
 mod interaction;
 pub mod intersect;
+pub mod lanes;
 mod offset;
 mod packet;
 pub mod ray8;
@@ -13,10 +14,11 @@ pub mod simd;
 mod triangle;
 
 pub use bounds::Bounds3;
-pub use interaction::ShadingPoint;
+pub use interaction::{ShadingPoint, shading_frame};
 pub use intersect::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
 pub use offset::{
-    gamma, next_float_down, next_float_up, offset_ray_origin, point_error, round_away, spawn_ray_to,
+    gamma, next_float_down, next_float_up, offset_ray_origin, offset_ray_origin_lanes, point_error,
+    round_away, spawn_ray_to,
 };
 pub use packet::{Hit4, Tri4};
 pub use ray8::{Hit8, Ray8};

@@ -3,6 +3,7 @@
 //! geometric normal just past that bound and rounded away from the surface. The offset scales
 //! with the coordinates' magnitude, so it works the same for millimetre and kilometre scenes.
 
+use super::lanes::{Lane, V3, dot, map, zip};
 use super::{Ray, SHADOW_T_MAX};
 use glam::Vec3;
 
@@ -37,27 +38,31 @@ pub fn point_error(v: &[Vec3; 3], b0: f32, b1: f32, b2: f32) -> Vec3 {
 // callee's wide loads of the caller's scalar stores stall (no store forwarding).
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
-    let d = n.abs().dot(err);
-    let mut offset = n * d;
-    if w.dot(n) < 0.0 {
-        offset = -offset;
-    }
-    round_away(p + offset, offset)
+    Vec3::from(offset_ray_origin_lanes(
+        &p.to_array(),
+        &err.to_array(),
+        &n.to_array(),
+        &w.to_array(),
+    ))
+}
+
+/// [`offset_ray_origin`] over [`Lane`]s: the one definition, for one point or eight.
+#[inline(always)]
+pub fn offset_ray_origin_lanes<L: Lane>(p: &V3<L>, err: &V3<L>, n: &V3<L>, w: &V3<L>) -> V3<L> {
+    let d = dot(&map(n, L::abs), err);
+    let offset = map(n, |x| x * d);
+    let flip = dot(w, n).lt(L::splat(0.0));
+    let offset = map(&offset, |x| L::select(flip, x.neg(), x));
+    zip(p, &offset, |p, o| (p + o).next_along(o))
 }
 
 /// `po` (a point just moved by `offset`) rounded one float further along `offset` on each axis
-/// it moved: the last step of [`offset_ray_origin`] (`F8::next_along` does it in vector lanes,
-/// tested equal).
+/// it moved: the last step of [`offset_ray_origin`].
 #[inline(always)]
-pub fn round_away(mut po: Vec3, offset: Vec3) -> Vec3 {
-    for i in 0..3 {
-        if offset[i] > 0.0 {
-            po[i] = next_float_up(po[i]);
-        } else if offset[i] < 0.0 {
-            po[i] = next_float_down(po[i]);
-        }
-    }
-    po
+pub fn round_away(po: Vec3, offset: Vec3) -> Vec3 {
+    Vec3::from(zip(&po.to_array(), &offset.to_array(), |p, o| {
+        p.next_along(o)
+    }))
 }
 
 /// A shadow segment from `o`, a point already spawned off its surface to the side of that

@@ -6,9 +6,9 @@ use super::{Integrator, RayCounts, Scratch, class_bits};
 use crate::bvh::Hit;
 use crate::geometry::ray8::LANES;
 use crate::geometry::simd::{F8, M8};
-use crate::geometry::{Intersector, Ray, gamma};
+use crate::geometry::lanes::{dot, reflect};
+use crate::geometry::{Intersector, Ray, offset_ray_origin_lanes, shading_frame};
 use crate::prepared::Prim;
-use crate::scene::ShadingModel;
 use glam::Vec3;
 
 /// Up to this many paths trace their next rays one by one instead of as a packet.
@@ -109,21 +109,9 @@ impl Integrator<'_> {
         let [v0, v1, v2] = v.map(|x| x.map(f));
         let (d, tn, b1, b2) = (d.map(f), tn.map(f), f(b1), f(b2));
         let zero = F8::splat(0.0);
-        let dot = |a: &[F8; 3], b: &[F8; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-        // `ShadingPoint::on`: the normal against the ray, the point and its error bound.
-        let b0 = F8::splat(1.0) - b1 - b2;
-        let flip = dot(&tn, &d).gt(zero);
-        let n = tn.map(|x| flip.select(-x, x));
-        let p: [F8; 3] = std::array::from_fn(|a| v0[a] * b0 + v1[a] * b1 + v2[a] * b2);
-        let g7 = F8::splat(gamma(7));
-        let err: [F8; 3] = std::array::from_fn(|a| {
-            ((v0[a] * b0).abs() + (v1[a] * b1).abs() + (v2[a] * b2).abs()) * g7
-        });
-        // `spawn(n)`: pushed along n by the bound (toward n itself, so never flipped), then
-        // rounded one float further along the offset (`round_away`).
-        let off_d = dot(&n.map(F8::abs), &err);
-        let offset = n.map(|x| x * off_d);
-        let up: [F8; 3] = std::array::from_fn(|a| (p[a] + offset[a]).next_along(offset[a]));
+        // What `ShadingPoint::on` and `spawn(n)` compute, in lanes (the same kernels).
+        let (p, err, n) = shading_frame(&[v0, v1, v2], &tn, &d, b1, b2);
+        let up = offset_ray_origin_lanes(&p, &err, &n, &n);
         // Point lights: the cosine, distance and term, where the light is above the horizon.
         let mut total = [zero; 3];
         let mut lit = 0u32;
@@ -147,24 +135,13 @@ impl Integrator<'_> {
                 }
             }
             let on = above & simple;
-            let cos = cos_raw / dist2.sqrt();
-            let c = match self.shade.model {
-                ShadingModel::Classic => l.color,
-                ShadingModel::Physical => l.intensity,
-            };
-            let term: [F8; 3] = match self.shade.model {
-                ShadingModel::Classic => std::array::from_fn(|a| F8::splat(c[a]) * cos),
-                ShadingModel::Physical => {
-                    let s = cos / dist2;
-                    std::array::from_fn(|a| F8::splat(c[a]) * s)
-                }
-            };
+            let term = self.shade.point_term_lanes(l, cos_raw / dist2.sqrt(), dist2);
             let sel = M8::from_bits(on);
             total = std::array::from_fn(|a| sel.select(total[a] + term[a], total[a]));
             lit |= on;
             counts.shadow_skipped += on.count_ones() as u64;
         }
-        // `ShadeParams::local` and the mirror direction.
+        // `ShadeParams::local` and the mirror direction, the kernels `step` uses.
         let mut alb = [[0.0f32; LANES]; 3];
         let mut ks = [0.0f32; LANES];
         for l in 0..LANES {
@@ -177,16 +154,8 @@ impl Integrator<'_> {
             }
         }
         let (alb, ks_lanes) = (alb.map(f), f(ks));
-        let amb = F8::splat(self.shade.ambient);
-        let local: [F8; 3] = match self.shade.model {
-            ShadingModel::Classic => std::array::from_fn(|a| alb[a] * (amb + total[a])),
-            ShadingModel::Physical => {
-                let s = (F8::splat(1.0) - ks_lanes) * F8::splat(std::f32::consts::FRAC_1_PI);
-                std::array::from_fn(|a| s * alb[a] * total[a] + alb[a] * amb)
-            }
-        };
-        let dn2 = F8::splat(2.0) * dot(&d, &n);
-        let r: [F8; 3] = std::array::from_fn(|a| d[a] - dn2 * n[a]);
+        let local = self.shade.local_lanes(&alb, ks_lanes, &total);
+        let r = reflect(&d, &n);
         let arr = |x: &[F8; 3]| x.map(F8::to_array);
         let (up, local, r) = (arr(&up), arr(&local), arr(&r));
         for (l, (&i, hit)) in group.iter().zip(hits).enumerate() {

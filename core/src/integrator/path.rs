@@ -4,6 +4,7 @@
 
 use super::{Integrator, RR_WEIGHT, RayCounts, Scratch};
 use crate::bvh::Hit;
+use crate::geometry::lanes::reflect;
 use crate::geometry::{Intersector, Ray, ShadingPoint, Triangle};
 use crate::prepared::Prim;
 use crate::sampling::{PointSetKey, hash};
@@ -189,7 +190,7 @@ impl Integrator<'_> {
                     }
                     p.weight = RR_WEIGHT;
                 }
-                let r = ray.d - 2.0 * ray.d.dot(sp.n) * sp.n;
+                let r = Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()));
                 p.ray = Ray::new(up, r);
                 p.depth += 1;
                 counts.reflection += 1;

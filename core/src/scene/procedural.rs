@@ -317,7 +317,7 @@ mod tests {
     fn uv_spheres_are_closed_and_face_outward() {
         let m = uv_sphere(6, 7, |d| 1.0 + 0.1 * d.x);
         assert_eq!(m.positions.len(), 2 + 5 * 7);
-        assert_eq!(m.indices.len(), 2 * 6 * 7);
+        assert_eq!(m.indices.len(), 2 * 7 * 5);
         // Closed: every edge is shared by exactly two triangles, in opposite directions.
         let mut edges = std::collections::HashMap::new();
         for t in &m.indices {
