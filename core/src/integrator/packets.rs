@@ -4,9 +4,9 @@
 use super::path::Path;
 use super::{Integrator, RayCounts, Scratch, class_bits};
 use crate::bvh::Hit;
+use crate::geometry::lanes::{dot, reflect};
 use crate::geometry::ray8::LANES;
 use crate::geometry::simd::{F8, M8};
-use crate::geometry::lanes::{dot, reflect};
 use crate::geometry::{Intersector, Ray, offset_ray_origin_lanes, shading_frame};
 use crate::prepared::Prim;
 use glam::Vec3;
@@ -135,7 +135,9 @@ impl Integrator<'_> {
                 }
             }
             let on = above & simple;
-            let term = self.shade.point_term_lanes(l, cos_raw / dist2.sqrt(), dist2);
+            let term = self
+                .shade
+                .point_term_lanes(l, cos_raw / dist2.sqrt(), dist2);
             let sel = M8::from_bits(on);
             total = std::array::from_fn(|a| sel.select(total[a] + term[a], total[a]));
             lit |= on;

@@ -92,6 +92,35 @@ pub fn classic_mean_parallelogram(c: Vec3, e1: Vec3, e2: Vec3, n: Vec3) -> f32 {
     weighted_sum_n_dot_y_over_len([s, t, w], c, e1, e2, n)
 }
 
+/// Subdivision threshold of the classic quadrature: triangle diameter over distance from the
+/// shading point. With the 8 x 8 rule this keeps the classic integral's relative error below
+/// 1e-9 (tested against a much finer rule).
+pub const KAPPA: f64 = 1.0;
+
+/// `integral of max(0, n.w) dA` over the polygon `ring` (relative to the shading point; in the
+/// plane with unit normal `ln`), by the collapsed Gauss product rule on a signed fan of it.
+pub fn classic_ring_integral(ring: &[DVec3], n: DVec3, ln: DVec3) -> f64 {
+    let rule = TriangleRule::default_rule();
+    let f = |y: DVec3| (n.dot(y) / y.length()).max(0.0);
+    integrate_ring(rule, ring, ln, KAPPA, &f).abs()
+}
+
+/// The fully-lit classic value: the area average over `light` of `max(0, n.w)` seen from `p`
+/// (occlusion ignored; 0 behind the emitting side). Fast: one 64-point rule when the light is
+/// not close to `p`.
+pub fn unoccluded_classic(p: Vec3, n: Vec3, light: &Triangle) -> f64 {
+    let (p, nd) = (p.as_dvec3(), n.as_dvec3());
+    let l = light.v.map(|v| v.as_dvec3() - p);
+    let ln = (l[1] - l[0]).cross(l[2] - l[0]).normalize();
+    let hp = -ln.dot(l[0]);
+    if !(hp > 0.0 && hp.is_finite()) {
+        return 0.0;
+    }
+    let area = 0.5 * (l[1] - l[0]).cross(l[2] - l[0]).length();
+    let ring = clip_to_half_space(&l, nd);
+    classic_ring_integral(&ring, nd, ln) / area
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,33 +207,4 @@ mod tests {
             "only {fast_path} configurations took the fast path"
         );
     }
-}
-
-/// Subdivision threshold of the classic quadrature: triangle diameter over distance from the
-/// shading point. With the 8 x 8 rule this keeps the classic integral's relative error below
-/// 1e-9 (tested against a much finer rule).
-pub const KAPPA: f64 = 1.0;
-
-/// `integral of max(0, n.w) dA` over the polygon `ring` (relative to the shading point; in the
-/// plane with unit normal `ln`), by the collapsed Gauss product rule on a signed fan of it.
-pub fn classic_ring_integral(ring: &[DVec3], n: DVec3, ln: DVec3) -> f64 {
-    let rule = TriangleRule::default_rule();
-    let f = |y: DVec3| (n.dot(y) / y.length()).max(0.0);
-    integrate_ring(rule, ring, ln, KAPPA, &f).abs()
-}
-
-/// The fully-lit classic value: the area average over `light` of `max(0, n.w)` seen from `p`
-/// (occlusion ignored; 0 behind the emitting side). Fast: one 64-point rule when the light is
-/// not close to `p`.
-pub fn unoccluded_classic(p: Vec3, n: Vec3, light: &Triangle) -> f64 {
-    let (p, nd) = (p.as_dvec3(), n.as_dvec3());
-    let l = light.v.map(|v| v.as_dvec3() - p);
-    let ln = (l[1] - l[0]).cross(l[2] - l[0]).normalize();
-    let hp = -ln.dot(l[0]);
-    if !(hp > 0.0 && hp.is_finite()) {
-        return 0.0;
-    }
-    let area = 0.5 * (l[1] - l[0]).cross(l[2] - l[0]).length();
-    let ring = clip_to_half_space(&l, nd);
-    classic_ring_integral(&ring, nd, ln) / area
 }
