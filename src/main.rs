@@ -5,7 +5,24 @@ mod cli;
 use clap::Parser;
 use cli::Command;
 
+/// glibc's malloc raises its mmap threshold each time a large block is freed (up to 32 MB), so
+/// a big scene's loading and build temporaries would afterwards be carved from the heap and
+/// stay resident after they are freed: a fixed threshold keeps every large buffer an mmap of
+/// its own, returned when dropped (on the 10^6-triangle scene the peak falls from 321 to 258 MB).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn tune_allocator() {
+    // SAFETY: mallopt only sets an allocator parameter; called first thing in main, before any
+    // other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 << 10);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn tune_allocator() {}
+
 fn main() {
+    tune_allocator();
     let args = cli::Cli::parse();
     let result = match &args.command {
         Some(Command::Render(a)) => cli::render::render(a),

@@ -228,3 +228,54 @@ fn stress_small_run_passes_and_json_is_keyed_by_intersector() {
     let bad = penumbra(&["stress", "--rays", "0"]);
     fails_with(&bad, 1, &["--rays must be between 1 and"]);
 }
+
+/// Models on the command line: `render model.obj` renders a default scene around it (with the
+/// file's warnings on stderr); a broken, missing, wrong-kind or index-out-of-range model is
+/// one error line naming the file (and the line), and writes nothing.
+#[test]
+fn models_render_directly_and_broken_models_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(
+        p("tetra.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    let out = penumbra(&[
+        "render",
+        &p("tetra.obj"),
+        "-o",
+        &p("t.png"),
+        "--width",
+        "40",
+        "--height",
+        "30",
+        "--spp",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: ") && err.contains("texture coordinates"),
+        "{err}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("scene: 6 triangles"), "{stdout}");
+    assert!(Path::new(&p("t.png")).exists());
+    std::fs::write(p("idx.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+    std::fs::write(p("nan.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n").unwrap();
+    std::fs::write(p("fake.glb"), "not a glb").unwrap();
+    std::fs::write(p("inf.obj"), "v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let cases: [(&str, &[&str]); 5] = [
+        ("inf.obj", &["inf.obj:2", "non-finite"]),
+        ("idx.obj", &["idx.obj:4", "vertex 7"]),
+        ("nan.ply", &["nan.ply", "element \"vertex\""]),
+        ("fake.glb", &["fake.glb", "glTF"]),
+        ("missing.ply", &["missing.ply", "cannot read"]),
+    ];
+    for (file, needles) in cases {
+        let out = penumbra(&["render", &p(file), "-o", &p("bad.png")]);
+        fails_with(&out, 1, needles);
+        assert!(!Path::new(&p("bad.png")).exists());
+    }
+}

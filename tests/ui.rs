@@ -46,6 +46,66 @@ fn settle(h: &mut Harness<'_, PenumbraApp>) {
     panic!("the render never finished");
 }
 
+/// Steps until the background loader has finished (bounded; not a timing assertion).
+fn until_loaded(h: &mut Harness<'_, PenumbraApp>) {
+    for _ in 0..60_000 {
+        h.step();
+        if !h.state().loader.busy() {
+            h.step();
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("the file never loaded");
+}
+
+/// A model file dropped on the window opens in the background, in a default scene around it
+/// (floor, light, framing camera), and renders; its warnings reach the window.
+#[test]
+fn a_dropped_model_opens_in_a_default_scene_and_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("tetra.obj");
+    std::fs::write(
+        &model,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvn 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\nf 1 1 2\n",
+    )
+    .unwrap();
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(model.clone())));
+    h.step();
+    assert!(h.state().loader.busy() || h.state().model.scene.meshes.len() == 1);
+    until_loaded(&mut h);
+    {
+        let app = h.state();
+        assert!(app.error.is_none(), "{:?}", app.error);
+        assert_eq!(app.model.scene.meshes.len(), 1);
+        assert_eq!(app.model.scene.meshes[0].mesh.indices.len(), 4);
+        assert!(app.model.scene.material_index("floor").is_some());
+        let notice = app.notice.clone().unwrap_or_default();
+        assert!(
+            notice.contains("tetra.obj") && notice.contains("degenerate"),
+            "{notice}"
+        );
+        assert!(notice.contains("vertex normals"), "{notice}");
+    }
+    // The first pass arrives (no need to wait for convergence at 640 x 480).
+    for _ in 0..60_000 {
+        h.step();
+        let app = h.state();
+        if app.bridge.generation() > g0
+            && app.bridge.display().iter().any(|p| p.max_element() > 0.0)
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("the model never rendered");
+}
+
 #[test]
 fn light_samples_slider_starts_a_new_generation_with_that_value() {
     let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
@@ -167,7 +227,7 @@ fn ctrl_s_exports_a_valid_png_of_the_image_size() {
     )
     .unwrap();
     let mut app = PenumbraApp::new(seed_scene(), None, 1);
-    app.open(&scene_path);
+    app.open_and_wait(&scene_path);
     assert!(app.error.is_none(), "{:?}", app.error);
     let mut h = harness(app);
     settle(&mut h);
@@ -249,7 +309,7 @@ fn a_broken_scene_file_shows_the_error_and_keeps_the_old_scene() {
         .dropped_files
         .push(std::sync::Arc::new(Dropped(bad.clone())));
     h.step();
-    h.step();
+    until_loaded(&mut h);
     let app = h.state();
     let err = app.error.clone().expect("an error is shown");
     assert!(err.contains("broken.toml:"), "{err}");
@@ -280,7 +340,7 @@ fn save_scheme_writes_a_copy_that_loads_back_and_never_the_original() {
     let original_text = penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes");
     std::fs::write(&scene_path, &original_text).unwrap();
     let mut app = PenumbraApp::new(seed_scene(), None, 1);
-    app.open(&scene_path);
+    app.open_and_wait(&scene_path);
     app.model.scene.materials[0].albedo = glam::Vec3::new(0.1, 0.2, 0.3);
     // The original is refused.
     assert!(app.save_scheme("mine", &scene_path).is_err());

@@ -120,9 +120,19 @@ fn bench_kind<I: Intersector>(c: &mut Criterion, accel: &PreparedScene, rays: &R
     });
     // What the renderer traces: the same rays against the light's occluder set (the seed's
     // room never stands between a point of the room and its light).
-    let occ = &accel.area_occluders[0].bvh;
+    let occ = &occluder_bvh(accel);
     g.bench_function("shadow_any_hit_occluders", |b| b.iter(|| any_hit(occ)));
     g.finish();
+}
+
+/// The light's occluder set as a BVH of its own (what the set holds in a small scene).
+fn occluder_bvh(accel: &PreparedScene) -> penumbra_core::bvh::Bvh {
+    let occ = &accel.area_occluders[0];
+    penumbra_core::bvh::Bvh::new(
+        occ.prims(&accel.bvh)
+            .map(|p| *accel.bvh.triangle(p))
+            .collect(),
+    )
 }
 
 /// The same rays split over a 2-thread pool, in chunks large enough that scheduling is noise.
@@ -207,7 +217,7 @@ fn bench_kind_2threads<I: Intersector>(c: &mut Criterion, accel: &PreparedScene,
         })
     };
     g.bench_function("shadow_any_hit", |b| b.iter(|| any_hit(&accel.bvh)));
-    let occ = &accel.area_occluders[0].bvh;
+    let occ = &occluder_bvh(accel);
     g.bench_function("shadow_any_hit_occluders", |b| b.iter(|| any_hit(occ)));
     g.finish();
 }
@@ -256,7 +266,10 @@ fn bench_fan(c: &mut Criterion, accel: &PreparedScene) {
     let groups = fan_groups(accel);
     let total: usize = groups.iter().map(|(_, s)| s.len()).sum();
     let occ = &accel.area_occluders[0];
-    let tris: Vec<_> = occ.prims.iter().map(|&p| *accel.bvh.triangle(p)).collect();
+    let tris: Vec<_> = occ
+        .prims(&accel.bvh)
+        .map(|p| *accel.bvh.triangle(p))
+        .collect();
     let fan_count = |gs: &[(glam::Vec3, Segments)]| {
         let (mut fan, mut blocked) = (Fan::default(), Vec::new());
         let mut n = 0;
@@ -283,7 +296,8 @@ fn bench_fan(c: &mut Criterion, accel: &PreparedScene) {
                     (0..segs.len())
                         .filter(|&k| {
                             let d = glam::Vec3::new(segs.x[k], segs.y[k], segs.z[k]);
-                            occ.bvh.any_hit::<WatertightIntersector>(
+                            occ.any_hit::<WatertightIntersector>(
+                                &accel.bvh,
                                 black_box(&Ray::new(*o, d)),
                                 segs.t_max[k],
                             )

@@ -96,7 +96,16 @@ impl PenumbraApp {
         let mut copy = self.model.original.clone();
         copy.schemes.retain(|s| s.name != name);
         copy.schemes.push(scheme.clone());
-        let text = scene::scene_to_toml(&copy, "Written by the penumbra previewer (save scheme).")?;
+        // Model files are named relative to the new file's folder (or absolutely).
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let text = scene::scene_to_toml_in(
+            &copy,
+            "Written by the penumbra previewer (save scheme).",
+            &dir,
+        )?;
         image_io::write_atomically(path, |f| f.write_all(text.as_bytes()))
             .map_err(|e| e.to_string())?;
         // Offer the new scheme at once.

@@ -27,18 +27,19 @@ impl Purpose {
 
     fn title(&self) -> &'static str {
         match self {
-            Purpose::Open => "Open scene",
+            Purpose::Open => "Open scene or model",
             Purpose::ExportPng => "Export PNG",
             Purpose::ExportExr => "Save EXR",
             Purpose::SaveScheme(_) => "Save scheme into a copy of the scene",
         }
     }
 
-    fn filter(&self) -> (&'static str, &'static str) {
+    fn filter(&self) -> (&'static str, &'static [&'static str]) {
         match self {
-            Purpose::Open | Purpose::SaveScheme(_) => ("Scene", "toml"),
-            Purpose::ExportPng => ("PNG image", "png"),
-            Purpose::ExportExr => ("OpenEXR image", "exr"),
+            Purpose::Open => ("Scene or model", &["toml", "obj", "gltf", "glb", "ply"]),
+            Purpose::SaveScheme(_) => ("Scene", &["toml"]),
+            Purpose::ExportPng => ("PNG image", &["png"]),
+            Purpose::ExportExr => ("OpenEXR image", &["exr"]),
         }
     }
 }
@@ -119,7 +120,7 @@ impl Files {
                         let (fname, ext) = p.filter();
                         let mut dlg = rfd::FileDialog::new()
                             .set_title(p.title())
-                            .add_filter(fname, &[ext]);
+                            .add_filter(fname, ext);
                         if let Some(dir) = d.parent().filter(|d| d.is_dir()) {
                             dlg = dlg.set_directory(dir);
                         }

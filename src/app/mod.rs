@@ -20,6 +20,7 @@ pub mod controls;
 mod export;
 pub mod files;
 mod hooks;
+pub mod loader;
 pub mod model;
 pub mod orbit;
 mod persist;
@@ -33,7 +34,6 @@ pub use model::{Action, Model, PREVIEW_NOISE_THRESHOLD};
 
 use bridge::Bridge;
 use files::{Files, Purpose};
-use glam::DVec3;
 use hooks::{env_flag, env_u32};
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, pass_plan};
@@ -43,6 +43,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use timing::Timing;
+
+/// Scenes of at most this many triangles build their acceleration structure on the UI thread
+/// (well under a frame); larger ones in the background.
+const SYNC_BUILD_MAX: usize = 2048;
 
 /// Everything the running job was started from; a difference means "restart".
 #[derive(Clone, Debug, PartialEq)]
@@ -76,12 +80,16 @@ pub struct PenumbraApp {
     /// The last scene file opened in an earlier run.
     pub recent: Option<PathBuf>,
     running: Option<JobKey>,
-    accel: Option<((DVec3, LightMode, u64), Arc<PreparedScene>)>,
+    accel: Option<((LightMode, u64), Arc<PreparedScene>)>,
     scene_version: u64,
     last_motion: Option<Instant>,
     max_passes: Option<u32>,
     fresh: bool,
     timing: Timing,
+    /// Opening files and building acceleration structures, off the UI thread.
+    pub loader: loader::Loader,
+    /// Saved state waiting for the scene it belongs to (the start-up file still loading).
+    pending_restore: Option<Persisted>,
 }
 
 impl PenumbraApp {
@@ -105,44 +113,90 @@ impl PenumbraApp {
             max_passes: None,
             fresh: false,
             timing: Timing::default(),
+            loader: loader::Loader::default(),
+            pending_restore: None,
         }
     }
 
-    /// The app as the binary starts it: `path` or the seed scene, saved state and the
-    /// environment hooks applied.
+    /// The app as the binary starts it: `path` (loaded in the background) or the seed scene,
+    /// saved state and the environment hooks applied.
     pub fn from_env(path: Option<PathBuf>, storage: Option<&dyn eframe::Storage>) -> PenumbraApp {
-        let (scene, path, error) = match &path {
-            Some(p) => match scene::load_scene_file(p) {
-                Ok(s) => (s, Some(p.clone()), None),
-                Err(e) => (scene::seed_scene(), None, Some(e.to_string())),
-            },
-            None => (scene::seed_scene(), None, None),
-        };
-        let mut app = PenumbraApp::new(scene, path, default_threads());
-        app.error = error;
+        let mut app = PenumbraApp::new(scene::seed_scene(), None, default_threads());
         app.fresh = env_flag("PENUMBRA_FRESH");
-        if !app.fresh
-            && let Some(p) = storage.and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY))
-        {
-            app.restore(p);
+        let saved = storage
+            .filter(|_| !app.fresh)
+            .and_then(|s| eframe::get_value::<Persisted>(s, STORAGE_KEY));
+        match path {
+            Some(p) => {
+                app.pending_restore = saved;
+                app.loader.open(p);
+            }
+            None => {
+                if let Some(p) = saved {
+                    app.restore(p);
+                }
+            }
         }
         app.apply_env_hooks();
         app
     }
 
-    /// Loads a scene file; on failure the error is shown and the current scene stays.
+    /// Starts opening a scene or model file in the background; the current scene stays
+    /// until it has loaded (on failure the error is shown and it stays for good).
     pub fn open(&mut self, path: &Path) {
-        match scene::load_scene_file(path) {
-            Ok(s) => {
+        self.loader.open(path.to_path_buf());
+        self.error = None;
+        self.notice = None;
+    }
+
+    /// [`PenumbraApp::open`], waiting for the result (tests).
+    pub fn open_and_wait(&mut self, path: &Path) {
+        self.open(path);
+        if let Some(l) = self.loader.wait(Duration::from_secs(300)) {
+            self.apply_loaded(l);
+        }
+    }
+
+    /// Takes what the loader finished.
+    fn apply_loaded(&mut self, l: loader::Loaded) {
+        match l {
+            loader::Loaded::Scene {
+                scene,
+                path,
+                light,
+                accel,
+            } => {
+                let warnings = scene.warnings.clone();
+                let triangles = scene.surface_count();
                 self.model = Model {
                     exposure: self.model.exposure,
-                    ..Model::new(s, Some(path.to_path_buf()))
+                    ..Model::new(*scene, Some(path.clone()))
                 };
                 self.scene_version += 1;
+                self.accel = Some(((light, self.scene_version), accel));
                 self.error = None;
-                self.notice = Some(format!("opened {}", path.display()));
+                let mut notice = format!("opened {} ({triangles} triangles)", path.display());
+                for w in &warnings {
+                    notice.push_str(&format!("\nwarning: {w}"));
+                }
+                self.notice = Some(notice);
+                if let Some(p) = self.pending_restore.take() {
+                    self.restore(p);
+                }
             }
-            Err(e) => self.error = Some(e.to_string()),
+            loader::Loaded::Accel {
+                version,
+                light,
+                accel,
+            } => {
+                if version == self.scene_version {
+                    self.accel = Some(((light, version), accel));
+                }
+            }
+            loader::Loaded::Failed(e) => {
+                self.pending_restore = None;
+                self.error = Some(e);
+            }
         }
     }
 
@@ -214,6 +268,9 @@ impl PenumbraApp {
 
     /// Restarts the render if the model differs from what the running job was started from.
     fn sync_job(&mut self, moving: bool) {
+        if self.loader.opening() {
+            return; // the scene is about to be replaced
+        }
         let now = Instant::now();
         if moving {
             self.last_motion = Some(now);
@@ -251,15 +308,25 @@ impl PenumbraApp {
             }
             p
         };
-        let akey = (self.model.scene.camera.eye, s.light, self.scene_version);
+        let akey = (s.light, self.scene_version);
         let accel = match &self.accel {
             Some((k, a)) if *k == akey => a.clone(),
             _ => {
-                // Geometry is re-centred on the eye, so only a new eye, light set or scene
-                // needs a new BVH; colors, samples and the model reuse it.
-                let a = Arc::new(PreparedScene::new(&self.model.scene, s.light));
-                self.accel = Some((akey, a.clone()));
-                a
+                // Only a new light set or scene needs a new BVH; the camera, colors, samples
+                // and the model reuse it (its local origin stays where the eye first was).
+                // A big one is built in the background (the old image stays meanwhile); a
+                // small one takes less than a frame.
+                if self.model.scene.surface_count() <= SYNC_BUILD_MAX {
+                    let a = Arc::new(PreparedScene::new(&self.model.scene, s.light));
+                    self.accel = Some((akey, a.clone()));
+                    a
+                } else {
+                    if !self.loader.busy() {
+                        self.loader
+                            .build(self.model.scene.clone(), self.scene_version, s.light);
+                    }
+                    return;
+                }
             }
         };
         let ctx = Arc::new(RenderContext::with_accel(&self.model.scene, &s, accel));
@@ -273,6 +340,9 @@ impl PenumbraApp {
         let t0 = Instant::now();
         let ctx = ui.ctx().clone();
         self.handle_input(&ctx);
+        if let Some(l) = self.loader.poll() {
+            self.apply_loaded(l);
+        }
         self.run_timing_script(&ctx);
         let poll = self.bridge.poll(Duration::from_millis(6));
         let uploaded = self
@@ -297,10 +367,12 @@ impl PenumbraApp {
         if let Some((purpose, path)) = self.files.ui(&ctx) {
             self.file_chosen(purpose, path);
         }
+        self.loading_ui(&ctx);
         self.sync_job(moving);
 
-        // Keep frames coming while tiles can arrive; idle otherwise.
+        // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise.
         if self.bridge.stats.finished.is_none()
+            || self.loader.busy()
             || self
                 .last_motion
                 .is_some_and(|t| t.elapsed() < Duration::from_millis(300))
@@ -308,6 +380,45 @@ impl PenumbraApp {
             ctx.request_repaint_after(Duration::from_millis(15));
         }
         self.frame_timing(t0);
+    }
+}
+
+impl PenumbraApp {
+    /// The progress window while a file loads or a structure builds, with a cancel.
+    fn loading_ui(&mut self, ctx: &egui::Context) {
+        let Some(status) = self.loader.status() else {
+            return;
+        };
+        let mut cancel = false;
+        egui::Window::new("Loading")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+            .show(ctx, |ui| {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(status);
+                });
+                cancel = ui
+                    .button("Cancel")
+                    .on_hover_text("Stop waiting and keep the current scene (Escape)")
+                    .clicked()
+                    || ui.input(|i| i.key_pressed(egui::Key::Escape));
+            });
+        if cancel {
+            let opening = self.loader.opening();
+            self.loader.cancel();
+            self.pending_restore = None;
+            self.notice = Some(if opening {
+                "loading cancelled; the current scene stays".into()
+            } else {
+                // Back to the light set the current structure serves (else it would restart).
+                if let Some(((light, _), _)) = &self.accel {
+                    self.model.settings.light = *light;
+                }
+                "cancelled; the light set stays".into()
+            });
+        }
     }
 }
 

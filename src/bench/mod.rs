@@ -8,6 +8,7 @@
 
 mod csv;
 mod plot;
+pub mod scale;
 mod stats;
 mod table;
 

@@ -38,12 +38,62 @@ pub struct BenchArgs {
     /// --samplers is given; the watertight intersector).
     #[arg(long)]
     pub naive_vs_skipping: bool,
+    /// Measure scaling instead: the seed room with a displaced sphere of each of these
+    /// triangle counts (build time, bytes per triangle, closest-hit rays/s, render times);
+    /// writes DIR/scale.csv and DIR/scale.png. `--scale` alone: 10,1000,...,1000000.
+    #[arg(long, value_delimiter = ',', num_args = 0.., value_name = "COUNTS")]
+    pub scale: Option<Vec<usize>>,
     #[command(flatten)]
     pub opts: SceneOptions,
 }
 
+/// `penumbra bench --scale`.
+fn bench_scale(a: &BenchArgs, counts: &[usize]) -> Result<()> {
+    use penumbra::bench::scale;
+    let counts: Vec<usize> = if counts.is_empty() {
+        scale::DEFAULT_COUNTS.to_vec()
+    } else {
+        counts.to_vec()
+    };
+    if let Some(bad) = counts.iter().find(|n| **n == 0 || **n > 20_000_000) {
+        bail!("--scale: triangle counts must be between 1 and 20000000, got {bad}");
+    }
+    if a.out.exists() && !a.out.is_dir() {
+        bail!("{}: exists and is not a folder", a.out.display());
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    outln!("bench --scale: the seed room + a displaced sphere, 640x480, physical model");
+    let rows = scale::run_scale(&counts, (640, 480), a.threads, |r| {
+        outln!(
+            "  {} triangles: build {:.3} s, {:.0} B/triangle, {:.2} M closest rays/s, point {:.3} s, area {:.3} s (naive {:.3} s)",
+            r.triangles,
+            r.build_s,
+            r.bytes_per_triangle,
+            r.closest_mrays_s,
+            r.point_1spp_s,
+            r.area_s,
+            r.area_naive_s
+        );
+    });
+    outln!("{}", scale::scale_table(&rows));
+    let csv = a.out.join("scale.csv");
+    let text = scale::scale_csv(&rows).map_err(|e| anyhow!("{e}"))?;
+    image_io::write_atomically(&csv, |f| std::io::Write::write_all(f, text.as_bytes()))?;
+    let png = a.out.join("scale.png");
+    let rgb = scale::scale_plot(&rows).map_err(|e| anyhow!("{e}"))?;
+    let (w, h) = scale::SCALE_PLOT_SIZE;
+    let data = image_io::encode_png(w, h, &rgb, &[]).map_err(|e| anyhow!("{e}"))?;
+    image_io::write_atomically(&png, |f| std::io::Write::write_all(f, &data))?;
+    outln!("wrote {} and {}", csv.display(), png.display());
+    Ok(())
+}
+
 /// `penumbra bench`.
 pub fn bench(a: &BenchArgs) -> Result<()> {
+    if let Some(counts) = &a.scale {
+        return bench_scale(a, counts);
+    }
     let (scene, settings) = match &a.scene {
         Some(p) => prepare(p, &a.opts)?,
         None => {

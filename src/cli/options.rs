@@ -85,7 +85,10 @@ pub struct SceneOptions {
 
 /// Loads a scene and applies the options: returns the scene with its overrides and the settings.
 pub fn prepare(path: &Path, o: &SceneOptions) -> Result<(Scene, RenderSettings)> {
-    let mut scene = scene::load_scene_file(path).map_err(|e| anyhow!("{e}"))?;
+    let mut scene = scene::open_scene(path).map_err(|e| anyhow!("{e}"))?;
+    for w in &scene.warnings {
+        eprintln!("penumbra: warning: {w}");
+    }
     apply_options(&mut scene, o).map(|s| (scene, s))
 }
 

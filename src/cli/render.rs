@@ -6,7 +6,6 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use penumbra_core::image_io;
 use penumbra_core::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
-use penumbra_core::scene::Scene;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -33,7 +32,9 @@ pub struct RenderArgs {
 
 /// `penumbra render`.
 pub fn render(a: &RenderArgs) -> Result<()> {
+    let t_load = Instant::now();
     let (scene, settings) = prepare(&a.scene, &a.opts)?;
+    let load_secs = t_load.elapsed().as_secs_f64();
     if !(a.exposure.is_finite() && a.exposure >= 0.0) {
         bail!(
             "--exposure must be a finite number >= 0, got {}",
@@ -44,10 +45,20 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     if let Some(e) = &a.exr {
         check_output(e, &[&a.scene, &a.output])?;
     }
+    let t_build = Instant::now();
+    let ctx = Arc::new(RenderContext::new(&scene, &settings));
+    let build_secs = t_build.elapsed().as_secs_f64();
+    outln!(
+        "scene: {} triangles, {} area and {} point lights; loaded in {:.3} s, acceleration built in {:.3} s",
+        scene.surface_count(),
+        scene.area_lights.len(),
+        scene.point_lights.len(),
+        load_secs,
+        build_secs
+    );
     let t0 = Instant::now();
-    let film = render_with_progress(&scene, &settings, a.threads)?;
+    let (film, rays) = render_with_progress(ctx, &settings, a.threads)?;
     let elapsed = t0.elapsed();
-    let (film, rays) = film;
     let mean = film.mean();
     let text = [
         (
@@ -101,11 +112,10 @@ pub fn render(a: &RenderArgs) -> Result<()> {
 
 /// Renders in one pass with a progress bar on a terminal.
 pub fn render_with_progress(
-    scene: &Scene,
+    ctx: Arc<RenderContext>,
     settings: &RenderSettings,
     threads: usize,
 ) -> Result<(Film, penumbra_core::integrator::RayCounts)> {
-    let ctx = Arc::new(RenderContext::new(scene, settings));
     let plan = final_plan(settings);
     let ntiles = penumbra_core::render::tiles(settings.width, settings.height).len() as u64
         * plan.len() as u64;

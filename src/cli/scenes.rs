@@ -14,6 +14,10 @@ pub struct ScenesArgs {
     /// Output folder (created if missing); `scenes/` of the source tree holds the committed ones.
     #[arg(long, default_value = "scenes")]
     pub out: PathBuf,
+    /// Write the large scenes instead (about 10^6 triangles each, models of 20-60 MB; not
+    /// committed): the subdivided bunny as PLY, GLB and OBJ, and a displaced sphere.
+    #[arg(long)]
+    pub large: bool,
 }
 
 /// `penumbra scenes`.
@@ -23,15 +27,25 @@ pub fn scenes(a: &ScenesArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
-    for (stem, scene, comment) in procedural::generated() {
-        let text = scene_to_toml(&scene, comment).map_err(|e| anyhow!("{stem}: {e}"))?;
-        let path = a.out.join(format!("{stem}.toml"));
+    let list = if a.large {
+        procedural::large()
+    } else {
+        procedural::generated()
+    };
+    for g in list {
+        for (name, bytes) in &g.models {
+            let path = a.out.join(name);
+            image_io::write_atomically(&path, |f| std::io::Write::write_all(f, bytes))?;
+            outln!("wrote {} ({} bytes)", path.display(), bytes.len());
+        }
+        let text = scene_to_toml(&g.scene, g.comment).map_err(|e| anyhow!("{}: {e}", g.stem))?;
+        let path = a.out.join(format!("{}.toml", g.stem));
         image_io::write_atomically(&path, |f| std::io::Write::write_all(f, text.as_bytes()))?;
-        outln!(
-            "wrote {} ({} triangles)",
-            path.display(),
-            scene.triangles.len()
-        );
+        match g.scene.surface_count() {
+            // The large scenes' meshes are only in their model files.
+            0 => outln!("wrote {}", path.display()),
+            n => outln!("wrote {} ({n} triangles)", path.display()),
+        }
     }
     Ok(())
 }

@@ -247,6 +247,7 @@ pub(crate) fn scene_of(tris: &[[DVec3; 3]], eye: DVec3) -> Scene {
             .iter()
             .map(|v| SceneTriangle { v: *v, material: 0 })
             .collect(),
+        meshes: Vec::new(),
         point_lights: Vec::new(),
         area_lights: Vec::new(),
         schemes: Vec::new(),
@@ -258,6 +259,7 @@ pub(crate) fn scene_of(tris: &[[DVec3; 3]], eye: DVec3) -> Scene {
             model: ShadingModel::Classic,
             sampler: SamplerKind::Halton,
         },
+        warnings: Vec::new(),
     }
 }
 

@@ -8,13 +8,22 @@ use glam::Vec3;
 const BINS: usize = 12;
 /// Most triangles in a leaf of the binary tree.
 const MAX_LEAF: usize = 4;
+/// Subtrees of at least this many triangles build their two halves in parallel (only the top
+/// levels of a big tree: each parallel half is built into a list of its own, then copied).
+const PARALLEL_MIN: usize = 1 << 17;
 
 /// A triangle as the builder sees it.
 struct BuildPrim {
     bounds: Bounds3,
-    centroid: Vec3,
     /// Input index of the triangle.
     index: u32,
+}
+
+impl BuildPrim {
+    #[inline]
+    fn centroid(&self) -> Vec3 {
+        (self.bounds.min + self.bounds.max) * 0.5
+    }
 }
 
 /// A node of the binary SAH tree the builder makes first (then collapsed into [`super::node::WideNode`]s):
@@ -34,7 +43,7 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
     let mut cbounds = Bounds3::EMPTY;
     for p in prims.iter() {
         bounds = bounds.union(p.bounds);
-        cbounds = cbounds.with(p.centroid);
+        cbounds = cbounds.with(p.centroid());
     }
     let index = nodes.len() as u32;
     nodes.push(Node {
@@ -51,7 +60,9 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
     } else {
         2
     };
-    if n == 1 || (n <= MAX_LEAF && extent[axis] <= 0.0) {
+    // Leaves of up to four fill the four-triangle packets (one SIMD test for the four);
+    // smaller leaves would leave packet lanes empty and multiply the memory per triangle.
+    if n <= MAX_LEAF {
         return index;
     }
 
@@ -61,21 +72,24 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
         let scale = BINS as f32 / extent[axis];
         let bin_of = |c: Vec3| (((c[axis] - cbounds.min[axis]) * scale) as usize).min(BINS - 1);
         for p in prims.iter() {
-            let b = &mut bins[bin_of(p.centroid)];
+            let b = &mut bins[bin_of(p.centroid())];
             b.0 = b.0.union(p.bounds);
             b.1 += 1;
         }
+        // The boxes and counts left and right of every split, by one sweep each way (min and
+        // max are exact, so these equal the boxes of the bins unioned in any order).
+        let mut right = [(Bounds3::EMPTY, 0usize); BINS];
+        let mut acc = (Bounds3::EMPTY, 0usize);
+        for split in (1..BINS).rev() {
+            acc = (acc.0.union(bins[split].0), acc.1 + bins[split].1);
+            right[split] = acc;
+        }
         let mut best = (f32::INFINITY, 0usize);
+        let (mut lb, mut lc) = (Bounds3::EMPTY, 0usize);
         for split in 1..BINS {
-            let (mut lb, mut lc, mut rb, mut rc) = (Bounds3::EMPTY, 0, Bounds3::EMPTY, 0);
-            for b in &bins[..split] {
-                lb = lb.union(b.0);
-                lc += b.1;
-            }
-            for b in &bins[split..] {
-                rb = rb.union(b.0);
-                rc += b.1;
-            }
+            lb = lb.union(bins[split - 1].0);
+            lc += bins[split - 1].1;
+            let (rb, rc) = right[split];
             if lc == 0 || rc == 0 {
                 continue;
             }
@@ -84,17 +98,11 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
                 best = (cost, split);
             }
         }
-        let leaf_cost = n as f32 * bounds.surface_area();
-        // Traversal step costs about as much as one triangle test here.
-        let split_cost = bounds.surface_area() + best.0;
-        if n <= MAX_LEAF && leaf_cost <= split_cost {
-            return index;
-        }
         if best.0.is_finite() {
             let split = best.1;
             let mut i = 0;
             for j in 0..n {
-                if bin_of(prims[j].centroid) < split {
+                if bin_of(prims[j].centroid()) < split {
                     prims.swap(i, j);
                     i += 1;
                 }
@@ -108,8 +116,29 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
     };
     let mid = if mid == 0 || mid == n { n / 2 } else { mid };
     let (left, right) = prims.split_at_mut(mid);
-    build(left, first, nodes);
-    let r = build(right, first + mid as u32, nodes);
+    let r = if n >= PARALLEL_MIN {
+        // The two subtrees in parallel, each into its own list (node indices relative to
+        // it), then appended: the same nodes in the same order as the sequential build.
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        rayon::join(
+            || build(left, first, &mut a),
+            || build(right, first + mid as u32, &mut b),
+        );
+        let base_a = nodes.len() as u32;
+        let base_b = base_a + a.len() as u32;
+        for (list, base) in [(a, base_a), (b, base_b)] {
+            nodes.extend(list.into_iter().map(|mut m| {
+                if m.count == 0 {
+                    m.offset += base;
+                }
+                m
+            }));
+        }
+        base_b
+    } else {
+        build(left, first, nodes);
+        build(right, first + mid as u32, nodes)
+    };
     let node = &mut nodes[index as usize];
     node.offset = r;
     node.count = 0;
@@ -119,19 +148,20 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
 /// The binary tree over `tris`, as nodes in depth-first order (a node's first child follows
 /// it), and the input indices of the triangles in the order its leaves reference them.
 pub(super) fn build_tree(tris: &[crate::geometry::Triangle]) -> (Vec<Node>, Vec<u32>) {
+    use rayon::prelude::*;
     let mut prims: Vec<BuildPrim> = tris
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, t)| {
             let bounds = t.bounds();
             BuildPrim {
                 bounds,
-                centroid: (bounds.min + bounds.max) * 0.5,
                 index: i as u32,
             }
         })
         .collect();
-    let mut nodes = Vec::with_capacity(2 * tris.len().max(1));
+    // Leaves of up to four: about n / 2 nodes (it grows if need be).
+    let mut nodes = Vec::with_capacity(tris.len().div_ceil(2));
     if !prims.is_empty() {
         build(&mut prims, 0, &mut nodes);
     }

@@ -19,14 +19,11 @@ impl Collapse<'_> {
         let first = out.packets.len();
         let ids = &self.order[n.offset as usize..n.offset as usize + n.count as usize];
         for chunk in ids.chunks(4) {
-            let tris: Vec<Triangle> = chunk.iter().map(|&i| self.tris[i as usize]).collect();
-            let slot = out.packets.len() as u32 * 4;
-            for (lane, &i) in chunk.iter().enumerate() {
-                out.slots[i as usize] = slot + lane as u32;
+            let mut tris = [self.tris[chunk[0] as usize]; 4];
+            for (t, &i) in tris.iter_mut().zip(chunk) {
+                *t = self.tris[i as usize];
             }
-            out.packets.push(Tri4::new(&tris));
-            out.tris
-                .push([0, 1, 2, 3].map(|l| tris[if l < tris.len() { l } else { 0 }]));
+            out.packets.push(Tri4::new(&tris[..chunk.len()]));
             out.prim_ids
                 .push([0, 1, 2, 3].map(|l| chunk[if l < chunk.len() { l } else { 0 }]));
         }

@@ -13,7 +13,7 @@ mod traverse8;
 
 use crate::geometry::ray8::LANES;
 use crate::geometry::simd::{F8, M8};
-use crate::geometry::{Bounds3, Intersector, Ray, Ray8, Tri4, TriHit, Triangle};
+use crate::geometry::{Bounds3, Intersector, Ray, Ray8, Tri4, Tri4Plane, TriHit, Triangle};
 use build::build_tree;
 use collapse::Collapse;
 use node::{WideNode, empty_node, set_child};
@@ -24,13 +24,13 @@ use node::{WideNode, empty_node, set_child};
 pub struct Bvh {
     nodes: Vec<WideNode>,
     packets: Vec<Tri4>,
-    /// The scalar triangles of each packet (unused lanes repeat lane 0), for the exact fallback
-    /// of the packet kernels and for [`Bvh::triangle`].
-    tris: Vec<[Triangle; 4]>,
+    /// The projected intersector's data per packet, built on its first traversal.
+    planes: std::sync::OnceLock<Vec<Tri4Plane>>,
+    /// The triangles, in input order (for [`Bvh::triangle`], the packet kernels' exact
+    /// fallback and the region queries).
+    tris: Vec<Triangle>,
     /// Input index of each lane of each packet.
     prim_ids: Vec<[u32; 4]>,
-    /// Where input triangle `i` is stored: packet * 4 + lane.
-    slots: Vec<u32>,
     /// Bounds of all triangles (empty box when there are none).
     bounds: Bounds3,
 }
@@ -48,13 +48,17 @@ impl Bvh {
     /// Builds a BVH over `tris`.
     pub fn new(tris: Vec<Triangle>) -> Bvh {
         let (bin, order) = build_tree(&tris);
+        let bounds = tris.iter().fold(Bounds3::EMPTY, |b, t| b.union(t.bounds()));
+        // Exactly the packets the leaves need (ceil(count / 4) each), so nothing is reserved
+        // twice over.
+        let npackets: usize = bin.iter().map(|n| (n.count as usize).div_ceil(4)).sum();
         let mut out = Bvh {
             nodes: Vec::new(),
-            packets: Vec::new(),
+            packets: Vec::with_capacity(npackets),
+            planes: std::sync::OnceLock::new(),
             tris: Vec::new(),
-            prim_ids: Vec::new(),
-            slots: vec![0; tris.len()],
-            bounds: tris.iter().fold(Bounds3::EMPTY, |b, t| b.union(t.bounds())),
+            prim_ids: Vec::with_capacity(npackets),
+            bounds,
         };
         if !bin.is_empty() {
             let c = Collapse {
@@ -71,17 +75,43 @@ impl Bvh {
                 c.node(0, &mut out);
             }
         }
+        out.nodes.shrink_to_fit();
+        out.tris = tris;
         out
+    }
+
+    /// The projected intersector's packets (built on first use).
+    pub(crate) fn planes(&self) -> &[Tri4Plane] {
+        self.planes.get_or_init(|| {
+            let tri = |i: u32| self.tris[i as usize];
+            self.prim_ids
+                .iter()
+                .map(|ids| Tri4Plane::new(&ids.map(tri)))
+                .collect()
+        })
     }
 
     /// Number of triangles.
     pub fn len(&self) -> usize {
-        self.slots.len()
+        self.tris.len()
     }
 
     /// Whether the BVH holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.slots.is_empty()
+        self.tris.is_empty()
+    }
+
+    /// Bytes the BVH holds on the heap (nodes, packets, triangles, indices).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.nodes.capacity() * size_of::<WideNode>()
+            + self.packets.capacity() * size_of::<Tri4>()
+            + self
+                .planes
+                .get()
+                .map_or(0, |p| p.capacity() * size_of::<Tri4Plane>())
+            + self.tris.capacity() * size_of::<Triangle>()
+            + self.prim_ids.capacity() * size_of::<[u32; 4]>()
     }
 
     /// Bounds of all the triangles (an empty box, min > max, when there are none).
@@ -92,8 +122,7 @@ impl Bvh {
     /// The triangle with this input index.
     #[inline]
     pub fn triangle(&self, prim: u32) -> &Triangle {
-        let s = self.slots[prim as usize] as usize;
-        &self.tris[s / 4][s % 4]
+        &self.tris[prim as usize]
     }
 
     /// Closest hit with `t` in (0, `t_max`).

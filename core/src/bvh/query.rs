@@ -75,7 +75,7 @@ impl Bvh {
                         if lane > 0 && ids[lane] == ids[0] {
                             break;
                         }
-                        if keep(ids[lane], &self.tris[p][lane]) {
+                        if keep(ids[lane], &self.tris[ids[lane] as usize]) {
                             out.push(ids[lane]);
                         }
                     }

@@ -3,7 +3,7 @@
 use super::Bvh;
 use super::node::{LEAF, STACK, WIDTH};
 use crate::geometry::simd::F4;
-use crate::geometry::{Hit4, Intersector, Ray, gamma};
+use crate::geometry::{Hit4, Intersector, PacketTris, Ray, gamma};
 use glam::Vec3;
 use std::mem::MaybeUninit;
 
@@ -23,6 +23,11 @@ impl Bvh {
         }
         let mut t_max = t_max;
         let pre = I::prepare(ray);
+        let planes = if I::READS_PLANE {
+            Some(self.planes())
+        } else {
+            None
+        };
         let inv = (Vec3::ONE / ray.d).to_array();
         let o = ray.o.to_array();
         // Per axis, which of a box's two planes the ray meets first: near[a] is the index of
@@ -131,7 +136,9 @@ impl Bvh {
             } else {
                 let first = ((cur & !LEAF) >> 4) as usize;
                 for p in first..=first + (cur & 15) as usize {
-                    let h = I::intersect4(&self.tris[p], &self.packets[p], ray, &pre, t_max);
+                    let plane = planes.map(|v| &v[p]);
+                    let tris = PacketTris::new(&self.tris, &self.prim_ids[p]);
+                    let h = I::intersect4(tris, &self.packets[p], plane, ray, &pre, t_max);
                     if h.mask != 0 && on_leaf_hit(p, h, &mut t_max) {
                         return;
                     }

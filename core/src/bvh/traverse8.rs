@@ -58,7 +58,13 @@ impl Bvh {
                         if lane > 0 && ids[lane] == ids[0] {
                             break;
                         }
-                        let h = I::intersect8(&self.tris[p][lane], rays, pre, tm, m & active);
+                        let h = I::intersect8(
+                            &self.tris[self.prim_ids[p][lane] as usize],
+                            rays,
+                            pre,
+                            tm,
+                            m & active,
+                        );
                         if h.mask != 0 {
                             on_hit(p, lane, &h, t_max, &mut active);
                             if active == 0 {

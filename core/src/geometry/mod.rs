@@ -15,12 +15,14 @@ mod triangle;
 
 pub use bounds::Bounds3;
 pub use interaction::{ShadingPoint, shading_frame};
-pub use intersect::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
+pub use intersect::{
+    Intersector, IntersectorKind, PacketTris, ProjectedIntersector, WatertightIntersector,
+};
 pub use offset::{
     gamma, next_float_down, next_float_up, offset_ray_origin, offset_ray_origin_lanes, point_error,
     round_away, spawn_ray_to,
 };
-pub use packet::{Hit4, Tri4};
+pub use packet::{Hit4, Tri4, Tri4Plane};
 pub use ray8::{Hit8, Ray8};
 pub use triangle::Triangle;
 

@@ -6,16 +6,24 @@
 use super::Triangle;
 use super::simd::{F4, M4};
 
-/// Four triangles, lane `i` holding triangle `i`. A packet of fewer than four triangles repeats
-/// its first triangle in the unused lanes, which changes no closest or any hit.
+/// Four triangles' vertices, lane `i` holding triangle `i` (what the watertight test reads). A
+/// packet of fewer than four triangles repeats its first triangle in the unused lanes, which
+/// changes no closest or any hit.
 #[derive(Clone, Copy, Debug)]
 pub struct Tri4 {
-    /// Vertex `j`, axis `a` at `v[j][a]` (watertight test).
+    /// Vertex `j`, axis `a` at `v[j][a]`.
     pub v: [[F4; 3]; 3],
-    /// Geometric normal per axis (projected test).
+    /// Geometric normal per axis.
     pub n: [F4; 3],
     /// |normal| per axis.
     pub n_abs: [F4; 3],
+}
+
+/// What the projected test reads of four triangles (lanes as in [`Tri4`]). Kept apart from
+/// [`Tri4`], and built only when a projected traversal first needs it: it is about the size of the
+/// vertices and normals, and the default intersector never reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Tri4Plane {
     /// Plane offset `n . v0`.
     pub plane_d: F4,
     /// Bound on the vertices' distance from the stored plane.
@@ -30,9 +38,30 @@ pub struct Tri4 {
     pub pe: [[F4; 2]; 3],
 }
 
+/// The value of `g` per lane of up to four triangles (unused lanes repeat the first).
+fn lanes(tris: &[Triangle], g: impl Fn(&Triangle) -> f32) -> F4 {
+    let lane = |i: usize| &tris[if i < tris.len() { i } else { 0 }];
+    F4::from_array([0, 1, 2, 3].map(|i| g(lane(i))))
+}
+
 impl Tri4 {
     /// Packs one to four triangles.
     pub fn new(tris: &[Triangle]) -> Tri4 {
+        assert!(
+            !tris.is_empty() && tris.len() <= 4,
+            "a packet holds 1 to 4 triangles"
+        );
+        Tri4 {
+            v: [0, 1, 2].map(|j| [0, 1, 2].map(|a| lanes(tris, |t| t.v[j].to_array()[a]))),
+            n: [0, 1, 2].map(|a| lanes(tris, |t| t.n.to_array()[a])),
+            n_abs: [0, 1, 2].map(|a| lanes(tris, |t| t.n.abs().to_array()[a])),
+        }
+    }
+}
+
+impl Tri4Plane {
+    /// Packs one to four triangles.
+    pub fn new(tris: &[Triangle]) -> Tri4Plane {
         assert!(
             !tris.is_empty() && tris.len() <= 4,
             "a packet holds 1 to 4 triangles"
@@ -43,10 +72,7 @@ impl Tri4 {
             M4::from_bits((0..4).map(|i| (g(lane(i)) as u32) << i).sum())
         };
         let proj = |t: &Triangle, j: usize, k: usize| t.v[j].to_array()[t.proj[k] as usize];
-        Tri4 {
-            v: [0, 1, 2].map(|j| [0, 1, 2].map(|a| f(&|t| t.v[j].to_array()[a]))),
-            n: [0, 1, 2].map(|a| f(&|t| t.n.to_array()[a])),
-            n_abs: [0, 1, 2].map(|a| f(&|t| t.n.abs().to_array()[a])),
+        Tri4Plane {
             plane_d: f(&|t| t.plane_d),
             plane_err: f(&|t| t.plane_err),
             // proj = [1, 2] drops x, [2, 0] drops y, [0, 1] drops z.

@@ -3,7 +3,7 @@ use glam::Vec3;
 
 /// A triangle with the data both intersectors need, computed once at creation (as the original
 /// program did).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Triangle {
     /// Vertices.
     pub v: [Vec3; 3],

@@ -180,14 +180,14 @@ impl Integrator<'_> {
         } else {
             // Many candidates: the light's occluder BVH (a superset, in SIMD packets) beats
             // testing them one by one.
-            let occ_bvh = (candidates.len() > PACKET_CANDIDATES).then_some(&occluders.bvh);
+            let use_set = candidates.len() > PACKET_CANDIDATES;
             for (j, b) in blocked.iter_mut().enumerate() {
                 let d = Vec3::new(segments.x[j], segments.y[j], segments.z[j]);
                 let (ray, t_max) = (Ray::new(o, d), segments.t_max[j]);
                 *b = if t_max <= 0.0 {
                     false // not traced
-                } else if let Some(occ) = occ_bvh {
-                    occ.any_hit::<I>(&ray, t_max)
+                } else if use_set {
+                    occluders.any_hit::<I>(bvh, &ray, t_max)
                 } else if self.settings.classify_shadows {
                     // Only the possible occluders can block this segment.
                     let pre = I::prepare(&ray);

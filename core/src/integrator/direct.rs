@@ -61,9 +61,7 @@ impl Integrator<'_> {
                 let ray = Ray::new(up, l.p - up);
                 if self.settings.classify_shadows {
                     // Only the triangles that can ever block this light need testing.
-                    self.accel.point_occluders[li]
-                        .bvh
-                        .any_hit::<I>(&ray, SHADOW_T_MAX)
+                    self.accel.point_occluders[li].any_hit::<I>(bvh, &ray, SHADOW_T_MAX)
                 } else {
                     bvh.any_hit::<I>(&ray, SHADOW_T_MAX)
                 }

@@ -5,10 +5,10 @@
 //! the query API the integrators use.
 
 use crate::bvh::Bvh;
-use crate::geometry::{Bounds3, Triangle};
+use crate::geometry::Triangle;
 use crate::lights::{LightPolygon, Lights, flat};
 use crate::scene::{LightMode, Scene};
-use crate::visibility::{Occluders, Unblocked, unblocked_surfaces};
+use crate::visibility::{Occluders, UnblockedMap, unblocked_surfaces};
 use glam::{DVec3, Vec3};
 
 /// What a primitive of the BVH is.
@@ -23,7 +23,8 @@ pub enum Prim {
 /// The acceleration structure and lights of a scene for one light mode.
 #[derive(Debug)]
 pub struct PreparedScene {
-    /// World position of the local origin (the camera eye).
+    /// World position of the local origin: the camera eye when the scene was prepared (moving
+    /// the camera later keeps it).
     pub origin: DVec3,
     /// BVH over surfaces and (in area mode) emitters.
     pub bvh: Bvh,
@@ -46,9 +47,9 @@ pub struct PreparedScene {
     /// meets the convex hull of the triangle (or a cell of it) and the light, so that the
     /// points there see the whole light (above their horizon) and need no shadow
     /// classification. See [`unblocked_surfaces`].
-    pub area_unblocked: Vec<Vec<Unblocked>>,
+    pub area_unblocked: Vec<UnblockedMap>,
     /// The same per point light: where a shadow ray could only arrive.
-    pub point_unblocked: Vec<Vec<Unblocked>>,
+    pub point_unblocked: Vec<UnblockedMap>,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -59,18 +60,38 @@ impl PreparedScene {
     pub fn new(scene: &Scene, mode: LightMode) -> PreparedScene {
         let origin = scene.camera.eye;
         let local = |p: DVec3| (p - origin).as_vec3();
-        let mut tris = Vec::with_capacity(scene.triangles.len());
-        let mut prims = Vec::with_capacity(scene.triangles.len());
+        let nsurf = scene.surface_count();
+        let lights = Lights::new(scene, mode, origin);
+        // Exact capacities: a million-triangle scene must not reserve twice its triangles.
+        let n = nsurf + lights.area_tris.len();
+        let mut tris = Vec::with_capacity(n);
+        let mut prims = Vec::with_capacity(n);
         for t in &scene.triangles {
             tris.push(Triangle::new(local(t.v[0]), local(t.v[1]), local(t.v[2])));
             prims.push(Prim::Surface(t.material));
         }
-        let lights = Lights::new(scene, mode, origin);
+        // A mesh's triangles in parallel (each normal is computed in f64), in the same order
+        // as [`Scene::surfaces`].
+        for m in &scene.meshes {
+            use rayon::prelude::*;
+            let start = tris.len();
+            tris.resize(start + m.mesh.indices.len(), Triangle::default());
+            tris[start..]
+                .par_iter_mut()
+                .zip(m.mesh.indices.par_iter())
+                .for_each(|(t, f)| {
+                    let v = f.map(|i| local(m.mesh.positions[i as usize]));
+                    *t = Triangle::new(v[0], v[1], v[2]);
+                });
+            prims.extend(m.materials.iter().map(|&k| Prim::Surface(k)));
+        }
         for (i, lt) in lights.area_tris.iter().enumerate() {
             tris.push(lt.tri);
             prims.push(Prim::Emitter(i as u32));
         }
-        let scene_box = tris.iter().fold(Bounds3::EMPTY, |b, t| b.union(t.bounds()));
+        let bvh = Bvh::new(tris);
+
+        let scene_box = bvh.bounds();
         let area_ranges: Vec<std::ops::Range<usize>> = (0..lights.areas.len())
             .map(|li| {
                 let start = lights.area_tris.partition_point(|t| t.light < li as u32);
@@ -88,12 +109,11 @@ impl PreparedScene {
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
                 let own = if flat(&light_tris(li)) {
-                    let first = scene.triangles.len();
-                    first + area_ranges[li].start..first + area_ranges[li].end
+                    nsurf + area_ranges[li].start..nsurf + area_ranges[li].end
                 } else {
                     0..0
                 };
-                Occluders::new(&tris, &scene_box, &pts, own)
+                Occluders::new(&bvh, &scene_box, &pts, own)
             })
             .collect();
         let area_polygons = (0..lights.areas.len())
@@ -102,29 +122,24 @@ impl PreparedScene {
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
-                unblocked_surfaces(
-                    &tris[..scene.triangles.len()],
-                    &tris,
-                    &pts,
-                    &area_occluders[li],
-                )
+                unblocked_surfaces(&bvh, nsurf, &pts, &area_occluders[li])
             })
             .collect();
         let point_occluders: Vec<Occluders> = lights
             .points
             .iter()
-            .map(|l| Occluders::new(&tris, &scene_box, &[l.p], 0..0))
+            .map(|l| Occluders::new(&bvh, &scene_box, &[l.p], 0..0))
             .collect();
         let point_unblocked = lights
             .points
             .iter()
             .zip(&point_occluders)
-            .map(|(l, occ)| unblocked_surfaces(&tris[..scene.triangles.len()], &tris, &[l.p], occ))
+            .map(|(l, occ)| unblocked_surfaces(&bvh, nsurf, &[l.p], occ))
             .collect();
         PreparedScene {
             origin,
             all_occluders: std::sync::OnceLock::new(),
-            bvh: Bvh::new(tris),
+            bvh,
             prims,
             lights,
             mode,
@@ -141,30 +156,39 @@ impl PreparedScene {
     /// sees area light `light` unblocked, whatever its position ([`PreparedScene::area_unblocked`]).
     #[inline]
     pub fn unblocked(&self, light: usize, prim: u32, bary: Option<(f32, f32)>) -> bool {
-        self.area_unblocked[light]
-            .get(prim as usize)
-            .is_some_and(|u| u.at(bary))
+        self.area_unblocked[light].at(prim, bary)
     }
 
     /// [`PreparedScene::unblocked`] for point light `light`: its shadow ray could only arrive.
     #[inline]
     pub fn point_unblocked(&self, light: usize, prim: u32, bary: Option<(f32, f32)>) -> bool {
-        self.point_unblocked[light]
-            .get(prim as usize)
-            .is_some_and(|u| u.at(bary))
+        self.point_unblocked[light].at(prim, bary)
     }
 
     /// Every triangle of the scene as one occluder set, for a light that is not part of the
     /// scene (tests of the exact integrator); built on first use, since renders never need it.
     pub fn all_occluders(&self) -> &Occluders {
-        self.all_occluders.get_or_init(|| {
-            let n = self.prims.len() as u32;
-            Occluders {
-                bvh: Bvh::new((0..n).map(|i| *self.bvh.triangle(i)).collect()),
-                prims: (0..n).collect(),
-                isolated: false,
-            }
-        })
+        self.all_occluders
+            .get_or_init(|| Occluders::everything(&self.bvh))
+    }
+
+    /// Bytes the prepared scene holds on the heap (the BVH, primitive kinds, occluder sets and
+    /// unblocked maps; the lights' few bytes aside).
+    pub fn heap_bytes(&self) -> usize {
+        self.bvh.heap_bytes()
+            + self.prims.capacity() * std::mem::size_of::<Prim>()
+            + self
+                .area_occluders
+                .iter()
+                .chain(&self.point_occluders)
+                .map(Occluders::heap_bytes)
+                .sum::<usize>()
+            + self
+                .area_unblocked
+                .iter()
+                .chain(&self.point_unblocked)
+                .map(UnblockedMap::heap_bytes)
+                .sum::<usize>()
     }
 
     /// A world position in local coordinates.

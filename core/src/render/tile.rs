@@ -78,13 +78,20 @@ impl RenderContext {
     }
 
     /// Like [`RenderContext::new`] but reusing an acceleration structure built for this scene's
-    /// geometry and `settings.light`.
+    /// geometry and `settings.light` (with any camera: rays start at the eye in the structure's
+    /// local coordinates).
     pub fn with_accel(scene: &Scene, settings: &RenderSettings, accel: Arc<PreparedScene>) -> Self {
+        let camera = PinholeCamera::with_origin(
+            &scene.camera,
+            settings.width,
+            settings.height,
+            accel.origin,
+        );
         RenderContext {
             accel,
             shade: ShadeParams::from_scene(scene, settings.model),
             settings: settings.clone(),
-            camera: PinholeCamera::new(&scene.camera, settings.width, settings.height),
+            camera,
         }
     }
 }

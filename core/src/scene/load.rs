@@ -64,7 +64,7 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| file.clone());
-    parse_scene(&text, &file).map(|mut s| {
+    parse_scene_in(&text, &file, path.parent()).map(|mut s| {
         if s.name.is_empty() {
             s.name = name.trim_end_matches(".toml").to_string();
         }
@@ -79,13 +79,13 @@ fn line_col_bytes(bytes: &[u8], offset: usize) -> (usize, usize) {
     (line, col)
 }
 
-struct Ctx<'a> {
+pub(super) struct Ctx<'a> {
     text: &'a str,
     file: &'a str,
 }
 
 impl Ctx<'_> {
-    fn at(&self, span: Range<usize>, message: impl Into<String>) -> SceneError {
+    pub(super) fn at(&self, span: Range<usize>, message: impl Into<String>) -> SceneError {
         let location = (span.end > 0).then(|| line_col_bytes(self.text.as_bytes(), span.start));
         SceneError {
             file: self.file.to_string(),
@@ -95,8 +95,15 @@ impl Ctx<'_> {
     }
 }
 
-/// Parses and validates a scene from TOML text; `file` names it in error messages.
+/// Parses and validates a scene from TOML text; `file` names it in error messages. Model files
+/// of `[[meshes]]` are looked up relative to the current folder.
 pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
+    parse_scene_in(text, file, None)
+}
+
+/// [`parse_scene`] for a scene file in the folder `dir`, which its `[[meshes]]` paths are
+/// relative to.
+pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scene, SceneError> {
     let cx = Ctx { text, file };
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let msg = e.message().trim().to_string();
@@ -161,6 +168,16 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
             ks,
         });
     }
+    let mut area_lights = Vec::new();
+    let mut warnings = Vec::new();
+    let meshes = super::meshes::load_meshes(
+        &cx,
+        &raw.meshes,
+        dir,
+        &mut materials,
+        &mut area_lights,
+        &mut warnings,
+    )?;
     let find_material = |name: &Spanned<String>| -> Result<u32, SceneError> {
         materials
             .iter()
@@ -206,7 +223,6 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
         });
     }
 
-    let mut area_lights = Vec::new();
     for (i, l) in raw.area_lights.iter().enumerate() {
         let l = l.get_ref();
         let what = format!("area light {i}");
@@ -226,6 +242,7 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
             triangles: tris,
             color,
             radiance,
+            from_mesh: None,
         });
     }
 
@@ -298,10 +315,12 @@ pub fn parse_scene(text: &str, file: &str) -> Result<Scene, SceneError> {
         materials,
         ambient,
         triangles,
+        meshes,
         point_lights,
         area_lights,
         schemes,
         defaults,
+        warnings,
     })
 }
 
@@ -313,7 +332,7 @@ fn known_list(names: &[&str]) -> String {
     }
 }
 
-fn finite_vec(cx: &Ctx, v: &Spanned<V3<f64>>, what: &str) -> Result<DVec3, SceneError> {
+pub(super) fn finite_vec(cx: &Ctx, v: &Spanned<V3<f64>>, what: &str) -> Result<DVec3, SceneError> {
     let a = v.get_ref().0;
     if a.iter().any(|x| !x.is_finite()) {
         return Err(cx.at(
@@ -324,17 +343,23 @@ fn finite_vec(cx: &Ctx, v: &Spanned<V3<f64>>, what: &str) -> Result<DVec3, Scene
     Ok(DVec3::from_array(a))
 }
 
+/// Whether a triangle has zero area, or is so thin that its normal is noise once stored in
+/// `f32` (the scene file refuses it; a model file's is dropped).
+pub(super) fn degenerate(p: &[DVec3; 3]) -> bool {
+    let e1 = p[1] - p[0];
+    let e2 = p[2] - p[0];
+    let n = e1.cross(e2).length();
+    let tol = 1e-7 * e1.length() * e2.length();
+    n <= tol || n.is_nan() || tol.is_nan() || n == 0.0
+}
+
 fn triangle(cx: &Ctx, v: &Spanned<Tri3>, what: &str) -> Result<[DVec3; 3], SceneError> {
     let a = v.get_ref().0.map(|p| p.0);
     if a.iter().flatten().any(|x| !x.is_finite()) {
         return Err(cx.at(v.span(), format!("{what} has a non-finite coordinate")));
     }
     let p = a.map(DVec3::from_array);
-    let e1 = p[1] - p[0];
-    let e2 = p[2] - p[0];
-    let n = e1.cross(e2).length();
-    // Zero area, or so thin that its normal is noise once stored in f32.
-    if n.is_nan() || n <= 1e-7 * e1.length() * e2.length() || n == 0.0 {
+    if degenerate(&p) {
         return Err(cx.at(v.span(), format!("{what} is degenerate (zero area)")));
     }
     Ok(p)

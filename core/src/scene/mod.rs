@@ -3,15 +3,22 @@
 //! Positions are kept in `f64` world coordinates so that a scene far from the origin loses no
 //! precision before the acceleration structure re-centres it on the camera (see [`crate::prepared`]).
 
+pub mod import;
 mod load;
 mod mesh;
+mod meshes;
+mod model;
 pub mod procedural;
 mod raw;
 mod write;
 
-pub use load::{MAX_IMAGE_SIDE, MAX_SCENE_BYTES, SceneError, load_scene_file, parse_scene};
+pub use load::{
+    MAX_IMAGE_SIDE, MAX_SCENE_BYTES, SceneError, load_scene_file, parse_scene, parse_scene_in,
+};
 pub use mesh::TriangleMesh;
-pub use write::scene_to_toml;
+pub use meshes::file_material_name;
+pub use model::{FLOOR_MATERIAL, model_scene, open_scene};
+pub use write::{scene_to_toml, scene_to_toml_in};
 
 pub use crate::sampling::SamplerKind;
 
@@ -82,6 +89,49 @@ pub struct AreaLight {
     pub color: Vec3,
     /// Physical-model radiance (multiplied by `color`).
     pub radiance: f32,
+    /// The mesh of [`Scene::meshes`] whose emissive triangles these are (None: an
+    /// `[[area_lights]]` entry of the scene file).
+    pub from_mesh: Option<u32>,
+}
+
+/// A `[[meshes]]` entry as the scene file gives it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshSpec {
+    /// The file, as written (relative to the scene file's folder, or absolute).
+    pub file: String,
+    /// The file, resolved.
+    pub path: std::path::PathBuf,
+    /// One scene material for the whole mesh (else the file's own).
+    pub material: Option<String>,
+    /// Uniform scale (applied first).
+    pub scale: f64,
+    /// Rotation in degrees about x, then y, then z (applied after the scale).
+    pub rotate_deg: [f64; 3],
+    /// Translation (applied last).
+    pub translate: [f64; 3],
+}
+
+impl MeshSpec {
+    /// A file's point in world coordinates: scaled, rotated about x, y, z in turn, translated.
+    pub fn to_world(&self, p: DVec3) -> DVec3 {
+        let [rx, ry, rz] = self.rotate_deg.map(f64::to_radians);
+        let rot = glam::DQuat::from_rotation_z(rz)
+            * glam::DQuat::from_rotation_y(ry)
+            * glam::DQuat::from_rotation_x(rx);
+        rot * (p * self.scale) + DVec3::from_array(self.translate)
+    }
+}
+
+/// A mesh of the scene, from a model file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneMesh {
+    /// Where it comes from and how it is placed.
+    pub spec: MeshSpec,
+    /// Its surface triangles in world coordinates (degenerate ones dropped; emissive ones are
+    /// in [`Scene::area_lights`] instead).
+    pub mesh: TriangleMesh,
+    /// Per triangle of `mesh`: the index into [`Scene::materials`].
+    pub materials: Vec<u32>,
 }
 
 /// One entry of a color scheme.
@@ -152,8 +202,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Ambient term (classic model; physical model adds `albedo * ambient`).
     pub ambient: f32,
-    /// Geometry.
+    /// Triangles given in the scene file itself.
     pub triangles: Vec<SceneTriangle>,
+    /// Meshes from model files (`[[meshes]]`).
+    pub meshes: Vec<SceneMesh>,
     /// Point lights.
     pub point_lights: Vec<PointLight>,
     /// Area lights.
@@ -162,9 +214,31 @@ pub struct Scene {
     pub schemes: Vec<ColorScheme>,
     /// Defaults for the render settings.
     pub defaults: RenderDefaults,
+    /// What loading noticed but did not refuse (dropped degenerate triangles, ignored vertex
+    /// normals): one line each, for the front ends to show.
+    pub warnings: Vec<String>,
 }
 
 impl Scene {
+    /// Number of surface triangles (the file's and the meshes').
+    pub fn surface_count(&self) -> usize {
+        self.triangles.len()
+            + self
+                .meshes
+                .iter()
+                .map(|m| m.mesh.indices.len())
+                .sum::<usize>()
+    }
+
+    /// Every surface triangle and its material, the file's first, then each mesh's.
+    pub fn surfaces(&self) -> impl Iterator<Item = ([DVec3; 3], u32)> + '_ {
+        self.triangles.iter().map(|t| (t.v, t.material)).chain(
+            self.meshes.iter().flat_map(|m| {
+                (0..m.mesh.indices.len()).map(|i| (m.mesh.triangle(i), m.materials[i]))
+            }),
+        )
+    }
+
     /// Index of the material with this name.
     pub fn material_index(&self, name: &str) -> Option<usize> {
         self.materials.iter().position(|m| m.name == name)
@@ -217,6 +291,11 @@ impl Scene {
         s.camera.look_at = f(s.camera.look_at);
         for t in &mut s.triangles {
             t.v = t.v.map(f);
+        }
+        for m in &mut s.meshes {
+            for p in &mut m.mesh.positions {
+                *p = f(*p);
+            }
         }
         for l in &mut s.point_lights {
             l.position = f(l.position);

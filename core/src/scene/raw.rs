@@ -99,6 +99,8 @@ pub(super) struct RawScene {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub(super) materials: BTreeMap<String, Spanned<RawMaterial>>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(super) meshes: Vec<Spanned<RawMesh>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub(super) triangles: Vec<Spanned<RawTriangle>>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub(super) point_lights: Vec<Spanned<RawPointLight>>,
@@ -171,6 +173,21 @@ pub(super) struct RawAreaLight {
     pub(super) radiance: Option<Spanned<F32>>,
 }
 
+/// `[[meshes]]`: a model file placed in the scene.
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMesh {
+    pub(super) file: Spanned<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) material: Option<Spanned<String>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) scale: Option<Spanned<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) rotate_deg: Option<Spanned<V3<f64>>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) translate: Option<Spanned<V3<f64>>>,
+}
+
 fn white() -> Spanned<V3<F32>> {
     Spanned::new(0..0, Exact([F32(1.0); 3]))
 }
@@ -192,8 +209,9 @@ fn tri(t: &[glam::DVec3; 3]) -> Spanned<Tri3> {
 }
 
 impl RawScene {
-    /// The file that [`super::parse_scene`] reads back to `scene` (schemes in name order).
-    pub(super) fn of(scene: &Scene) -> RawScene {
+    /// The file that [`super::parse_scene`] reads back to `scene` (schemes in name order);
+    /// model files are named as `file_name` gives them.
+    pub(super) fn of(scene: &Scene, file_name: &dyn Fn(&super::MeshSpec) -> String) -> RawScene {
         let c = &scene.camera;
         let d = &scene.defaults;
         let material = |albedo, ks| {
@@ -228,6 +246,20 @@ impl RawScene {
                 .iter()
                 .map(|m| (m.name.clone(), material(m.albedo, m.ks)))
                 .collect(),
+            meshes: scene
+                .meshes
+                .iter()
+                .map(|m| {
+                    let s = &m.spec;
+                    sp(RawMesh {
+                        file: sp(file_name(s)),
+                        material: s.material.clone().map(sp),
+                        scale: (s.scale != 1.0).then(|| sp(s.scale)),
+                        rotate_deg: (s.rotate_deg != [0.0; 3]).then(|| sp(Exact(s.rotate_deg))),
+                        translate: (s.translate != [0.0; 3]).then(|| sp(Exact(s.translate))),
+                    })
+                })
+                .collect(),
             triangles: scene
                 .triangles
                 .iter()
@@ -252,6 +284,8 @@ impl RawScene {
             area_lights: scene
                 .area_lights
                 .iter()
+                // A mesh's emissive triangles come back with the mesh.
+                .filter(|l| l.from_mesh.is_none())
                 .map(|l| {
                     sp(RawAreaLight {
                         triangles: sp(l.triangles.iter().map(tri).collect()),

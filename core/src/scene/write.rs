@@ -4,11 +4,34 @@
 
 use super::Scene;
 use super::raw::RawScene;
+use std::path::Path;
 
 /// The scene as a TOML document that [`super::parse_scene`] reads back to an equal scene
-/// (schemes in name order); `header` becomes a comment at the top.
+/// (schemes in name order); `header` becomes a comment at the top. Model files are named as
+/// the scene file named them.
 pub fn scene_to_toml(scene: &Scene, header: &str) -> Result<String, String> {
-    let body = toml::to_string(&RawScene::of(scene)).map_err(|e| e.to_string())?;
+    scene_to_toml_with(scene, header, &|s| s.file.clone())
+}
+
+/// [`scene_to_toml`] for a file to be written in the folder `dir`: model files are named
+/// relative to it where they lie below it, else by their absolute path.
+pub fn scene_to_toml_in(scene: &Scene, header: &str, dir: &Path) -> Result<String, String> {
+    let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    scene_to_toml_with(scene, header, &|s| {
+        let path = s.path.canonicalize().unwrap_or_else(|_| s.path.clone());
+        match path.strip_prefix(&dir) {
+            Ok(rel) => rel.to_string_lossy().to_string(),
+            Err(_) => path.to_string_lossy().to_string(),
+        }
+    })
+}
+
+fn scene_to_toml_with(
+    scene: &Scene,
+    header: &str,
+    file_name: &dyn Fn(&super::MeshSpec) -> String,
+) -> Result<String, String> {
+    let body = toml::to_string(&RawScene::of(scene, file_name)).map_err(|e| e.to_string())?;
     let comment: String = header.lines().map(|l| format!("# {l}\n")).collect();
     Ok(format!("{comment}{body}"))
 }

@@ -34,6 +34,7 @@ pub enum ShadowClass {
 /// `self_prim` (the triangle `sp` lies on).
 /// Conservative: a triangle that blocks any such segment is always listed.
 fn gather(
+    scene: &Bvh,
     occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
@@ -48,7 +49,6 @@ fn gather(
     let reach = Bounds3::of_points(verts.iter().copied()).with(sp.p);
     let pad = Vec3::splat(1e-5 * reach.magnitude());
     if !occ
-        .bvh
         .bounds()
         .overlaps(&Bounds3::new(reach.min - pad, reach.max + pad))
     {
@@ -57,10 +57,10 @@ fn gather(
     let fv = FastVolume::new(sp, outline, ln);
     // The f64 volume only if some triangle passes the f32 tests.
     let mut exact: Option<ShadowVolume> = None;
-    occ.bvh.query_wide(
+    occ.query_wide(
+        scene,
         |b| fv.touch_mask(b),
-        |k, tri| {
-            let prim = occ.prims[k as usize];
+        |prim, tri| {
             prim != self_prim
                 && fv.may_block(tri)
                 && exact
@@ -69,23 +69,28 @@ fn gather(
         },
         out,
     );
-    // Local occluder indices to scene primitives.
-    for c in out.iter_mut() {
-        *c = occ.prims[*c as usize];
-    }
 }
 
 /// Collects into `out` (cleared first) the scene indices of the triangles that may block some
 /// segment from `sp` to a point of `light`, skipping `self_prim` (the triangle `sp` lies on).
 /// Conservative: a triangle that blocks any such segment is always listed.
 pub fn occluder_candidates(
+    scene: &Bvh,
     occ: &Occluders,
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
     out: &mut Vec<u32>,
 ) {
-    gather(occ, sp, self_prim, &Outline::new(&light.v), light.n, out);
+    gather(
+        scene,
+        occ,
+        sp,
+        self_prim,
+        &Outline::new(&light.v),
+        light.n,
+        out,
+    );
 }
 
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
@@ -130,7 +135,7 @@ pub fn classify(
     light: &Triangle,
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
-    occluder_candidates(occ, sp, self_prim, light, candidates);
+    occluder_candidates(scene, occ, sp, self_prim, light, candidates);
     class_of(scene, sp.p, &light.v, candidates)
 }
 
@@ -147,7 +152,7 @@ pub fn classify_polygon(
     poly: &LightPolygon,
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
-    gather(occ, sp, self_prim, &poly.outline, poly.n, candidates);
+    gather(scene, occ, sp, self_prim, &poly.outline, poly.n, candidates);
     class_of(scene, sp.p, &poly.verts, candidates)
 }
 
@@ -287,15 +292,15 @@ mod tests {
                 let poly = accel.area_polygons[lt.light as usize].as_ref().unwrap();
                 for (verts, ln) in [(&lt.tri.v[..], lt.tri.n), (&poly.verts[..], poly.n)] {
                     let outline = Outline::new(verts);
-                    gather(occ, &sp, u32::MAX, &outline, ln, &mut cand);
+                    gather(&accel.bvh, occ, &sp, u32::MAX, &outline, ln, &mut cand);
                     let fv = FastVolume::new(&sp, &outline, ln);
                     let sv = ShadowVolume::polygon(&sp, u32::MAX, verts, ln);
-                    let mut brute: Vec<u32> = (0..occ.prims.len())
-                        .filter(|&k| {
-                            let (c, tri) = (occ.prims[k], accel.bvh.triangle(occ.prims[k]));
+                    let mut brute: Vec<u32> = occ
+                        .prims(&accel.bvh)
+                        .filter(|&c| {
+                            let tri = accel.bvh.triangle(c);
                             fv.may_block(tri) && sv.may_block(c, tri)
                         })
-                        .map(|k| occ.prims[k])
                         .collect();
                     cand.sort_unstable();
                     brute.sort_unstable();

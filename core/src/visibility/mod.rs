@@ -15,7 +15,10 @@ pub use classify::{
     ShadowClass, classify, classify_polygon, covers, covers_polygon, occluder_candidates,
 };
 pub use fast_volume::FastVolume;
-pub use occluders::Occluders;
+pub use occluders::{Occluders, SHARE_MIN};
 pub use separating_axis::hull_may_meet;
-pub use unblocked::{CELLS, CellMask, UNBLOCKED_TEST_BUDGET, Unblocked, unblocked_surfaces};
+pub use unblocked::{
+    CELLS, CellMask, UNBLOCKED_MAX_SURFACES, UNBLOCKED_TEST_BUDGET, Unblocked, UnblockedMap,
+    unblocked_surfaces,
+};
 pub use volume::ShadowVolume;

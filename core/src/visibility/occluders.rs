@@ -2,21 +2,29 @@
 //! scene.
 
 use crate::bvh::Bvh;
-use crate::geometry::{Bounds3, Triangle};
+use crate::geometry::simd::F4;
+use crate::geometry::{Bounds3, Intersector, Ray, Triangle};
 use glam::{DVec3, Vec3};
 
-/// The triangles that may block one light from some point of the scene, with their own small
-/// BVH. A triangle is left out when its plane has the light strictly on one side and the whole
-/// scene's bounding box on that same (closed) side: a wall of a room, say, can never stand
-/// between a point of the room and a light inside it. A flat light's own triangles (coplanar,
-/// facing the same way) are left out too: a segment from a point in front of the light to a
-/// point of it meets the light's plane only at its end (and the shadow rays stop short of it).
+/// At least this many occluders and the set refers to the scene's BVH (minus a bit set of the
+/// left-out triangles) instead of building its own: a copy costs ~150 bytes per triangle, and
+/// in a big scene nearly every triangle may block (only walls and the like are left out), so
+/// the copy's smaller trees would save little traversal.
+pub const SHARE_MIN: usize = 32_768;
+
+/// Lights with more vertices than this are tested by their bounding box's corners (a convex
+/// superset of the light) when deciding which triangles can never block them.
+const MAX_LIGHT_POINTS: usize = 8;
+
+/// The triangles that may block one light from some point of the scene. A triangle is left
+/// out when its plane has the light strictly on one side and the whole scene's bounding box on
+/// that same (closed) side: a wall of a room, say, can never stand between a point of the room
+/// and a light inside it. A flat light's own triangles (coplanar, facing the same way) are left
+/// out too: a segment from a point in front of the light to a point of it meets the light's
+/// plane only at its end (and the shadow rays stop short of it).
 #[derive(Debug)]
 pub struct Occluders {
-    /// BVH over the occluders; its input index `k` is scene primitive `prims[k]`.
-    pub bvh: Bvh,
-    /// Scene primitive index of each occluder.
-    pub prims: Vec<u32>,
+    set: Set,
     /// No occluder's bounding box comes within `1e-4` of the scene's size of the light's: no
     /// rounding can put an occluder at a shadow ray's far end, so the rays may end at the
     /// light's sample points themselves, without pbrt's offset of that end (which costs a
@@ -24,63 +32,332 @@ pub struct Occluders {
     pub isolated: bool,
 }
 
+#[derive(Debug)]
+enum Set {
+    /// A BVH of its own; its input index `k` is scene primitive `prims[k]` (ascending).
+    Own { bvh: Bvh, prims: Vec<u32> },
+    /// The scene's BVH without the primitives whose bit is set.
+    Shared {
+        left_out: Vec<u64>,
+        len: usize,
+        bounds: Bounds3,
+    },
+}
+
+#[inline]
+fn bit(set: &[u64], i: u32) -> bool {
+    set[i as usize / 64] >> (i % 64) & 1 == 1
+}
+
 impl Occluders {
-    /// The occluders of a light with vertices `light_points` among `tris`, leaving out the
-    /// indices in `own` (a flat light's own triangles).
-    pub(crate) fn new(
-        tris: &[Triangle],
+    /// The occluders among the triangles of `scene` of a light with vertices `light_points`,
+    /// leaving out the indices in `own` (a flat light's own triangles).
+    pub fn new(
+        scene: &Bvh,
         scene_box: &Bounds3,
         light_points: &[Vec3],
         own: std::ops::Range<usize>,
     ) -> Occluders {
+        Self::new_sharing_from(scene, scene_box, light_points, own, SHARE_MIN)
+    }
+
+    /// [`Occluders::new`], sharing the scene's BVH from `share_min` occluders on.
+    fn new_sharing_from(
+        scene: &Bvh,
+        scene_box: &Bounds3,
+        light_points: &[Vec3],
+        own: std::ops::Range<usize>,
+        share_min: usize,
+    ) -> Occluders {
         let (lo, hi) = scene_box.as_dvec3();
-        let corners: Vec<DVec3> = (0..8)
-            .map(|i| {
-                DVec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
-        let mag = corners
+        let corners = |lo: DVec3, hi: DVec3| -> Vec<DVec3> {
+            (0..8)
+                .map(|i| {
+                    DVec3::new(
+                        if i & 1 == 0 { lo.x } else { hi.x },
+                        if i & 2 == 0 { lo.y } else { hi.y },
+                        if i & 4 == 0 { lo.z } else { hi.z },
+                    )
+                })
+                .collect()
+        };
+        let box_corners = corners(lo, hi);
+        let light: Vec<DVec3> = if light_points.len() > MAX_LIGHT_POINTS {
+            let (l, h) = Bounds3::of_points(light_points.iter().copied()).as_dvec3();
+            corners(l, h)
+        } else {
+            light_points.iter().map(|p| p.as_dvec3()).collect()
+        };
+        let mag = box_corners
             .iter()
             .fold(0.0f64, |m, c| m.max(c.abs().max_element()));
         let tol = 1e-9 * mag.max(1e-30);
-        let mut keep_tris = Vec::new();
-        let mut prims = Vec::new();
-        for (i, t) in tris.iter().enumerate() {
+        let n = scene.len();
+        let mut keep = vec![false; n];
+        let mut kept = 0usize;
+        for (i, k) in keep.iter_mut().enumerate() {
+            if own.contains(&i) {
+                continue;
+            }
+            let t = scene.triangle(i as u32);
             let v = t.v.map(|v| v.as_dvec3());
-            let n = (v[1] - v[0]).cross(v[2] - v[0]);
-            let n = n / n.length();
-            let d = n.dot(v[0]);
-            let side = |p: DVec3| n.dot(p) - d;
-            let l: Vec<f64> = light_points.iter().map(|p| side(p.as_dvec3())).collect();
-            let boundary = if l.iter().all(|&x| x > tol) {
-                corners.iter().all(|c| side(*c) >= -tol)
-            } else if l.iter().all(|&x| x < -tol) {
-                corners.iter().all(|c| side(*c) <= tol)
+            let nrm = (v[1] - v[0]).cross(v[2] - v[0]);
+            let nrm = nrm / nrm.length();
+            let d = nrm.dot(v[0]);
+            let side = |p: &DVec3| nrm.dot(*p) - d;
+            let boundary = if light.iter().all(|p| side(p) > tol) {
+                box_corners.iter().all(|c| side(c) >= -tol)
+            } else if light.iter().all(|p| side(p) < -tol) {
+                box_corners.iter().all(|c| side(c) <= tol)
             } else {
                 false
             };
-            if !boundary && !own.contains(&i) {
-                keep_tris.push(*t);
-                prims.push(i as u32);
+            if !boundary {
+                *k = true;
+                kept += 1;
             }
         }
         let light_box = Bounds3::of_points(light_points.iter().copied());
         let margin = 1e-4 * mag as f32;
-        let isolated = keep_tris.iter().all(|t| {
-            let b = t.bounds();
+        let mut bounds = Bounds3::EMPTY;
+        let mut isolated = true;
+        for (i, _) in keep.iter().enumerate().filter(|(_, k)| **k) {
+            let b = scene.triangle(i as u32).bounds();
+            bounds = bounds.union(b);
             let gap = (b.min - light_box.max)
                 .max(light_box.min - b.max)
                 .max_element();
-            gap > margin
-        });
-        Occluders {
-            bvh: Bvh::new(keep_tris),
-            prims,
-            isolated,
+            isolated &= gap > margin;
         }
+        let set = if kept >= share_min {
+            let mut left_out = vec![0u64; n.div_ceil(64)];
+            for (i, _) in keep.iter().enumerate().filter(|(_, k)| !**k) {
+                left_out[i / 64] |= 1 << (i % 64);
+            }
+            Set::Shared {
+                left_out,
+                len: kept,
+                bounds,
+            }
+        } else {
+            let prims: Vec<u32> = (0..n as u32).filter(|&i| keep[i as usize]).collect();
+            let tris: Vec<Triangle> = prims.iter().map(|&i| *scene.triangle(i)).collect();
+            Set::Own {
+                bvh: Bvh::new(tris),
+                prims,
+            }
+        };
+        Occluders { set, isolated }
+    }
+
+    /// Every triangle of `scene` (for a light that is not part of the scene: tests of the
+    /// exact integrator), as a copy below [`SHARE_MIN`] triangles.
+    pub fn everything(scene: &Bvh) -> Occluders {
+        let n = scene.len();
+        let set = if n >= SHARE_MIN {
+            Set::Shared {
+                left_out: vec![0; n.div_ceil(64)],
+                len: n,
+                bounds: scene.bounds(),
+            }
+        } else {
+            Set::Own {
+                bvh: Bvh::new((0..n as u32).map(|i| *scene.triangle(i)).collect()),
+                prims: (0..n as u32).collect(),
+            }
+        };
+        Occluders {
+            set,
+            isolated: false,
+        }
+    }
+
+    /// Bytes the set holds on the heap (its own BVH, or its bit set).
+    pub fn heap_bytes(&self) -> usize {
+        match &self.set {
+            Set::Own { bvh, prims } => bvh.heap_bytes() + prims.capacity() * 4,
+            Set::Shared { left_out, .. } => left_out.capacity() * 8,
+        }
+    }
+
+    /// Number of occluders.
+    pub fn len(&self) -> usize {
+        match &self.set {
+            Set::Own { prims, .. } => prims.len(),
+            Set::Shared { len, .. } => *len,
+        }
+    }
+
+    /// Whether no triangle can block the light.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether the set refers to the scene's BVH rather than holding its own.
+    pub fn is_shared(&self) -> bool {
+        matches!(self.set, Set::Shared { .. })
+    }
+
+    /// Bounds of the occluders (empty when there are none).
+    pub fn bounds(&self) -> Bounds3 {
+        match &self.set {
+            Set::Own { bvh, .. } => bvh.bounds(),
+            Set::Shared { bounds, .. } => *bounds,
+        }
+    }
+
+    /// Whether scene primitive `prim` is an occluder.
+    pub fn contains(&self, prim: u32) -> bool {
+        match &self.set {
+            Set::Own { prims, .. } => prims.binary_search(&prim).is_ok(),
+            Set::Shared { left_out, .. } => !bit(left_out, prim),
+        }
+    }
+
+    /// The occluders' scene primitive indices, ascending (`scene` is the scene's BVH).
+    pub fn prims<'a>(&'a self, scene: &'a Bvh) -> Box<dyn Iterator<Item = u32> + 'a> {
+        match &self.set {
+            Set::Own { prims, .. } => Box::new(prims.iter().copied()),
+            Set::Shared { left_out, .. } => {
+                Box::new((0..scene.len() as u32).filter(move |&i| !bit(left_out, i)))
+            }
+        }
+    }
+
+    /// Whether an occluder is hit with `t` in (0, `t_max`).
+    #[inline]
+    pub fn any_hit<I: Intersector>(&self, scene: &Bvh, ray: &Ray, t_max: f32) -> bool {
+        match &self.set {
+            Set::Own { bvh, .. } => bvh.any_hit::<I>(ray, t_max),
+            Set::Shared { left_out, .. } => {
+                scene.any_hit_filtered::<I>(ray, t_max, |p| bit(left_out, p))
+            }
+        }
+    }
+
+    /// [`Bvh::query_wide`] over the occluders: `keep` and `out` see scene primitive indices.
+    pub fn query_wide(
+        &self,
+        scene: &Bvh,
+        half_test: impl Fn(&[F4; 6]) -> u32,
+        mut keep: impl FnMut(u32, &Triangle) -> bool,
+        out: &mut Vec<u32>,
+    ) {
+        match &self.set {
+            Set::Own { bvh, prims } => {
+                let start = out.len();
+                bvh.query_wide(half_test, |k, t| keep(prims[k as usize], t), out);
+                for c in &mut out[start..] {
+                    *c = prims[*c as usize];
+                }
+            }
+            Set::Shared { left_out, .. } => {
+                scene.query_wide(half_test, |k, t| !bit(left_out, k) && keep(k, t), out)
+            }
+        }
+    }
+
+    /// The occluders that pass `keep` (given scene primitive indices), visiting only subtrees
+    /// whose boxes pass `node_test` ([`Bvh::query`]).
+    pub fn query(
+        &self,
+        scene: &Bvh,
+        node_test: impl Fn(&Bounds3) -> bool,
+        mut keep: impl FnMut(u32, &Triangle) -> bool,
+        out: &mut Vec<u32>,
+    ) {
+        match &self.set {
+            Set::Own { bvh, prims } => {
+                let start = out.len();
+                bvh.query(node_test, |k, t| keep(prims[k as usize], t), out);
+                for c in &mut out[start..] {
+                    *c = prims[*c as usize];
+                }
+            }
+            Set::Shared { left_out, .. } => {
+                scene.query(node_test, |k, t| !bit(left_out, k) && keep(k, t), out)
+            }
+        }
+    }
+
+    /// The occluders whose bounds overlap `region`, as scene primitive indices.
+    pub fn query_box(&self, scene: &Bvh, region: &Bounds3, out: &mut Vec<u32>) {
+        match &self.set {
+            Set::Own { bvh, prims } => {
+                let start = out.len();
+                bvh.query_box(region, |_, _| true, out);
+                for c in &mut out[start..] {
+                    *c = prims[*c as usize];
+                }
+            }
+            Set::Shared { left_out, .. } => scene.query_box(region, |k, _| !bit(left_out, k), out),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::WatertightIntersector;
+    use crate::prepared::PreparedScene;
+    use crate::sampling::Rng;
+    use crate::scene::{LightMode, procedural};
+
+    /// A set that shares the scene's BVH answers every query as a copy does: the same
+    /// triangles, bounds, isolation, any-hit answers and box queries.
+    #[test]
+    fn a_shared_set_answers_as_its_copy() {
+        let scene = procedural::grid();
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        let bvh = &accel.bvh;
+        let pts: Vec<Vec3> = accel
+            .lights
+            .area_tris
+            .iter()
+            .flat_map(|t| t.tri.v)
+            .collect();
+        let n = scene.surface_count();
+        let own = n..n + accel.lights.area_tris.len();
+        let copy = Occluders::new_sharing_from(bvh, &bvh.bounds(), &pts, own.clone(), usize::MAX);
+        let shared = Occluders::new_sharing_from(bvh, &bvh.bounds(), &pts, own, 0);
+        assert!(shared.is_shared() && !copy.is_shared());
+        assert!(shared.heap_bytes() * 50 < copy.heap_bytes());
+        assert_eq!(copy.len(), shared.len());
+        assert!(
+            copy.len() > 1000 && copy.len() < bvh.len(),
+            "{}",
+            copy.len()
+        );
+        assert_eq!(copy.bounds(), shared.bounds());
+        assert_eq!(copy.isolated, shared.isolated);
+        assert!(copy.prims(bvh).eq(shared.prims(bvh)));
+        for i in 0..bvh.len() as u32 {
+            assert_eq!(copy.contains(i), shared.contains(i));
+        }
+        let mut r = Rng::new(3);
+        let b = bvh.bounds();
+        let at = |r: &mut Rng| {
+            b.min + (b.max - b.min) * Vec3::new(r.uniform(), r.uniform(), r.uniform())
+        };
+        let (mut hits, mut found) = (0, 0);
+        for _ in 0..20_000 {
+            let (o, y) = (at(&mut r), at(&mut r));
+            let ray = Ray::new(o, y - o);
+            let h = copy.any_hit::<WatertightIntersector>(bvh, &ray, 1.0);
+            assert_eq!(h, shared.any_hit::<WatertightIntersector>(bvh, &ray, 1.0));
+            hits += h as usize;
+        }
+        for _ in 0..300 {
+            let (p, q) = (at(&mut r), at(&mut r));
+            let region = Bounds3::new(p.min(q), p.max(q));
+            let (mut a, mut c) = (Vec::new(), Vec::new());
+            copy.query_box(bvh, &region, &mut a);
+            shared.query_box(bvh, &region, &mut c);
+            a.sort_unstable();
+            c.sort_unstable();
+            assert_eq!(a, c);
+            found += a.len();
+        }
+        assert!(hits > 1000 && found > 1000, "{hits} {found}");
     }
 }

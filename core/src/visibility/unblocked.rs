@@ -3,8 +3,9 @@
 //! separating-axis tests.
 
 use super::Occluders;
-use super::separating_axis::hull_may_meet;
-use crate::geometry::Triangle;
+use super::separating_axis::{HullAxes, hull_may_meet};
+use crate::bvh::Bvh;
+use crate::geometry::Bounds3;
 use glam::{DVec3, Vec3};
 
 /// Most separating-axis tests [`unblocked_surfaces`] runs per light (a few microseconds each);
@@ -76,7 +77,98 @@ impl Unblocked {
     }
 }
 
-/// For each of `surfaces` (the first triangles of `all`): where no occluder of `occ` (other
+/// Most surfaces [`unblocked_surfaces`] analyses per light: the largest ones, which hold the
+/// most shading points (a tessellated mesh's small triangles would spend the budget on few).
+pub const UNBLOCKED_MAX_SURFACES: usize = 4096;
+
+/// Occluder sets up to this size are scanned in index order; larger ones are queried through
+/// their BVH for the boxes that meet a region's.
+const LINEAR_OCCLUDERS: usize = 4096;
+
+/// Per surface triangle of a scene, [`Unblocked`] for one light: one bit per triangle for
+/// [`Unblocked::Whole`], and the few triangles with cells, so that a million-triangle scene
+/// costs an eighth of a byte per triangle and light.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UnblockedMap {
+    whole: Vec<u64>,
+    /// Ascending by triangle.
+    cells: Vec<(u32, CellMask)>,
+}
+
+impl UnblockedMap {
+    /// What is known for surface triangle `prim`.
+    pub fn get(&self, prim: u32) -> Unblocked {
+        let i = prim as usize;
+        if self
+            .whole
+            .get(i / 64)
+            .is_some_and(|w| w >> (i % 64) & 1 == 1)
+        {
+            return Unblocked::Whole;
+        }
+        match self.cells.binary_search_by_key(&prim, |c| c.0) {
+            Ok(k) => Unblocked::Cells(self.cells[k].1),
+            Err(_) => Unblocked::No,
+        }
+    }
+
+    /// Whether the point of `prim` at barycentrics `bary` (none: only a whole-triangle
+    /// answer) is known unblocked.
+    #[inline]
+    pub fn at(&self, prim: u32, bary: Option<(f32, f32)>) -> bool {
+        let i = prim as usize;
+        if self
+            .whole
+            .get(i / 64)
+            .is_some_and(|w| w >> (i % 64) & 1 == 1)
+        {
+            return true;
+        }
+        !self.cells.is_empty() && self.get(prim).at(bary)
+    }
+
+    /// Bytes held on the heap.
+    pub fn heap_bytes(&self) -> usize {
+        self.whole.capacity() * 8 + self.cells.capacity() * std::mem::size_of::<(u32, CellMask)>()
+    }
+
+    /// The triangles with an answer other than [`Unblocked::No`], ascending.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, Unblocked)> + '_ {
+        let mut whole = (0..self.whole.len() * 64)
+            .filter(|&i| self.whole[i / 64] >> (i % 64) & 1 == 1)
+            .map(|i| (i as u32, Unblocked::Whole))
+            .peekable();
+        let mut cells = self
+            .cells
+            .iter()
+            .map(|(i, m)| (*i, Unblocked::Cells(*m)))
+            .peekable();
+        std::iter::from_fn(move || match (whole.peek(), cells.peek()) {
+            (Some(a), Some(b)) if a.0 < b.0 => whole.next(),
+            (Some(_), Some(_)) | (None, Some(_)) => cells.next(),
+            (Some(_), None) => whole.next(),
+            (None, None) => None,
+        })
+    }
+
+    fn set(&mut self, prim: usize, u: Unblocked) {
+        match u {
+            Unblocked::No => {}
+            Unblocked::Whole => {
+                if self.whole.len() <= prim / 64 {
+                    self.whole.resize(prim / 64 + 1, 0);
+                }
+                self.whole[prim / 64] |= 1 << (prim % 64);
+            }
+            Unblocked::Cells(m) => {
+                let k = self.cells.partition_point(|c| (c.0 as usize) < prim);
+                self.cells.insert(k, (prim as u32, m));
+            }
+        }
+    }
+}
+
+/// For each surface (the first `nsurf` triangles of `scene`): where no occluder of `occ` (other
 /// than the surface itself) meets the convex hull of the surface, or of one cell of it, and the
 /// light's triangles. A segment from a point of that region to a point of the light lies in
 /// the hull, so then nothing can block it: every shading point there is fully lit by the light
@@ -86,13 +178,16 @@ impl Unblocked {
 /// outside the triangle, which only widens its hull). Occluders whose box misses the hull's
 /// box are passed over; the rest take [`hull_may_meet`], with a gap of `1e-6`
 /// of the coordinates' size required (f32 shading points lie within ~1e-7 of it of their
-/// triangle).
+/// triangle). The cost is bounded by geometry counts, not time (so results are deterministic):
+/// at most [`UNBLOCKED_MAX_SURFACES`] surfaces (beyond that many, the largest of those at
+/// least 1/64 of the scene's size), and [`UNBLOCKED_TEST_BUDGET`] separating-axis tests.
 pub fn unblocked_surfaces(
-    surfaces: &[Triangle],
-    all: &[Triangle],
+    scene: &Bvh,
+    nsurf: usize,
     light: &[Vec3],
     occ: &Occluders,
-) -> Vec<Unblocked> {
+) -> UnblockedMap {
+    let mut out = UnblockedMap::default();
     let mut light_pts: Vec<DVec3> = Vec::new();
     for v in light {
         let v = v.as_dvec3();
@@ -100,8 +195,8 @@ pub fn unblocked_surfaces(
             light_pts.push(v);
         }
     }
-    if light_pts.is_empty() {
-        return vec![Unblocked::No; surfaces.len()];
+    if light_pts.is_empty() || nsurf == 0 {
+        return out;
     }
     let size = |pts: &mut dyn Iterator<Item = DVec3>| {
         let (lo, hi) = pts.fold(
@@ -110,9 +205,19 @@ pub fn unblocked_surfaces(
         );
         (hi - lo).length()
     };
+    let tri = |s: usize| scene.triangle(s as u32).v.map(|v| v.as_dvec3());
     let light_size = size(&mut light_pts.iter().copied());
-    let scene_size = size(&mut all.iter().flat_map(|t| t.v).map(|v| v.as_dvec3()));
+    let (slo, shi) = scene.bounds().as_dvec3();
+    let scene_size = (shi - slo).length();
+    let pad = 2e-6
+        * scene.bounds().magnitude().max(
+            light_pts
+                .iter()
+                .fold(0.0f64, |m, p| m.max(p.abs().max_element())) as f32,
+        );
+    let linear = occ.len() <= LINEAR_OCCLUDERS;
     let mut budget = UNBLOCKED_TEST_BUDGET;
+    let mut near: Vec<u32> = Vec::new();
     // Whether no occluder but `s` meets the hull of `region` and the light; false once the
     // budget is spent.
     let mut free = |s: usize, region: &[DVec3]| {
@@ -122,11 +227,41 @@ pub fn unblocked_surfaces(
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
-        for &o in &occ.prims {
+        near.clear();
+        if linear {
+            near.extend(occ.prims(scene));
+        } else {
+            // Only subtrees whose boxes may meet the hull (its face planes and the axes).
+            let axes = HullAxes::new(&pts, pad as f64);
+            let b = Bounds3::new(lo.as_vec3() - pad, hi.as_vec3() + pad);
+            // Once more candidates than the budget holds are found, the answer is "not
+            // known": stop opening nodes.
+            let (found, cap) = (std::cell::Cell::new(0usize), budget + 1);
+            occ.query(
+                scene,
+                |nb| {
+                    let (l, h) = nb.as_dvec3();
+                    found.get() <= cap && nb.overlaps(&b) && axes.may_meet_box(l, h)
+                },
+                |_, t| {
+                    let (l, h) = t.bounds().as_dvec3();
+                    let keep = found.get() <= cap && axes.may_meet_box(l, h);
+                    found.set(found.get() + keep as usize);
+                    keep
+                },
+                &mut near,
+            );
+            if near.len() > budget + 1 {
+                // More tests than the budget holds (one may be `s` itself).
+                budget = 0;
+                return false;
+            }
+        }
+        for &o in &near {
             if o as usize == s {
                 continue;
             }
-            let t = all[o as usize].v.map(|v| v.as_dvec3());
+            let t = tri(o as usize);
             let (tlo, thi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
             let mag = lo
                 .abs()
@@ -148,28 +283,48 @@ pub fn unblocked_surfaces(
         }
         true
     };
-    let mut out: Vec<Unblocked> = surfaces
-        .iter()
-        .enumerate()
-        .map(|(s, t)| {
-            if free(s, &t.v.map(|v| v.as_dvec3())) {
-                Unblocked::Whole
-            } else {
-                Unblocked::No
-            }
-        })
-        .collect();
+    // The surfaces analysed: all, or the largest (by area; ties by index), in index order.
+    let chosen: Vec<usize> = if nsurf <= UNBLOCKED_MAX_SURFACES {
+        (0..nsurf).collect()
+    } else {
+        let area = |s: usize| {
+            let v = tri(s);
+            (v[1] - v[0]).cross(v[2] - v[0]).length() as f32
+        };
+        let mut by_size: Vec<(f32, u32)> = (0..nsurf).map(|s| (area(s), s as u32)).collect();
+        by_size.select_nth_unstable_by(UNBLOCKED_MAX_SURFACES - 1, |a, b| {
+            b.0.total_cmp(&a.0).then(a.1.cmp(&b.1))
+        });
+        // And of those only triangles of at least 1/64 of the scene's size: smaller ones hold
+        // few shading points (a tessellated mesh's triangles), so testing them costs more
+        // than it saves.
+        let min_size = scene_size / 64.0;
+        let mut c: Vec<usize> = by_size[..UNBLOCKED_MAX_SURFACES]
+            .iter()
+            .map(|x| x.1 as usize)
+            .filter(|&s| size(&mut tri(s).into_iter()) >= min_size)
+            .collect();
+        c.sort_unstable();
+        c
+    };
+    let mut whole = vec![false; chosen.len()];
+    for (k, &s) in chosen.iter().enumerate() {
+        whole[k] = free(s, &tri(s));
+    }
     // Then the cells of large triangles, largest first (they hold the most shading points).
-    let mut large: Vec<(usize, f64)> = surfaces
+    let mut large: Vec<(usize, f64)> = chosen
         .iter()
-        .enumerate()
-        .filter(|(s, _)| out[*s] == Unblocked::No)
-        .map(|(s, t)| (s, size(&mut t.v.iter().map(|v| v.as_dvec3()))))
+        .zip(&whole)
+        .filter(|(_, w)| !**w)
+        .map(|(&s, _)| (s, size(&mut tri(s).into_iter())))
         .filter(|(_, size)| *size > 4.0 * light_size && *size > scene_size / 8.0)
         .collect();
     large.sort_by(|a, b| b.1.total_cmp(&a.1));
+    for (&s, _) in chosen.iter().zip(&whole).filter(|(_, w)| **w) {
+        out.set(s, Unblocked::Whole);
+    }
     for (s, _) in large {
-        let v = surfaces[s].v.map(|v| v.as_dvec3());
+        let v = tri(s);
         let at = |b1: f64, b2: f64| v[0] + (v[1] - v[0]) * b1 + (v[2] - v[0]) * b2;
         let mut bits = CellMask::default();
         for i in 0..CELLS {
@@ -183,7 +338,7 @@ pub fn unblocked_surfaces(
             }
         }
         if !bits.is_empty() {
-            out[s] = Unblocked::Cells(bits);
+            out.set(s, Unblocked::Cells(bits));
         }
     }
     out
@@ -192,6 +347,7 @@ pub fn unblocked_surfaces(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Triangle;
     use crate::prepared::PreparedScene;
     use crate::sampling::{Rng, square_to_triangle};
     use crate::scene::{LightMode, seed_scene};
@@ -260,7 +416,7 @@ mod tests {
         let mut floor_cells = 0;
         for (i, t) in scene.triangles.iter().enumerate() {
             let name = &scene.materials[t.material as usize].name;
-            let u = accel.area_unblocked[0][i];
+            let u = accel.area_unblocked[0].get(i as u32);
             match name.as_str() {
                 "walls" => assert_eq!(u, Unblocked::Whole, "wall triangle {i}"),
                 "floor" => {
@@ -281,6 +437,74 @@ mod tests {
         assert!(floor_cells > 0);
     }
 
+    /// A big scene (the bunny subdivided, ~16 k triangles: more surfaces than are analysed
+    /// and more occluders than are scanned in order): the room's walls are still found
+    /// unblocked whole and the floor in cells, and brute force agrees.
+    #[test]
+    fn big_scenes_analyse_their_largest_surfaces_and_brute_force_agrees() {
+        let mut scene = crate::scene::procedural::bunny_scene();
+        let m = &mut scene.meshes[0];
+        m.mesh = crate::scene::procedural::subdivide(&m.mesh, 1);
+        m.materials = vec![m.materials[0]; m.mesh.indices.len()];
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        let n = scene.surface_count();
+        assert!(n > UNBLOCKED_MAX_SURFACES && accel.area_occluders[0].len() > LINEAR_OCCLUDERS);
+        let all: Vec<Triangle> = (0..accel.prims.len() as u32)
+            .map(|i| *accel.bvh.triangle(i))
+            .collect();
+        let light: Vec<usize> = (n..all.len()).collect();
+        let mut r = Rng::new(8);
+        let (mut walls, mut floor_cells) = (0, 0);
+        for (i, t) in scene.triangles.iter().enumerate() {
+            let u = accel.area_unblocked[0].get(i as u32);
+            match scene.materials[t.material as usize].name.as_str() {
+                "walls" => walls += (u == Unblocked::Whole) as usize,
+                "floor" => {
+                    if let Unblocked::Cells(b) = u {
+                        floor_cells += b.count()
+                    }
+                }
+                _ => {}
+            }
+            if u != Unblocked::No {
+                assert!(never_blocked(&all, i, u, &light, &mut r, &on_light(&all, &light)) > 0);
+            }
+        }
+        assert_eq!(walls, 8);
+        assert!(floor_cells > 0);
+        // Whatever of the bunny was flagged survives brute force too.
+        for (s, u) in accel.area_unblocked[0]
+            .iter()
+            .filter(|(s, _)| *s as usize >= scene.triangles.len())
+            .take(20)
+        {
+            never_blocked(&all, s as usize, u, &light, &mut r, &on_light(&all, &light));
+        }
+    }
+
+    #[test]
+    fn the_map_lists_what_it_holds_in_order() {
+        let mut m = UnblockedMap::default();
+        m.set(130, Unblocked::Whole);
+        m.set(5, Unblocked::Cells(CellMask::single(3)));
+        m.set(7, Unblocked::Whole);
+        m.set(200, Unblocked::Cells(CellMask::single(1)));
+        m.set(9, Unblocked::No);
+        let got: Vec<(u32, Unblocked)> = m.iter().collect();
+        assert_eq!(
+            got,
+            vec![
+                (5, Unblocked::Cells(CellMask::single(3))),
+                (7, Unblocked::Whole),
+                (130, Unblocked::Whole),
+                (200, Unblocked::Cells(CellMask::single(1))),
+            ]
+        );
+        assert_eq!(m.get(9), Unblocked::No);
+        assert_eq!(m.get(100_000), Unblocked::No);
+        assert!(m.at(7, None) && !m.at(5, None) && !m.at(9, Some((0.1, 0.1))));
+    }
+
     /// The same for the seed's point light: its shadow rays are skipped only where brute-force
     /// segments to the light never meet a triangle; most of the room is such.
     #[test]
@@ -293,12 +517,9 @@ mod tests {
             .collect();
         let p = accel.lights.points[0].p.as_dvec3();
         let mut flagged = 0;
-        for (s, &u) in accel.point_unblocked[0].iter().enumerate() {
-            if u == Unblocked::No {
-                continue;
-            }
+        for (s, u) in accel.point_unblocked[0].iter() {
             flagged += 1;
-            never_blocked(&all, s, u, &[], &mut r, &|_| p);
+            never_blocked(&all, s as usize, u, &[], &mut r, &|_| p);
         }
         // The walls, ceiling and floor (in cells) at least.
         assert!(flagged >= 10, "{flagged}");
@@ -349,10 +570,12 @@ mod tests {
             tris.extend(light.iter().copied());
             let scene_box = crate::geometry::Bounds3::new(Vec3::splat(-1.0), Vec3::splat(5.0));
             let pts: Vec<Vec3> = light.iter().flat_map(|t| t.v).collect();
-            let occ = Occluders::new(&tris, &scene_box, &pts, nsurf..nsurf + 2);
-            let flags = unblocked_surfaces(&tris[..nsurf], &tris, &pts, &occ);
+            let bvh = Bvh::new(tris.clone());
+            let occ = Occluders::new(&bvh, &scene_box, &pts, nsurf..nsurf + 2);
+            let flags = unblocked_surfaces(&bvh, nsurf, &pts, &occ);
             let lights: Vec<usize> = (nsurf..nsurf + 2).collect();
-            for (s, &f) in flags.iter().enumerate() {
+            for s in 0..nsurf {
+                let f = flags.get(s as u32);
                 match f {
                     Unblocked::Whole => whole += 1,
                     Unblocked::Cells(_) => cells += 1,

@@ -10,7 +10,7 @@ pub use watertight::{Shear, Shear8, WatertightIntersector};
 
 use super::ray8::{self, Hit8, Ray8};
 use super::simd;
-use super::{Hit4, Ray, Tri4, TriHit, Triangle};
+use super::{Hit4, Ray, Tri4, Tri4Plane, TriHit, Triangle};
 
 /// A ray/triangle intersection method. `Prepared` holds per-ray data computed once and reused
 /// for every triangle the ray is tested against.
@@ -22,6 +22,9 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     /// Whether no ray slips between two triangles that share an edge. Shadow segments that
     /// share an origin may then be tested with the [`fan::Fan`], which is watertight too.
     const WATERTIGHT: bool;
+    /// Whether [`Intersector::intersect4`] reads the packet's [`Tri4Plane`] (the BVH then
+    /// builds those on first use and passes them; otherwise it passes `None`).
+    const READS_PLANE: bool = false;
     /// Precomputes per-ray data.
     fn prepare(ray: &Ray) -> Self::Prepared;
     /// Per-packet precomputation for [`Intersector::intersect8`].
@@ -35,13 +38,14 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     /// `tris[i]`. The default tests them one at a time; the built-in intersectors use SIMD.
     #[inline(always)]
     fn intersect4(
-        tris: &[Triangle; 4],
+        tris: PacketTris<'_>,
         packet: &Tri4,
+        plane: Option<&Tri4Plane>,
         ray: &Ray,
         pre: &Self::Prepared,
         t_max: f32,
     ) -> Hit4 {
-        let _ = packet;
+        let _ = (packet, plane);
         let none = Hit4 {
             mask: 0,
             t: simd::F4::splat(0.0),
@@ -66,12 +70,33 @@ pub trait Intersector: Copy + Send + Sync + 'static {
     }
 }
 
+/// The four triangles of a packet: lane `i` is `all[ids[i]]` (unused lanes repeat lane 0).
+#[derive(Clone, Copy, Debug)]
+pub struct PacketTris<'a> {
+    all: &'a [Triangle],
+    ids: &'a [u32; 4],
+}
+
+impl<'a> PacketTris<'a> {
+    /// Lane `i` is `all[ids[i]]`.
+    #[inline(always)]
+    pub fn new(all: &'a [Triangle], ids: &'a [u32; 4]) -> Self {
+        PacketTris { all, ids }
+    }
+
+    /// The triangle of lane `i`.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> &'a Triangle {
+        &self.all[self.ids[i] as usize]
+    }
+}
+
 /// Replaces the lanes `lanes` of `hits` by the scalar results for those triangles (the default
 /// packet test, and the packet kernels' exact fallback for rare lanes).
 #[inline(never)]
 #[cold]
 pub fn scalar_lanes<I: Intersector>(
-    tris: &[Triangle; 4],
+    tris: PacketTris<'_>,
     ray: &Ray,
     pre: &I::Prepared,
     t_max: f32,
@@ -86,7 +111,7 @@ pub fn scalar_lanes<I: Intersector>(
         if lanes >> i & 1 == 0 {
             continue;
         }
-        if let Some(h) = I::intersect(&tris[i], ray, pre, t_max) {
+        if let Some(h) = I::intersect(tris.get(i), ray, pre, t_max) {
             mask |= 1 << i;
             t[i] = h.t;
             b1[i] = h.b1;

@@ -1,6 +1,8 @@
 use super::Intersector;
 use crate::geometry::simd::{F4, F8};
-use crate::geometry::{Hit4, Hit8, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
+use crate::geometry::{
+    Hit4, Hit8, PacketTris, Ray, Ray8, Tri4, Tri4Plane, TriHit, Triangle, gamma,
+};
 
 /// The original program's (the seed's) intersector: intersect the triangle's plane, then drop the dominant axis of the
 /// normal and test the projected point against each edge with 2D cross products (same sign on all
@@ -18,6 +20,7 @@ impl Intersector for ProjectedIntersector {
     type Prepared = ();
     const NAME: &'static str = "projected";
     const WATERTIGHT: bool = false;
+    const READS_PLANE: bool = true;
 
     #[inline(always)]
     fn prepare(_ray: &Ray) {}
@@ -70,17 +73,33 @@ impl Intersector for ProjectedIntersector {
     /// The scalar method on four lanes at once, operation for operation (same order, no fused
     /// multiply-add), so every lane equals [`Self::intersect`].
     #[inline(always)]
-    fn intersect4(_tris: &[Triangle; 4], p: &Tri4, ray: &Ray, _pre: &(), t_max: f32) -> Hit4 {
+    fn intersect4(
+        _tris: PacketTris<'_>,
+        packet: &Tri4,
+        plane: Option<&Tri4Plane>,
+        ray: &Ray,
+        _pre: &(),
+        t_max: f32,
+    ) -> Hit4 {
+        // READS_PLANE: the BVH always passes the planes to this intersector.
+        let Some(p) = plane else {
+            return Hit4 {
+                mask: 0,
+                t: F4::splat(0.0),
+                b1: F4::splat(0.0),
+                b2: F4::splat(0.0),
+            };
+        };
         let zero = F4::splat(0.0);
         let o = ray.o.to_array().map(F4::splat);
         let d = ray.d.to_array().map(F4::splat);
         let oa = ray.o.abs().to_array().map(F4::splat);
         let dot = |a: &[F4; 3], b: &[F4; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-        let denom = dot(&p.n, &d);
+        let denom = dot(&packet.n, &d);
         let mut ok = !(denom.eq(zero) | !denom.abs().lt(F4::splat(f32::INFINITY)));
-        let no = dot(&p.n, &o);
+        let no = dot(&packet.n, &o);
         let t = (p.plane_d - no) / denom;
-        let t_err = (F4::splat(gamma(5)) * (p.plane_d.abs() + dot(&p.n_abs, &oa) + no.abs())
+        let t_err = (F4::splat(gamma(5)) * (p.plane_d.abs() + dot(&packet.n_abs, &oa) + no.abs())
             + p.plane_err)
             / denom.abs();
         ok = ok & t.gt(t_err) & (t + t_err).lt(F4::splat(t_max));

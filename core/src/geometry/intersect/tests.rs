@@ -225,7 +225,15 @@ fn offset_origin_escapes_its_surface() {
 /// Lane `i` of the packet test must be bit-for-bit the scalar result for triangle `i`.
 fn check_packet<I: Intersector>(tris: &[Triangle; 4], ray: &Ray, t_max: f32) {
     let pre = I::prepare(ray);
-    let h = I::intersect4(tris, &Tri4::new(tris), ray, &pre, t_max);
+    let plane = Tri4Plane::new(tris);
+    let h = I::intersect4(
+        PacketTris::new(tris, &[0, 1, 2, 3]),
+        &Tri4::new(tris),
+        Some(&plane),
+        ray,
+        &pre,
+        t_max,
+    );
     let (t, b1, b2) = (h.t.to_array(), h.b1.to_array(), h.b2.to_array());
     for (i, tri) in tris.iter().enumerate() {
         let want = I::intersect(tri, ray, &pre, t_max);
@@ -302,8 +310,9 @@ fn packet_kernels_equal_scalar_bit_for_bit() {
     let p = Tri4::new(&[one]);
     let ray = Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z);
     let h = WatertightIntersector::intersect4(
-        &[one; 4],
+        PacketTris::new(&[one], &[0; 4]),
         &p,
+        None,
         &ray,
         &WatertightIntersector::prepare(&ray),
         f32::INFINITY,

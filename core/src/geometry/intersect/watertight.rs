@@ -1,7 +1,9 @@
 use super::{Intersector, scalar_lanes};
 use crate::geometry::ray8::scalar_lanes8;
 use crate::geometry::simd::{F4, F8};
-use crate::geometry::{Hit4, Hit8, Ray, Ray8, Tri4, TriHit, Triangle, gamma};
+use crate::geometry::{
+    Hit4, Hit8, PacketTris, Ray, Ray8, Tri4, Tri4Plane, TriHit, Triangle, gamma,
+};
 use glam::Vec3;
 
 /// Woop, Benthin & Wald, "Watertight Ray/Triangle Intersection" (JCGT 2013), as in pbrt-v4:
@@ -155,7 +157,14 @@ impl Intersector for WatertightIntersector {
     /// multiply-add), so every lane equals [`Self::intersect`]; lanes with an edge function of
     /// exactly zero take the scalar path and its double-precision re-evaluation.
     #[inline(always)]
-    fn intersect4(tris: &[Triangle; 4], p: &Tri4, ray: &Ray, sh: &Shear, t_max: f32) -> Hit4 {
+    fn intersect4(
+        tris: PacketTris<'_>,
+        p: &Tri4,
+        _plane: Option<&Tri4Plane>,
+        ray: &Ray,
+        sh: &Shear,
+        t_max: f32,
+    ) -> Hit4 {
         let [kx, ky, kz] = sh.k;
         let [ox, oy, oz] = sh.o4;
         let [sx, sy, sz] = sh.s4;

@@ -4,9 +4,15 @@
 //! Coordinates are rounded to six significant digits, as the scene files store them, so that
 //! a scene built here equals the file written from it.
 
+mod meshes;
+mod polygonize;
+
+pub use meshes::{bunny, displaced_sphere, subdivide, uv_sphere};
+pub use polygonize::polygonize;
+
 use super::{
     AreaLight, Camera, LightMode, Material, PointLight, RenderDefaults, SamplerKind, Scene,
-    SceneTriangle, ShadingModel, TriangleMesh,
+    SceneTriangle, ShadingModel,
 };
 use glam::{DVec3, Vec3};
 
@@ -40,6 +46,7 @@ impl Builder {
                 materials: Vec::new(),
                 ambient,
                 triangles: Vec::new(),
+                meshes: Vec::new(),
                 point_lights: Vec::new(),
                 area_lights: Vec::new(),
                 schemes: Vec::new(),
@@ -51,6 +58,7 @@ impl Builder {
                     model: ShadingModel::Physical,
                     sampler: SamplerKind::Halton,
                 },
+                warnings: Vec::new(),
             },
         }
     }
@@ -166,6 +174,7 @@ impl Builder {
             ],
             color: Vec3::from_array(color),
             radiance,
+            from_mesh: None,
         });
     }
 
@@ -228,110 +237,222 @@ pub fn bigtable() -> Scene {
     b.scene
 }
 
-/// A closed UV sphere around the origin with shared vertices: a vertex at each pole and
-/// `rings - 1` rings of `segments` vertices, the vertex in unit direction `d` at distance
-/// `radius(d)` (called once per vertex, north pole first, ring by ring, south pole last).
-/// Normals face outward.
-pub fn uv_sphere(
-    rings: usize,
-    segments: usize,
-    mut radius: impl FnMut(DVec3) -> f64,
-) -> TriangleMesh {
-    assert!(
-        rings >= 2 && segments >= 3,
-        "a sphere needs 2 rings and 3 segments"
-    );
-    let mut positions = vec![DVec3::Y * radius(DVec3::Y)];
-    for i in 1..rings {
-        let theta = std::f64::consts::PI * i as f64 / rings as f64;
-        for j in 0..segments {
-            let phi = std::f64::consts::TAU * j as f64 / segments as f64;
-            let d = DVec3::new(
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                theta.sin() * phi.sin(),
-            );
-            positions.push(d * radius(d));
-        }
-    }
-    positions.push(-DVec3::Y * radius(-DVec3::Y));
-    let last = (positions.len() - 1) as u32;
-    let ring = |i: usize, j: usize| (1 + (i - 1) * segments + (j % segments)) as u32;
-    let mut indices = Vec::with_capacity(2 * rings * segments);
-    for j in 0..segments {
-        indices.push([0, ring(1, j + 1), ring(1, j)]);
-        indices.push([last, ring(rings - 1, j), ring(rings - 1, j + 1)]);
-    }
-    for i in 1..rings - 1 {
-        for j in 0..segments {
-            indices.push([ring(i, j), ring(i, j + 1), ring(i + 1, j + 1)]);
-            indices.push([ring(i, j), ring(i + 1, j + 1), ring(i + 1, j)]);
-        }
-    }
-    TriangleMesh { positions, indices }
+/// A generated scene file: its stem, the scene, the comment it starts with, and the model
+/// files it refers to (name and bytes), written beside it.
+pub struct Generated {
+    /// File stem (`grid` for `grid.toml`).
+    pub stem: &'static str,
+    /// The scene.
+    pub scene: Scene,
+    /// The comment at the top of its file.
+    pub comment: &'static str,
+    /// Model files: name (relative to the scene file) and contents.
+    pub models: Vec<(String, Vec<u8>)>,
 }
 
-/// The generated scenes by file stem, with the comment their files start with.
-pub fn generated() -> Vec<(&'static str, Scene, &'static str)> {
+/// The seed room and light with the [`bunny`] on the floor where the hexahedron stands, two
+/// times its size, in the bunny's own material (the seed hexahedron's color); the seed's
+/// schemes with the bunny for the hexahedron. The mesh refers to `bunny.obj`.
+pub fn bunny_scene() -> Scene {
+    let mut scene = super::seed_scene();
+    let hex = scene
+        .material_index("hexahedron")
+        .expect("the seed scene has a hexahedron") as u32;
+    scene.triangles.retain(|t| t.material != hex);
+    scene.materials[hex as usize].name = "bunny".into();
+    // Materials stay in name order, as the loader keeps them.
+    let order: Vec<String> = {
+        let mut names: Vec<String> = scene.materials.iter().map(|m| m.name.clone()).collect();
+        names.sort();
+        names
+    };
+    let old = scene.materials.clone();
+    let new_index = |i: u32| {
+        order
+            .iter()
+            .position(|n| *n == old[i as usize].name)
+            .expect("a name") as u32
+    };
+    for t in &mut scene.triangles {
+        t.material = new_index(t.material);
+    }
+    for sc in &mut scene.schemes {
+        for e in &mut sc.entries {
+            e.material = new_index(e.material);
+        }
+        // As the loader orders them.
+        sc.entries.sort_by_key(|e| e.material);
+    }
+    scene.materials.sort_by(|a, b| a.name.cmp(&b.name));
+    scene.name = "bunny".into();
+    let spec = super::MeshSpec {
+        file: "bunny.obj".into(),
+        path: "bunny.obj".into(),
+        material: Some("bunny".into()),
+        scale: 2.2,
+        rotate_deg: [0.0, -35.0, 0.0],
+        translate: [0.05, 0.0, -0.6],
+    };
+    let bunny_index = scene.material_index("bunny").expect("bunny") as u32;
+    // Through the reader, as the scene file's loading will take it (tobj numbers an OBJ's
+    // vertices by first use).
+    let text = crate::scene::import::write::obj(&bunny(), None);
+    let imported = crate::scene::import::import_bytes(
+        text.as_bytes(),
+        crate::scene::import::ModelFormat::Obj,
+        "bunny.obj",
+        None,
+    )
+    .expect("the bunny reads back");
+    let mesh = super::meshes::place(
+        imported,
+        spec,
+        Some(bunny_index),
+        0,
+        &mut scene.materials,
+        &mut scene.area_lights,
+        &mut scene.warnings,
+    );
+    scene.meshes.push(mesh);
+    scene
+}
+
+/// The seed room with the model file `file` (in the bunny's material, placed by `spec`
+/// as in [`bunny_scene`]) in place of the hexahedron; the mesh's triangles are not loaded (the
+/// scene is for writing).
+fn room_with(
+    name: &str,
+    file: &str,
+    scale: f64,
+    rotate_deg: [f64; 3],
+    translate: [f64; 3],
+) -> Scene {
+    let mut scene = bunny_scene();
+    scene.name = name.into();
+    let m = &mut scene.meshes[0];
+    m.spec.file = file.into();
+    m.spec.path = file.into();
+    m.spec.scale = scale;
+    m.spec.rotate_deg = rotate_deg;
+    m.spec.translate = translate;
+    m.mesh = super::TriangleMesh::default();
+    m.materials.clear();
+    scene
+}
+
+/// The large scenes (`penumbra scenes --large`, not committed): the seed room with the
+/// [`bunny`] midpoint-subdivided four times (about 10^6 flat triangles; the same surface, so
+/// the same image as `bunny.toml`) from binary PLY, GLB and OBJ, and with a finely tessellated
+/// [`displaced_sphere`] (10^6 triangles, no two neighbours coplanar) from binary PLY.
+pub fn large() -> Vec<Generated> {
+    use crate::scene::import::write::{glb, obj, ply};
+    let b = bunny_scene();
+    let spec = &b.meshes[0].spec;
+    let (sc, rot, tr) = (spec.scale, spec.rotate_deg, spec.translate);
+    let big = subdivide(&bunny(), 4);
+    let sphere = displaced_sphere(500, 1.0);
+    let bunny_comment = "The seed room with the bunny of bunny.toml midpoint-subdivided four times (about\n\
+                         10^6 flat triangles, the same surface). Generated by `penumbra scenes --large`.";
     vec![
-        (
-            "grid",
-            grid(),
-            "Many small occluders: a 16 x 16 grid of small bipyramids (1536 triangles) under the\n\
-             seed's square light, in the seed's room. Most floor points see a few occluders'\n\
-             shadow volumes: the classification must find them among hundreds.\n\
-             Generated by `penumbra scenes` (penumbra_core::scene::procedural::grid).",
-        ),
-        (
-            "bigtable",
-            bigtable(),
-            "A large light close to geometry: a 2.4 m x 2.4 m light 0.49 m above a table top,\n\
-             with a bipyramid and a thin slab on the table and a chair-like block beside it.\n\
-             Penumbrae are wide and cover most of the table and floor.\n\
-             Generated by `penumbra scenes` (penumbra_core::scene::procedural::bigtable).",
-        ),
+        Generated {
+            stem: "bunny-1m",
+            scene: room_with("bunny-1m", "bunny-1m.ply", sc, rot, tr),
+            comment: bunny_comment,
+            models: vec![("bunny-1m.ply".into(), ply(&big))],
+        },
+        Generated {
+            stem: "bunny-1m-glb",
+            scene: room_with("bunny-1m-glb", "bunny-1m.glb", sc, rot, tr),
+            comment: bunny_comment,
+            models: vec![("bunny-1m.glb".into(), glb(&big, None))],
+        },
+        Generated {
+            stem: "bunny-1m-obj",
+            scene: room_with("bunny-1m-obj", "bunny-1m.obj", sc, rot, tr),
+            comment: bunny_comment,
+            models: vec![("bunny-1m.obj".into(), obj(&big, None).into_bytes())],
+        },
+        Generated {
+            stem: "sphere-1m",
+            scene: room_with(
+                "sphere-1m",
+                "sphere-1m.ply",
+                0.42,
+                [0.0; 3],
+                [0.0, 0.5, -0.6],
+            ),
+            comment: "The seed room with a displaced, finely tessellated sphere (10^6 triangles, no two\n\
+                      neighbours coplanar) where the hexahedron stands. Generated by `penumbra scenes --large`.",
+            models: vec![("sphere-1m.ply".into(), ply(&sphere))],
+        },
+    ]
+}
+
+/// The generated scene files, with the comments they start with.
+pub fn generated() -> Vec<Generated> {
+    vec![
+        Generated {
+            stem: "grid",
+            scene: grid(),
+            comment: "Many small occluders: a 16 x 16 grid of small bipyramids (1536 triangles) under the\n\
+                      seed's square light, in the seed's room. Most floor points see a few occluders'\n\
+                      shadow volumes: the classification must find them among hundreds.\n\
+                      Generated by `penumbra scenes` (penumbra_core::scene::procedural::grid).",
+            models: Vec::new(),
+        },
+        Generated {
+            stem: "bigtable",
+            scene: bigtable(),
+            comment: "A large light close to geometry: a 2.4 m x 2.4 m light 0.49 m above a table top,\n\
+                      with a bipyramid and a thin slab on the table and a chair-like block beside it.\n\
+                      Penumbrae are wide and cover most of the table and floor.\n\
+                      Generated by `penumbra scenes` (penumbra_core::scene::procedural::bigtable).",
+            models: Vec::new(),
+        },
+        Generated {
+            stem: "bunny",
+            scene: bunny_scene(),
+            comment: "The seed room and light with a scanned-looking bunny (bunny.obj, about 3 900\n\
+                      irregular triangles) on the floor where the seed's hexahedron stands.\n\
+                      Generated by `penumbra scenes` (penumbra_core::scene::procedural::bunny_scene).",
+            models: vec![(
+                "bunny.obj".into(),
+                crate::scene::import::write::obj(&bunny(), None).into_bytes(),
+            )],
+        },
     ]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{parse_scene, scene_to_toml};
+    use crate::scene::{parse_scene_in, scene_to_toml};
 
     /// The committed scene files are what the builders make (so the files cannot drift from
     /// the code that documents them), and the writer's file reads back to the same scene.
     #[test]
     fn committed_scene_files_equal_the_builders() {
-        for (stem, scene, comment) in generated() {
-            let path = format!("{}/../scenes/{stem}.toml", env!("CARGO_MANIFEST_DIR"));
-            let text = std::fs::read_to_string(&path).expect("the committed scene file");
-            let file = parse_scene(&text, &path).expect("the committed file loads");
-            assert_eq!(file, scene, "{path} differs from the builder");
-            let written = scene_to_toml(&scene, comment).expect("writes");
-            let back = parse_scene(&written, stem).expect("the written file loads");
-            assert_eq!(back, scene);
-        }
-    }
-
-    #[test]
-    fn uv_spheres_are_closed_and_face_outward() {
-        let m = uv_sphere(6, 7, |d| 1.0 + 0.1 * d.x);
-        assert_eq!(m.positions.len(), 2 + 5 * 7);
-        assert_eq!(m.indices.len(), 2 * 7 * 5);
-        // Closed: every edge is shared by exactly two triangles, in opposite directions.
-        let mut edges = std::collections::HashMap::new();
-        for t in &m.indices {
-            for k in 0..3 {
-                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+        for g in generated() {
+            for (name, bytes) in &g.models {
+                let committed = std::fs::read(dir.join(name)).expect("the committed model file");
+                assert!(committed == *bytes, "{name} differs from the builder");
             }
-        }
-        for (&(a, b), &n) in &edges {
-            assert_eq!(n, 1, "edge {a}-{b}");
-            assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a}-{b} has no twin");
-        }
-        for t in m.triangles() {
-            let n = (t[1] - t[0]).cross(t[2] - t[0]);
-            assert!(n.dot(t[0] + t[1] + t[2]) > 0.0);
+            let path = dir.join(format!("{}.toml", g.stem));
+            let text = std::fs::read_to_string(&path).expect("the committed scene file");
+            let mut file =
+                parse_scene_in(&text, g.stem, Some(&dir)).expect("the committed file loads");
+            for m in &mut file.meshes {
+                m.spec.path = m.spec.file.clone().into();
+            }
+            assert_eq!(file, g.scene, "{} differs from the builder", path.display());
+            let written = scene_to_toml(&g.scene, g.comment).expect("writes");
+            let mut back =
+                parse_scene_in(&written, g.stem, Some(&dir)).expect("the written file loads");
+            for m in &mut back.meshes {
+                m.spec.path = m.spec.file.clone().into();
+            }
+            assert_eq!(back, g.scene);
         }
     }
 
