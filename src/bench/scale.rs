@@ -183,62 +183,71 @@ pub fn scale_plot(rows: &[ScaleRow]) -> Result<Vec<u8>, String> {
         let x0 = rows.iter().map(|r| r.triangles).min().unwrap_or(1).max(1) as f64 / 1.5;
         let x1 = rows.iter().map(|r| r.triangles).max().unwrap_or(1) as f64 * 1.5;
         type Series<'a> = (&'a str, RGBColor, Box<dyn Fn(&ScaleRow) -> f64 + 'a>);
-        let draw = |area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
-                    title: &str,
-                    ydesc: &str,
-                    series: Vec<Series>|
-         -> Result<(), String> {
-            let vals: Vec<f64> = series
-                .iter()
-                .flat_map(|(_, _, f)| rows.iter().map(f))
-                .filter(|v| *v > 0.0 && v.is_finite())
-                .collect();
-            let y0 = vals.iter().copied().fold(f64::MAX, f64::min) / 1.5;
-            let y1 = vals.iter().copied().fold(f64::MIN, f64::max) * 1.5;
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(60)
-                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-                .map_err(e)?;
-            chart
-                .configure_mesh()
-                .x_desc("triangles")
-                .y_desc(ydesc)
-                .x_label_formatter(&|v| format!("{v:.0e}"))
-                .y_label_formatter(&|v| format!("{v:.2}"))
-                .label_style(("sans-serif", 13))
-                .light_line_style(RGBColor(238, 238, 238))
-                .draw()
-                .map_err(e)?;
-            for (name, color, f) in &series {
-                let pts: Vec<(f64, f64)> =
-                    rows.iter().map(|r| (r.triangles as f64, f(r))).collect();
-                let c = *color;
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                    .map_err(e)?
-                    .label(*name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
-                chart
-                    .draw_series(pts.iter().map(|p| Circle::new(*p, 3, c.filled())))
-                    .map_err(e)?;
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(e)?;
-            Ok(())
+        // A value label with about three significant digits.
+        let fmt = |v: &f64| match v.abs() {
+            x if x >= 100.0 => format!("{v:.0}"),
+            x if x >= 1.0 => format!("{v:.1}"),
+            x if x >= 0.01 => format!("{v:.2}"),
+            _ => format!("{v:.3}"),
         };
+        // One panel; `$y` maps the data's (low, high) to the y coordinate (log or linear).
+        macro_rules! draw {
+            ($area:expr, $title:expr, $ydesc:expr, $series:expr, $y:expr) => {{
+                let series: Vec<Series> = $series;
+                let vals: Vec<f64> = series
+                    .iter()
+                    .flat_map(|(_, _, f)| rows.iter().map(f))
+                    .filter(|v| *v > 0.0 && v.is_finite())
+                    .collect();
+                let lo = vals.iter().copied().fold(f64::MAX, f64::min);
+                let hi = vals.iter().copied().fold(f64::MIN, f64::max);
+                let mut chart = ChartBuilder::on($area)
+                    .caption($title, ("sans-serif", 18))
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d((x0..x1).log_scale(), ($y)(lo, hi))
+                    .map_err(e)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("triangles")
+                    .y_desc($ydesc)
+                    .x_label_formatter(&|v| format!("{v:.0e}"))
+                    .y_label_formatter(&fmt)
+                    .label_style(("sans-serif", 13))
+                    .light_line_style(RGBColor(238, 238, 238))
+                    .draw()
+                    .map_err(e)?;
+                for (name, color, f) in &series {
+                    let pts: Vec<(f64, f64)> =
+                        rows.iter().map(|r| (r.triangles as f64, f(r))).collect();
+                    let c = *color;
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                        .map_err(e)?
+                        .label(*name)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+                    chart
+                        .draw_series(pts.iter().map(|p| Circle::new(*p, 3, c.filled())))
+                        .map_err(e)?;
+                }
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::LowerRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 13))
+                    .draw()
+                    .map_err(e)?;
+            }};
+        }
+        let linear = |_lo: f64, hi: f64| 0.0..hi * 1.15;
+        let log = |lo: f64, hi: f64| (lo / 1.5..hi * 1.5).log_scale();
         let blue = RGBColor(31, 119, 180);
         let red = RGBColor(214, 39, 40);
         let green = RGBColor(44, 160, 44);
         let purple = RGBColor(148, 103, 189);
-        draw(
+        draw!(
             &panels[0],
             "closest-hit rays/s (1 thread)",
             "M rays/s",
@@ -247,8 +256,9 @@ pub fn scale_plot(rows: &[ScaleRow]) -> Result<Vec<u8>, String> {
                 blue,
                 Box::new(|r: &ScaleRow| r.closest_mrays_s),
             )],
-        )?;
-        draw(
+            linear
+        );
+        draw!(
             &panels[1],
             "times (2 threads)",
             "seconds",
@@ -262,8 +272,9 @@ pub fn scale_plot(rows: &[ScaleRow]) -> Result<Vec<u8>, String> {
                 ("area 16 samples", blue, Box::new(|r: &ScaleRow| r.area_s)),
                 ("area, naive", red, Box::new(|r: &ScaleRow| r.area_naive_s)),
             ],
-        )?;
-        draw(
+            log
+        );
+        draw!(
             &panels[2],
             "prepared scene memory",
             "bytes per triangle",
@@ -272,7 +283,8 @@ pub fn scale_plot(rows: &[ScaleRow]) -> Result<Vec<u8>, String> {
                 blue,
                 Box::new(|r: &ScaleRow| r.bytes_per_triangle),
             )],
-        )?;
+            linear
+        );
         root.present().map_err(|x| x.to_string())?;
     }
     Ok(buf)

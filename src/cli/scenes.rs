@@ -41,10 +41,16 @@ pub fn scenes(a: &ScenesArgs) -> Result<()> {
         let text = scene_to_toml(&g.scene, g.comment).map_err(|e| anyhow!("{}: {e}", g.stem))?;
         let path = a.out.join(format!("{}.toml", g.stem));
         image_io::write_atomically(&path, |f| std::io::Write::write_all(f, text.as_bytes()))?;
-        match g.scene.surface_count() {
-            // The large scenes' meshes are only in their model files.
-            0 => outln!("wrote {}", path.display()),
-            n => outln!("wrote {} ({n} triangles)", path.display()),
+        // The large scenes' meshes are only in their model files (not loaded here).
+        let loaded = g.scene.meshes.iter().all(|m| !m.mesh.indices.is_empty());
+        if loaded {
+            outln!(
+                "wrote {} ({} triangles)",
+                path.display(),
+                g.scene.surface_count()
+            );
+        } else {
+            outln!("wrote {} (its mesh is in the model file)", path.display());
         }
     }
     Ok(())

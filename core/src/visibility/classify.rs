@@ -29,10 +29,20 @@ pub enum ShadowClass {
     Umbra,
 }
 
+/// Most candidates a classification gathers before it stops looking (the cost model that keeps
+/// classification cheaper than the shadow rays it may save, by counts, not time): a point
+/// that sees more possible occluders than this is in penumbra or umbra, never lit, and its
+/// shadow rays are traced through the light's whole occluder set (more than
+/// [`crate::integrator`]'s packet and fan limits, so no consumer relies on the list being
+/// complete). Only the exact integrator, which clips every candidate, gathers them all.
+pub const GATHER_CAP: usize = 128;
+
 /// Collects into `out` (cleared first) the scene indices of the occluders that may block some
 /// segment from `sp` to a point of the convex polygon `verts` (emitting toward `ln`), skipping
 /// `self_prim` (the triangle `sp` lies on).
-/// Conservative: a triangle that blocks any such segment is always listed.
+/// Conservative: a triangle that blocks any such segment is always listed, unless more than
+/// `cap` are found: then the search stops with `cap + 1` of them.
+#[allow(clippy::too_many_arguments)]
 fn gather(
     scene: &Bvh,
     occ: &Occluders,
@@ -40,6 +50,7 @@ fn gather(
     self_prim: u32,
     outline: &Outline,
     ln: Vec3,
+    cap: usize,
     out: &mut Vec<u32>,
 ) {
     out.clear();
@@ -57,15 +68,25 @@ fn gather(
     let fv = FastVolume::new(sp, outline, ln);
     // The f64 volume only if some triangle passes the f32 tests.
     let mut exact: Option<ShadowVolume> = None;
+    let found = std::cell::Cell::new(0usize);
     occ.query_wide(
         scene,
-        |b| fv.touch_mask(b),
+        |b| {
+            if found.get() > cap {
+                0
+            } else {
+                fv.touch_mask(b)
+            }
+        },
         |prim, tri| {
-            prim != self_prim
+            let keep = found.get() <= cap
+                && prim != self_prim
                 && fv.may_block(tri)
                 && exact
                     .get_or_insert_with(|| ShadowVolume::polygon(sp, self_prim, verts, ln))
-                    .may_block(prim, tri)
+                    .may_block(prim, tri);
+            found.set(found.get() + keep as usize);
+            keep
         },
         out,
     );
@@ -89,6 +110,7 @@ pub fn occluder_candidates(
         self_prim,
         &Outline::new(&light.v),
         light.n,
+        usize::MAX,
         out,
     );
 }
@@ -125,9 +147,9 @@ pub fn covers_polygon(p: Vec3, verts: &[Vec3], occluder: &Triangle) -> bool {
     })
 }
 
-/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders
-/// (indices of `scene`, the BVH of the whole scene).
-pub fn classify(
+/// [`classify`] with every possible occluder in `candidates` (no [`GATHER_CAP`]): what the
+/// exact integrator clips.
+pub fn classify_complete(
     scene: &Bvh,
     occ: &Occluders,
     sp: &ShadingPoint,
@@ -136,6 +158,24 @@ pub fn classify(
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
     occluder_candidates(scene, occ, sp, self_prim, light, candidates);
+    class_of(scene, sp.p, &light.v, candidates)
+}
+
+/// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders
+/// (indices of `scene`, the BVH of the whole scene; at most [`GATHER_CAP`] + 1 of them, so
+/// beyond [`GATHER_CAP`] the list is not complete).
+pub fn classify(
+    scene: &Bvh,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    candidates: &mut Vec<u32>,
+) -> ShadowClass {
+    let outline = Outline::new(&light.v);
+    gather(
+        scene, occ, sp, self_prim, &outline, light.n, GATHER_CAP, candidates,
+    );
     class_of(scene, sp.p, &light.v, candidates)
 }
 
@@ -152,7 +192,16 @@ pub fn classify_polygon(
     poly: &LightPolygon,
     candidates: &mut Vec<u32>,
 ) -> ShadowClass {
-    gather(scene, occ, sp, self_prim, &poly.outline, poly.n, candidates);
+    gather(
+        scene,
+        occ,
+        sp,
+        self_prim,
+        &poly.outline,
+        poly.n,
+        GATHER_CAP,
+        candidates,
+    );
     class_of(scene, sp.p, &poly.verts, candidates)
 }
 
@@ -292,7 +341,16 @@ mod tests {
                 let poly = accel.area_polygons[lt.light as usize].as_ref().unwrap();
                 for (verts, ln) in [(&lt.tri.v[..], lt.tri.n), (&poly.verts[..], poly.n)] {
                     let outline = Outline::new(verts);
-                    gather(&accel.bvh, occ, &sp, u32::MAX, &outline, ln, &mut cand);
+                    gather(
+                        &accel.bvh,
+                        occ,
+                        &sp,
+                        u32::MAX,
+                        &outline,
+                        ln,
+                        usize::MAX,
+                        &mut cand,
+                    );
                     let fv = FastVolume::new(&sp, &outline, ln);
                     let sv = ShadowVolume::polygon(&sp, u32::MAX, verts, ln);
                     let mut brute: Vec<u32> = occ

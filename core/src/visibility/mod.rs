@@ -12,7 +12,8 @@ mod unblocked;
 mod volume;
 
 pub use classify::{
-    ShadowClass, classify, classify_polygon, covers, covers_polygon, occluder_candidates,
+    GATHER_CAP, ShadowClass, classify, classify_complete, classify_polygon, covers, covers_polygon,
+    occluder_candidates,
 };
 pub use fast_volume::FastVolume;
 pub use occluders::{Occluders, SHARE_MIN};

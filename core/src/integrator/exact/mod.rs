@@ -14,7 +14,7 @@ use crate::geometry::{ShadingPoint, Triangle};
 use crate::prepared::PreparedScene;
 use crate::radiometry::{classic_ring_integral, clip_to_half_space, lambert};
 use crate::scene::ShadingModel;
-use crate::visibility::{Occluders, ShadowClass, classify};
+use crate::visibility::{Occluders, ShadowClass, classify_complete};
 use glam::DVec3;
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
@@ -66,7 +66,7 @@ pub fn visible(
     if base.len() < 3 {
         return Visible::None;
     }
-    match classify(
+    match classify_complete(
         &accel.bvh,
         occ,
         sp,
