@@ -90,6 +90,9 @@ pub struct PenumbraApp {
     pub loader: loader::Loader,
     /// Saved state waiting for the scene it belongs to (the start-up file still loading).
     pending_restore: Option<Persisted>,
+    /// The environment hooks are applied again once the start-up file has loaded (they set
+    /// the loaded scene's settings, not the placeholder's).
+    hooks_after_load: bool,
 }
 
 impl PenumbraApp {
@@ -115,6 +118,7 @@ impl PenumbraApp {
             timing: Timing::default(),
             loader: loader::Loader::default(),
             pending_restore: None,
+            hooks_after_load: false,
         }
     }
 
@@ -129,6 +133,7 @@ impl PenumbraApp {
         match path {
             Some(p) => {
                 app.pending_restore = saved;
+                app.hooks_after_load = true;
                 app.loader.open(p);
             }
             None => {
@@ -183,6 +188,9 @@ impl PenumbraApp {
                 if let Some(p) = self.pending_restore.take() {
                     self.restore(p);
                 }
+                if std::mem::take(&mut self.hooks_after_load) {
+                    self.apply_env_hooks();
+                }
             }
             loader::Loaded::Accel {
                 version,
@@ -195,6 +203,7 @@ impl PenumbraApp {
             }
             loader::Loaded::Failed(e) => {
                 self.pending_restore = None;
+                self.hooks_after_load = false;
                 self.error = Some(e);
             }
         }
@@ -409,6 +418,7 @@ impl PenumbraApp {
             let opening = self.loader.opening();
             self.loader.cancel();
             self.pending_restore = None;
+            self.hooks_after_load = false;
             self.notice = Some(if opening {
                 "loading cancelled; the current scene stays".into()
             } else {

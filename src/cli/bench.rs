@@ -65,16 +65,7 @@ fn bench_scale(a: &BenchArgs, counts: &[usize]) -> Result<()> {
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
     outln!("bench --scale: the seed room + a displaced sphere, 640x480, physical model");
     let rows = scale::run_scale(&counts, (640, 480), a.threads, |r| {
-        outln!(
-            "  {} triangles: build {:.3} s, {:.0} B/triangle, {:.2} M closest rays/s, point {:.3} s, area {:.3} s (naive {:.3} s)",
-            r.triangles,
-            r.build_s,
-            r.bytes_per_triangle,
-            r.closest_mrays_s,
-            r.point_1spp_s,
-            r.area_s,
-            r.area_naive_s
-        );
+        outln!("  measured {} triangles", r.triangles);
     });
     outln!("{}", scale::scale_table(&rows));
     let csv = a.out.join("scale.csv");

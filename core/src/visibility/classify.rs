@@ -147,20 +147,6 @@ pub fn covers_polygon(p: Vec3, verts: &[Vec3], occluder: &Triangle) -> bool {
     })
 }
 
-/// [`classify`] with every possible occluder in `candidates` (no [`GATHER_CAP`]): what the
-/// exact integrator clips.
-pub fn classify_complete(
-    scene: &Bvh,
-    occ: &Occluders,
-    sp: &ShadingPoint,
-    self_prim: u32,
-    light: &Triangle,
-    candidates: &mut Vec<u32>,
-) -> ShadowClass {
-    occluder_candidates(scene, occ, sp, self_prim, light, candidates);
-    class_of(scene, sp.p, &light.v, candidates)
-}
-
 /// Classifies `light` as seen from `sp`, filling `candidates` with the possible occluders
 /// (indices of `scene`, the BVH of the whole scene; at most [`GATHER_CAP`] + 1 of them, so
 /// beyond [`GATHER_CAP`] the list is not complete).
@@ -205,8 +191,9 @@ pub fn classify_polygon(
     class_of(scene, sp.p, &poly.verts, candidates)
 }
 
-/// The class given the possible occluders of the light with vertices `verts` seen from `p`.
-fn class_of(scene: &Bvh, p: Vec3, verts: &[Vec3], candidates: &[u32]) -> ShadowClass {
+/// The class given the possible occluders of the light with vertices `verts` seen from `p`
+/// (every one of them, as [`occluder_candidates`] lists them, for a lit answer to hold).
+pub fn class_of(scene: &Bvh, p: Vec3, verts: &[Vec3], candidates: &[u32]) -> ShadowClass {
     if candidates.is_empty() {
         ShadowClass::Lit
     } else if candidates

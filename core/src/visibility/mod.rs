@@ -12,7 +12,7 @@ mod unblocked;
 mod volume;
 
 pub use classify::{
-    GATHER_CAP, ShadowClass, classify, classify_complete, classify_polygon, covers, covers_polygon,
+    GATHER_CAP, ShadowClass, class_of, classify, classify_polygon, covers, covers_polygon,
     occluder_candidates,
 };
 pub use fast_volume::FastVolume;

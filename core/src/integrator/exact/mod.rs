@@ -14,7 +14,7 @@ use crate::geometry::{ShadingPoint, Triangle};
 use crate::prepared::PreparedScene;
 use crate::radiometry::{classic_ring_integral, clip_to_half_space, lambert};
 use crate::scene::ShadingModel;
-use crate::visibility::{Occluders, ShadowClass, classify_complete};
+use crate::visibility::{Occluders, ShadowClass, class_of, occluder_candidates};
 use glam::DVec3;
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
@@ -66,14 +66,16 @@ pub fn visible(
     if base.len() < 3 {
         return Visible::None;
     }
-    match classify_complete(
+    // Every possible occluder (no gather cap): each is clipped below.
+    occluder_candidates(
         &accel.bvh,
         occ,
         sp,
         self_prim,
         light,
         &mut scratch.candidates,
-    ) {
+    );
+    match class_of(&accel.bvh, sp.p, &light.v, &scratch.candidates) {
         ShadowClass::Lit => return Visible::Full(base),
         ShadowClass::Umbra => return Visible::None,
         ShadowClass::Penumbra => {}
