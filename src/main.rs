@@ -8,7 +8,7 @@ use cli::Command;
 /// glibc's malloc raises its mmap threshold each time a large block is freed (up to 32 MB), so
 /// a big scene's loading and build temporaries would afterwards be carved from the heap and
 /// stay resident after they are freed: a fixed threshold keeps every large buffer an mmap of
-/// its own, returned when dropped (on the 10^6-triangle scene the peak falls from 321 to 258 MB).
+/// its own, returned when dropped.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn tune_allocator() {
     // SAFETY: mallopt only sets an allocator parameter; called first thing in main, before any

@@ -126,21 +126,17 @@ impl Loader {
                     let _ = tx.send(out);
                 }
             });
-        if let Err(e) = spawned {
-            let (tx, rx2) = bounded(1);
-            let _ = tx.send(Loaded::Failed(format!(
-                "cannot start the loader thread: {e}"
-            )));
-            self.job = Some(Job {
-                what,
-                started: Instant::now(),
-                stage,
-                cancel,
-                rx: rx2,
-                opens,
-            });
-            return;
-        }
+        // Without a thread, the job is its own error.
+        let rx = match spawned {
+            Ok(_) => rx,
+            Err(e) => {
+                let (tx, rx) = bounded(1);
+                let _ = tx.send(Loaded::Failed(format!(
+                    "cannot start the loader thread: {e}"
+                )));
+                rx
+            }
+        };
         self.job = Some(Job {
             what,
             started: Instant::now(),

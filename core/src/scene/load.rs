@@ -349,8 +349,8 @@ pub(super) fn degenerate(p: &[DVec3; 3]) -> bool {
     let e1 = p[1] - p[0];
     let e2 = p[2] - p[0];
     let n = e1.cross(e2).length();
-    let tol = 1e-7 * e1.length() * e2.length();
-    n <= tol || n.is_nan() || tol.is_nan() || n == 0.0
+    // Not clearly above the bound (NaN included).
+    n.partial_cmp(&(1e-7 * e1.length() * e2.length())) != Some(std::cmp::Ordering::Greater)
 }
 
 fn triangle(cx: &Ctx, v: &Spanned<Tri3>, what: &str) -> Result<[DVec3; 3], SceneError> {

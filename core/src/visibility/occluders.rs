@@ -282,16 +282,12 @@ impl Occluders {
 
     /// The occluders whose bounds overlap `region`, as scene primitive indices.
     pub fn query_box(&self, scene: &Bvh, region: &Bounds3, out: &mut Vec<u32>) {
-        match &self.set {
-            Set::Own { bvh, prims } => {
-                let start = out.len();
-                bvh.query_box(region, |_, _| true, out);
-                for c in &mut out[start..] {
-                    *c = prims[*c as usize];
-                }
-            }
-            Set::Shared { left_out, .. } => scene.query_box(region, |k, _| !bit(left_out, k), out),
-        }
+        self.query(
+            scene,
+            |b| b.overlaps(region),
+            |_, t| t.bounds().overlaps(region),
+            out,
+        );
     }
 }
 

@@ -76,10 +76,11 @@ pub(super) fn read(bytes: &[u8], file: &str, dir: Option<&Path>) -> Result<Impor
         out.warnings
             .push(format!("{file}: {p}; its faces get the default material"));
     }
-    if out.validate(file, |_| String::new()).is_err() {
-        // A non-finite coordinate: name its line.
+    if out.positions.iter().any(|p| !p.is_finite()) {
+        // Name the line of the non-finite coordinate.
         return Err(first_bad_vertex(text, file));
     }
+    out.validate(file, |_| String::new())?;
     Ok(out)
 }
 
