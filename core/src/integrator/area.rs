@@ -6,6 +6,7 @@ use super::{FAN_CANDIDATES, Integrator, PACKET_CANDIDATES, RayCounts, Scratch, c
 use crate::geometry::{
     Intersector, Ray, SHADOW_T_MAX, ShadingPoint, Triangle, gamma, point_error, spawn_ray_to,
 };
+use crate::lights::LightTriangle;
 use crate::radiometry::{unoccluded_classic_fast, unoccluded_irradiance_f32};
 use crate::sampling::{PointSetKey, light_points, square_to_triangle};
 use crate::scene::ShadingModel;
@@ -13,24 +14,24 @@ use crate::visibility::ShadowClass;
 use glam::{Vec2, Vec3};
 
 /// A light sample seen from a shading point.
-struct LightSample {
+pub(super) struct LightSample {
     /// Barycentrics on the light triangle.
-    b: [f32; 3],
+    pub b: [f32; 3],
     /// The point.
-    y: Vec3,
+    pub y: Vec3,
     /// Squared distance from the shading point.
-    dist2: f32,
+    pub dist2: f32,
     /// Cosine at the shading point (may be <= 0: below its horizon).
-    cos_x: f32,
+    pub cos_x: f32,
     /// Cosine at the light (toward the shading point).
-    cos_y: f32,
+    pub cos_y: f32,
 }
 
 impl LightSample {
     /// The sample of square point `u` on `tri`, seen from `sp`. Inlined, so that the isolated
     /// penumbra loop still runs in vector lanes.
     #[inline(always)]
-    fn at(u: Vec2, tri: &Triangle, sp: &ShadingPoint) -> LightSample {
+    pub(super) fn at(u: Vec2, tri: &Triangle, sp: &ShadingPoint) -> LightSample {
         let b = square_to_triangle(u.x, u.y);
         let y = tri.point(b[1], b[2]);
         let w = y - sp.p;
@@ -47,13 +48,15 @@ impl LightSample {
 }
 
 impl Integrator<'_> {
-    /// The light term of area light triangle `li` at `sp`, given its class (and, in penumbra,
-    /// its possible occluders in `scratch.candidates` when classifying).
+    /// The light term of area light triangle `lt` at `sp` (`li` numbers its sample stream),
+    /// given its class (and, in penumbra, its possible occluders in `scratch.candidates` when
+    /// classifying).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn area_triangle<I: Intersector>(
         &self,
         sp: &ShadingPoint,
         up: Vec3,
+        lt: &LightTriangle,
         li: usize,
         class: ShadowClass,
         key: PointSetKey,
@@ -62,7 +65,6 @@ impl Integrator<'_> {
     ) -> Vec3 {
         let lights = &self.accel.lights;
         let bvh = &self.accel.bvh;
-        let lt = &lights.area_tris[li];
         let tri = &lt.tri;
         let n = self.settings.light_samples as usize;
         let light = &lights.areas[lt.light as usize];

@@ -2,6 +2,7 @@
 //! surface is known unblocked), area lights per light by classification (lit: closed form;
 //! umbra: nothing; penumbra: shadow rays, [`super::area`]) or exactly ([`super::exact`]).
 
+use super::group::Visibility;
 use super::{Integrator, LightIntegrator, RayCounts, Scratch, class_bits};
 use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, ShadingPoint, Triangle};
 use crate::lights::{AreaSource, LightPolygon, MAX_POLYGON};
@@ -84,13 +85,21 @@ impl Integrator<'_> {
         };
         let exact = self.settings.light_integrator == LightIntegrator::Exact;
         for (light, range) in self.accel.area_ranges.iter().enumerate() {
+            if !exact && let Some(g) = lights.group_of[light] {
+                // Sampled through its light BVH (the scene-wide group after this loop).
+                if lights.groups[g as usize].light.is_some() {
+                    total += self
+                        .large_light::<I>(sp, up, self_prim, bary, light, g, key, counts, scratch);
+                }
+                continue;
+            }
             let occ = &self.accel.area_occluders[light];
+            let (tris, first) = lights.sampling_triangles(light, range.clone());
             let poly = self.accel.area_polygons[light]
                 .as_ref()
                 .filter(|_| self.settings.classify_shadows && !exact);
             let Some(poly) = poly else {
-                for li in range.clone() {
-                    let lt = &lights.area_tris[li];
+                for (k, lt) in tris.iter().enumerate() {
                     if !faces(&lt.tri) {
                         continue;
                     }
@@ -127,14 +136,15 @@ impl Integrator<'_> {
                     } else {
                         ShadowClass::Penumbra
                     };
-                    total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
+                    total +=
+                        self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
                 }
                 continue;
             };
             // A flat light: one volume (the pyramid over its polygon) classifies all its
             // triangles unless it is in penumbra; then each triangle is classified among the
             // polygon's candidates.
-            if !range.clone().any(|li| faces(&lights.area_tris[li].tri)) {
+            if !tris.iter().any(|lt| faces(&lt.tri)) {
                 continue;
             }
             // Nothing can block the light from anywhere on this triangle: no classification.
@@ -155,13 +165,12 @@ impl Integrator<'_> {
             {
                 // The closed form over the whole polygon (every triangle faces the point).
                 scratch.classes |= class_bits::LIT;
-                counts.shadow_skipped += (n * range.len()) as u64;
+                counts.shadow_skipped += (n * tris.len()) as u64;
                 total += v;
                 continue;
             }
-            for li in range.clone() {
-                let tri = &lights.area_tris[li].tri;
-                if !faces(tri) {
+            for (k, lt) in tris.iter().enumerate() {
+                if !faces(&lt.tri) {
                     continue;
                 }
                 // In penumbra the polygon's candidates serve each triangle: they hold every
@@ -174,10 +183,51 @@ impl Integrator<'_> {
                         .candidates
                         .extend_from_slice(&scratch.poly_candidates);
                 }
-                total += self.area_triangle::<I>(sp, up, li, class, key, counts, scratch);
+                total +=
+                    self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
             }
         }
+        if !exact && let Some(g) = lights.groups.iter().position(|g| g.light.is_none()) {
+            total += self.light_group::<I>(
+                sp,
+                up,
+                self_prim,
+                bary,
+                g,
+                Visibility::PerLight,
+                key,
+                counts,
+                scratch,
+            );
+        }
         total
+    }
+
+    /// The light term of a light sampled through its own BVH (more than
+    /// [`crate::lights::SEED_RULE_TRIANGLES`] triangles that do not tile a flat polygon): no
+    /// shadow ray where nothing can block it, else each sample's ray against its occluders.
+    #[allow(clippy::too_many_arguments)]
+    fn large_light<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        up: Vec3,
+        self_prim: u32,
+        bary: Option<(f32, f32)>,
+        light: usize,
+        g: u32,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let vis = if self.settings.classify_shadows && self.accel.unblocked(light, self_prim, bary)
+        {
+            Visibility::Free
+        } else {
+            Visibility::PerLight
+        };
+        self.light_group::<I>(
+            sp, up, self_prim, bary, g as usize, vis, key, counts, scratch,
+        )
     }
 
     /// The light term of a flat light seen whole and unblocked from `sp`, when the polygon

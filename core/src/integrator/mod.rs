@@ -7,6 +7,7 @@ mod area;
 mod counts;
 mod direct;
 pub mod exact;
+mod group;
 mod packets;
 mod path;
 

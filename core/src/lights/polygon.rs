@@ -115,6 +115,9 @@ pub fn flat(tris: &[Triangle]) -> bool {
         .flat_map(|t| t.v)
         .fold(0.0f32, |m, v| m.max(v.abs().max_element())) as f64;
     let tol = gamma(4) as f64 * mag;
+    if tris.len() > FLAT_PAIRWISE {
+        return flat_bounded(tris, tol);
+    }
     tris.iter().all(|t| {
         let n = t.n.as_dvec3();
         let d = n.dot(t.v[0].as_dvec3());
@@ -123,6 +126,35 @@ pub fn flat(tris: &[Triangle]) -> bool {
                 .iter()
                 .flat_map(|o| o.v)
                 .all(|v| (n.dot(v.as_dvec3()) - d).abs() <= tol)
+    })
+}
+
+/// Up to this many triangles [`flat`] tests every vertex against every triangle's plane; beyond,
+/// [`flat_bounded`]'s linear test.
+const FLAT_PAIRWISE: usize = 64;
+
+/// A sufficient condition for [`flat`]'s in linear time: every vertex within `tol / 2` of the
+/// first triangle's plane, and every other triangle's plane within `tol / 2` of it over the
+/// light (its normal's deviation times the light's radius about the first vertex, plus the
+/// offset at that vertex), so that every vertex is within `tol` of every plane.
+fn flat_bounded(tris: &[Triangle], tol: f64) -> bool {
+    let first = &tris[0];
+    let n0 = first.n.as_dvec3();
+    let o = first.v[0].as_dvec3();
+    let mut radius = 0.0f64;
+    for t in tris {
+        for v in t.v {
+            let v = v.as_dvec3();
+            if n0.dot(v - o).abs() > tol / 2.0 {
+                return false;
+            }
+            radius = radius.max((v - o).length());
+        }
+    }
+    tris.iter().all(|t| {
+        let n = t.n.as_dvec3();
+        t.n.dot(first.n) > 0.0
+            && (n - n0).length() * radius + n.dot(o - t.v[0].as_dvec3()).abs() <= tol / 2.0
     })
 }
 

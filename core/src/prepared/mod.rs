@@ -121,7 +121,13 @@ impl PreparedScene {
             .collect();
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
-                let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
+                let tris = light_tris(li);
+                if !flat(&tris) {
+                    // Its own triangles can block it and lie in every hull of a surface and
+                    // the light: nothing would be found unblocked.
+                    return UnblockedMap::default();
+                }
+                let pts: Vec<Vec3> = tris.iter().flat_map(|t| t.v).collect();
                 unblocked_surfaces(&bvh, nsurf, &pts, &area_occluders[li])
             })
             .collect();

@@ -66,6 +66,49 @@ pub fn light_points(kind: SamplerKind, key: PointSetKey, out: &mut [Vec2]) {
     }
 }
 
+/// Fills `out` with `out.len()` numbers in [0, 1) for the given key: the dimension that picks a
+/// light triangle among many ([`crate::lights::LightTree`]), independent of the points
+/// [`light_points`] places on it. Like those, successive pixel samples continue one sequence:
+/// Halton in base 5 (bases 2 and 3 place the points) with a per-pixel shift, Sobol's first
+/// dimension under its own scramble, a stratified 1D set, or independent numbers.
+pub fn selection_points(kind: SamplerKind, key: PointSetKey, out: &mut [f32]) {
+    let n = out.len() as u64;
+    let base = key.sample.wrapping_mul(n);
+    match kind {
+        SamplerKind::Halton => {
+            let shift = Rng::new(hash(&[key.pixel, key.stream, 0x5345])).uniform();
+            for (i, u) in out.iter_mut().enumerate() {
+                *u = wrap(radical_inverse(5, base.wrapping_add(i as u64)) + shift);
+            }
+        }
+        SamplerKind::Sobol => {
+            let seed = hash(&[key.pixel, key.stream, 0x5353]);
+            for (i, u) in out.iter_mut().enumerate() {
+                *u = sobol2(base.wrapping_add(i as u64), seed).x;
+            }
+        }
+        SamplerKind::Random => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x5352]));
+            for u in out.iter_mut() {
+                *u = r.uniform();
+            }
+        }
+        SamplerKind::Stratified => {
+            let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x5354, 1]));
+            let m = out.len() as f32;
+            // A random permutation of the strata, so that the order carries no pattern.
+            let mut strata: Vec<usize> = (0..out.len()).collect();
+            for i in (1..strata.len()).rev() {
+                let j = ((r.uniform() * (i + 1) as f32) as usize).min(i);
+                strata.swap(i, j);
+            }
+            for (u, k) in out.iter_mut().zip(strata) {
+                *u = ((k as f32 + r.uniform()) / m).min(1.0f32.next_down());
+            }
+        }
+    }
+}
+
 /// A jittered grid of `out.len()` points: `nx * ny` cells as close to square as the count allows;
 /// when the count does not factor well, a random subset of a slightly larger grid's cells (each
 /// point is still uniform on the square).

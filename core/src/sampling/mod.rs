@@ -13,7 +13,7 @@ mod sobol;
 mod triangle_map;
 
 pub use hash::{Rng, hash, mix64};
-pub use light_points::{PointSetKey, light_points};
+pub use light_points::{PointSetKey, light_points, selection_points};
 pub use pixel::{pixel_sample, pixel_samples4};
 pub use radical_inverse::radical_inverse;
 pub use sobol::{sobol2, sobol2x4};

@@ -14,7 +14,7 @@ pub const SHARE_MIN: usize = 32_768;
 
 /// Lights with more vertices than this are tested by their bounding box's corners (a convex
 /// superset of the light) when deciding which triangles can never block them.
-const MAX_LIGHT_POINTS: usize = 8;
+pub(crate) const MAX_LIGHT_POINTS: usize = 8;
 
 /// The triangles that may block one light from some point of the scene. A triangle is left
 /// out when its plane has the light strictly on one side and the whole scene's bounding box on

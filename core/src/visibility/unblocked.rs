@@ -3,6 +3,7 @@
 //! separating-axis tests.
 
 use super::Occluders;
+use super::occluders::MAX_LIGHT_POINTS;
 use super::separating_axis::{HullAxes, hull_may_meet};
 use crate::bvh::Bvh;
 use crate::geometry::Bounds3;
@@ -188,12 +189,26 @@ pub fn unblocked_surfaces(
     occ: &Occluders,
 ) -> UnblockedMap {
     let mut out = UnblockedMap::default();
-    let mut light_pts: Vec<DVec3> = Vec::new();
-    for v in light {
-        let v = v.as_dvec3();
-        if !light_pts.contains(&v) {
-            light_pts.push(v);
-        }
+    // The distinct points, in order.
+    let mut seen = std::collections::HashSet::new();
+    let mut light_pts: Vec<DVec3> = light
+        .iter()
+        .filter(|v| seen.insert(v.to_array().map(f32::to_bits)))
+        .map(|v| v.as_dvec3())
+        .collect();
+    // A light of many vertices by its box's corners (a convex superset of it), as the occluder
+    // sets take it: each hull test is a pass over the points.
+    if light_pts.len() > MAX_LIGHT_POINTS {
+        let (lo, hi) = Bounds3::of_points(light.iter().copied()).as_dvec3();
+        light_pts = (0..8)
+            .map(|i| {
+                DVec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
     }
     if light_pts.is_empty() || nsurf == 0 {
         return out;
