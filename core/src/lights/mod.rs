@@ -173,6 +173,7 @@ impl Lights {
             }
         }
     }
+
     /// The triangles light `light` (its triangles `range` of [`Lights::area_tris`]) is sampled
     /// and integrated on, and the number that identifies the first one's sample stream (a
     /// triangle's index, or one past every triangle for a fan).

@@ -209,6 +209,14 @@ pub fn unblocked_surfaces(
                 )
             })
             .collect();
+        // A flat box's corners coincide in pairs.
+        let mut kept: Vec<DVec3> = Vec::with_capacity(8);
+        for p in light_pts {
+            if !kept.contains(&p) {
+                kept.push(p);
+            }
+        }
+        light_pts = kept;
     }
     if light_pts.is_empty() || nsurf == 0 {
         return out;
