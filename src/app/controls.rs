@@ -38,8 +38,9 @@ impl ControlsPanel {
                     .text("Light samples"),
             )
             .on_hover_text(
-                "Shadow rays per light triangle and pixel sample. More: smoother penumbrae, \
-                 slower passes.",
+                "Shadow rays per light triangle and pixel sample (a light of more than 8 \
+                 triangles: see the README's Mesh lights). More: smoother penumbrae, slower \
+                 passes.",
             );
             let mut exact = m.settings.light_integrator == LightIntegrator::Exact;
             let toggle = ui

@@ -33,7 +33,9 @@ pub struct SceneOptions {
     /// Which lights are on.
     #[arg(long, value_parser = named::<LightMode>())]
     pub light: Option<LightMode>,
-    /// Shadow samples per light triangle.
+    /// Shadow samples per light triangle (a flat light of more than 8 triangles: per triangle of
+    /// its outline's fan; any other such light, or all lights of a scene with more than 8: per
+    /// point, spread by a light BVH).
     #[arg(long)]
     pub light_samples: Option<u32>,
     /// Placement of light samples.

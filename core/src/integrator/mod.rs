@@ -36,7 +36,8 @@ crate::named_enum! {
 /// Sampling settings of the integrator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampleSettings {
-    /// Shadow samples per light triangle.
+    /// Shadow samples per light triangle (per triangle of the polygon's fan for a large flat
+    /// light, per group for [`crate::lights::Lights::groups`]).
     pub light_samples: u32,
     /// Light sample placement.
     pub sampler: SamplerKind,
