@@ -58,8 +58,6 @@ pub const SEED_RULE_LIGHTS: usize = 8;
 pub struct LightGroup {
     /// The BVH over the group's triangles.
     pub tree: LightTree,
-    /// The triangles, a range of [`Lights::area_tris`].
-    pub range: std::ops::Range<usize>,
     /// The light, when the group is one light (else every area light of the scene).
     pub light: Option<u32>,
 }
@@ -145,8 +143,7 @@ impl Lights {
         if n > SEED_RULE_LIGHTS {
             let range = 0..self.area_tris.len();
             self.groups.push(LightGroup {
-                tree: group(&self.area_tris, range.clone()),
-                range,
+                tree: group(&self.area_tris, range),
                 light: None,
             });
             self.group_of = vec![Some(0); n];
@@ -166,8 +163,7 @@ impl Lights {
             } else {
                 self.group_of[li as usize] = Some(self.groups.len() as u32);
                 self.groups.push(LightGroup {
-                    tree: group(&self.area_tris, range.clone()),
-                    range,
+                    tree: group(&self.area_tris, range),
                     light: Some(li),
                 });
             }
