@@ -431,6 +431,7 @@ mod tests {
             surfaces: vec![0; 4],
             rays: Default::default(),
             nonfinite: 0,
+            deep: None,
         }))
     }
 

@@ -43,6 +43,9 @@ impl Integrator<'_> {
         let lights = &self.accel.lights;
         let bvh = &self.accel.bvh;
         let mut total = Vec3::ZERO;
+        // Each light's term separately, for the deep framebuffer (per-light slots).
+        let per_light = scratch.record.as_ref().is_some_and(|r| r.layout.per_light);
+        scratch.light_terms.clear();
         for (li, l) in lights.points.iter().enumerate() {
             let w = l.p - sp.p;
             let cos_raw = sp.n.dot(w);
@@ -71,7 +74,11 @@ impl Integrator<'_> {
                 scratch.classes |= class_bits::UMBRA;
             } else {
                 scratch.classes |= class_bits::LIT;
-                total += self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
+                let t = self.shade.point_term(l, cos_raw / dist2.sqrt(), dist2);
+                total += t;
+                if per_light {
+                    scratch.light_terms.push((li as u32, t));
+                }
             }
         }
         let n = self.settings.light_samples as usize;
@@ -79,112 +86,17 @@ impl Integrator<'_> {
             return total;
         }
         scratch.points.resize(n, Vec2::ZERO);
-        // Behind the emitting side, or the whole triangle below the horizon: nothing arrives.
-        let faces = |tri: &Triangle| {
-            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
-        };
         let exact = self.settings.light_integrator == LightIntegrator::Exact;
+        let first_area = lights.points.len() as u32;
         for (light, range) in self.accel.area_ranges.iter().enumerate() {
-            if !exact && let Some(g) = lights.group_of[light] {
-                // Sampled through its light BVH (the scene-wide group after this loop).
-                if lights.groups[g as usize].light.is_some() {
-                    total += self
-                        .large_light::<I>(sp, up, self_prim, bary, light, g, key, counts, scratch);
+            let t = self.area_light_term::<I>(
+                sp, up, self_prim, bary, light, range, exact, key, counts, scratch,
+            );
+            if t != Vec3::ZERO {
+                total += t;
+                if per_light {
+                    scratch.light_terms.push((first_area + light as u32, t));
                 }
-                continue;
-            }
-            let occ = &self.accel.area_occluders[light];
-            let (tris, first) = lights.sampling_triangles(light, range.clone());
-            let poly = self.accel.area_polygons[light]
-                .as_ref()
-                .filter(|_| self.settings.classify_shadows && !exact);
-            let Some(poly) = poly else {
-                for (k, lt) in tris.iter().enumerate() {
-                    if !faces(&lt.tri) {
-                        continue;
-                    }
-                    // Exact hook: the visible polygons replace the shadow rays (SPEC §3's
-                    // integral itself).
-                    if exact {
-                        let m = super::exact::light_mean(
-                            self.accel,
-                            occ,
-                            sp,
-                            self_prim,
-                            &lt.tri,
-                            self.shade.model,
-                            &mut scratch.exact,
-                        );
-                        total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
-                        continue;
-                    }
-                    let class = if self.settings.classify_shadows
-                        && self.accel.unblocked(light, self_prim, bary)
-                    {
-                        ShadowClass::Lit
-                    } else if self.settings.classify_shadows {
-                        // BVH traversal of the light's occluders with the shadow volume itself
-                        // as the node test: only boxes the volume can reach are opened.
-                        visibility::classify(
-                            &self.accel.bvh,
-                            occ,
-                            sp,
-                            self_prim,
-                            &lt.tri,
-                            &mut scratch.candidates,
-                        )
-                    } else {
-                        ShadowClass::Penumbra
-                    };
-                    total +=
-                        self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
-                }
-                continue;
-            };
-            // A flat light: one volume (the pyramid over its polygon) classifies all its
-            // triangles unless it is in penumbra; then each triangle is classified among the
-            // polygon's candidates.
-            if !tris.iter().any(|lt| faces(&lt.tri)) {
-                continue;
-            }
-            // Nothing can block the light from anywhere on this triangle: no classification.
-            let poly_class = if self.accel.unblocked(light, self_prim, bary) {
-                ShadowClass::Lit
-            } else {
-                visibility::classify_polygon(
-                    &self.accel.bvh,
-                    occ,
-                    sp,
-                    self_prim,
-                    poly,
-                    &mut scratch.poly_candidates,
-                )
-            };
-            if poly_class == ShadowClass::Lit
-                && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
-            {
-                // The closed form over the whole polygon (every triangle faces the point).
-                scratch.classes |= class_bits::LIT;
-                counts.shadow_skipped += (n * tris.len()) as u64;
-                total += v;
-                continue;
-            }
-            for (k, lt) in tris.iter().enumerate() {
-                if !faces(&lt.tri) {
-                    continue;
-                }
-                // In penumbra the polygon's candidates serve each triangle: they hold every
-                // occluder of every triangle, so no per-triangle classification is needed
-                // (README, Skipping, says why none is made).
-                let class = poly_class;
-                if class == ShadowClass::Penumbra {
-                    scratch.candidates.clear();
-                    scratch
-                        .candidates
-                        .extend_from_slice(&scratch.poly_candidates);
-                }
-                total +=
-                    self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
             }
         }
         if !exact && let Some(g) = lights.groups.iter().position(|g| g.light.is_none()) {
@@ -199,6 +111,131 @@ impl Integrator<'_> {
                 counts,
                 scratch,
             );
+        }
+        total
+    }
+
+    /// The light term of area light `light` (triangles `range` of the light triangles) at
+    /// `sp` ([`Self::direct_from`]'s arguments).
+    #[allow(clippy::too_many_arguments)]
+    fn area_light_term<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        up: Vec3,
+        self_prim: u32,
+        bary: Option<(f32, f32)>,
+        light: usize,
+        range: &std::ops::Range<usize>,
+        exact: bool,
+        key: PointSetKey,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let lights = &self.accel.lights;
+        let n = self.settings.light_samples as usize;
+        // Behind the emitting side, or the whole triangle below the horizon: nothing arrives.
+        let faces = |tri: &Triangle| {
+            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
+        };
+        let mut total = Vec3::ZERO;
+        if !exact && let Some(g) = lights.group_of[light] {
+            // Sampled through its light BVH (the scene-wide group after this loop).
+            if lights.groups[g as usize].light.is_some() {
+                total +=
+                    self.large_light::<I>(sp, up, self_prim, bary, light, g, key, counts, scratch);
+            }
+            return total;
+        }
+        let occ = &self.accel.area_occluders[light];
+        let (tris, first) = lights.sampling_triangles(light, range.clone());
+        let poly = self.accel.area_polygons[light]
+            .as_ref()
+            .filter(|_| self.settings.classify_shadows && !exact);
+        let Some(poly) = poly else {
+            for (k, lt) in tris.iter().enumerate() {
+                if !faces(&lt.tri) {
+                    continue;
+                }
+                // Exact hook: the visible polygons replace the shadow rays (SPEC §3's
+                // integral itself).
+                if exact {
+                    let m = super::exact::light_mean(
+                        self.accel,
+                        occ,
+                        sp,
+                        self_prim,
+                        &lt.tri,
+                        self.shade.model,
+                        &mut scratch.exact,
+                    );
+                    total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
+                    continue;
+                }
+                let class = if self.settings.classify_shadows
+                    && self.accel.unblocked(light, self_prim, bary)
+                {
+                    ShadowClass::Lit
+                } else if self.settings.classify_shadows {
+                    // BVH traversal of the light's occluders with the shadow volume itself
+                    // as the node test: only boxes the volume can reach are opened.
+                    visibility::classify(
+                        &self.accel.bvh,
+                        occ,
+                        sp,
+                        self_prim,
+                        &lt.tri,
+                        &mut scratch.candidates,
+                    )
+                } else {
+                    ShadowClass::Penumbra
+                };
+                total +=
+                    self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
+            }
+            return total;
+        };
+        // A flat light: one volume (the pyramid over its polygon) classifies all its
+        // triangles unless it is in penumbra; then each triangle is classified among the
+        // polygon's candidates.
+        if !tris.iter().any(|lt| faces(&lt.tri)) {
+            return total;
+        }
+        // Nothing can block the light from anywhere on this triangle: no classification.
+        let poly_class = if self.accel.unblocked(light, self_prim, bary) {
+            ShadowClass::Lit
+        } else {
+            visibility::classify_polygon(
+                &self.accel.bvh,
+                occ,
+                sp,
+                self_prim,
+                poly,
+                &mut scratch.poly_candidates,
+            )
+        };
+        if poly_class == ShadowClass::Lit
+            && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
+        {
+            // The closed form over the whole polygon (every triangle faces the point).
+            scratch.classes |= class_bits::LIT;
+            counts.shadow_skipped += (n * tris.len()) as u64;
+            return v;
+        }
+        for (k, lt) in tris.iter().enumerate() {
+            if !faces(&lt.tri) {
+                continue;
+            }
+            // In penumbra the polygon's candidates serve each triangle: they hold every
+            // occluder of every triangle, so no per-triangle classification is needed
+            // (README, Skipping, says why none is made).
+            let class = poly_class;
+            if class == ShadowClass::Penumbra {
+                scratch.candidates.clear();
+                scratch
+                    .candidates
+                    .extend_from_slice(&scratch.poly_candidates);
+            }
+            total += self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
         }
         total
     }

@@ -10,9 +10,11 @@ pub mod exact;
 mod group;
 mod packets;
 mod path;
+mod record;
 
 pub use counts::RayCounts;
 pub use path::{Path, SURFACE_WEIGHT};
+pub use record::{DeepLayout, MAX_SLOTTED_LIGHTS, Recorder, Term, light_factors};
 
 use crate::geometry::fan::{Fan, Segments};
 use crate::prepared::PreparedScene;
@@ -103,6 +105,10 @@ pub struct Scratch {
     /// was at least [`SURFACE_WEIGHT`] (never 0). Two samples with different signatures saw
     /// different surfaces, so an edge lies between them even where their colors agree.
     pub surfaces: u64,
+    /// When present, paths record their terms for the deep framebuffer here.
+    pub record: Option<Recorder>,
+    /// With [`Self::record`] per light: each light's term at the last shading point.
+    light_terms: Vec<(u32, glam::Vec3)>,
     classes: u8,
     points: Vec<Vec2>,
     candidates: Vec<u32>,

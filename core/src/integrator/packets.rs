@@ -33,11 +33,12 @@ impl Integrator<'_> {
         live.extend((0..paths.len() as u32).filter(|&i| !paths[i as usize].done));
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::ONE); LANES];
         // Shading in vector lanes covers scenes lit by point lights only, and no per-path
-        // extras (signatures, roulette; shadow classification on).
+        // extras (signatures, roulette, deep records; shadow classification on).
         let lanes_ok = self.accel.lights.area_tris.is_empty()
             && self.settings.classify_shadows
             && !self.settings.signatures
-            && !self.settings.russian_roulette;
+            && !self.settings.russian_roulette
+            && scratch.record.is_none();
         while !live.is_empty() {
             for group in live.chunks(LANES) {
                 if group.len() < PACKET_MIN {

@@ -54,6 +54,13 @@ pub struct Path {
     pub(super) depth: u32,
     pixel: u64,
     sample: u64,
+    /// Index of the path in its batch: the [`super::record::Term::path`] of its terms.
+    pub slot: u32,
+    /// Key of the materials met so far ([`super::DeepLayout::push`]), when recording.
+    chain: u64,
+    /// Russian roulette's factor `1 / q` so far: the weight is the product of the `ks` met
+    /// times this.
+    rr: f32,
 }
 
 impl Path {
@@ -104,6 +111,9 @@ impl Integrator<'_> {
             depth: 0,
             pixel,
             sample,
+            slot: 0,
+            chain: 0,
+            rr: 1.0,
         }
     }
 
@@ -140,10 +150,20 @@ impl Integrator<'_> {
             Prim::Emitter(i) => {
                 let lt = &self.accel.lights.area_tris[i as usize];
                 if lt.tri.n.dot(ray.d) < 0.0 {
-                    p.radiance += p.weight
-                        * self
-                            .shade
-                            .emitted(&self.accel.lights.areas[lt.light as usize]);
+                    let light = &self.accel.lights.areas[lt.light as usize];
+                    p.radiance += p.weight * self.shade.emitted(light);
+                    if let Some(rec) = scratch.record.as_mut() {
+                        let first = rec.layout.emission_slot();
+                        if rec.layout.per_light {
+                            let l = self.accel.lights.points.len() + lt.light as usize;
+                            rec.push(p.slot, p.chain, first + l, p.rr);
+                        } else {
+                            let e = self.shade.emitted(light);
+                            for c in 0..3 {
+                                rec.push(p.slot, p.chain, first + c, p.rr * e[c]);
+                            }
+                        }
+                    }
                 }
                 p.end()
             }
@@ -175,6 +195,21 @@ impl Integrator<'_> {
                     p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
                 }
                 p.radiance += p.weight * self.shade.local(mat, direct);
+                if let Some(rec) = scratch.record.as_mut() {
+                    p.chain = rec.layout.push(p.chain, m);
+                    rec.push(p.slot, p.chain, 0, p.rr);
+                    let first = rec.layout.direct_slot();
+                    if rec.layout.per_light {
+                        for &(l, t) in &scratch.light_terms {
+                            let v = p.rr * rec.scalar(l as usize, t);
+                            rec.push(p.slot, p.chain, first + l as usize, v);
+                        }
+                    } else {
+                        for c in 0..3 {
+                            rec.push(p.slot, p.chain, first + c, p.rr * direct[c]);
+                        }
+                    }
+                }
                 // Skip reflection rays that cannot contribute.
                 if mat.ks <= 0.0 || depth == self.settings.max_depth {
                     return p.end();
@@ -189,6 +224,7 @@ impl Integrator<'_> {
                         return p.end();
                     }
                     p.weight = RR_WEIGHT;
+                    p.rr /= q;
                 }
                 let r = Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()));
                 p.ray = Ray::new(up, r);

@@ -1,6 +1,8 @@
+use super::deep::{DeepFilm, Reshade};
 use super::tile::{TILE_SIZE, Tile, TileResult};
 use crate::color::luminance;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// The accumulated image: per pixel the running sum and sum of squared luminance of its samples,
 /// so that it holds the running mean and an estimate of its variance.
@@ -22,6 +24,11 @@ pub struct Film {
     blocks: Vec<Block>,
     /// Non-finite samples dropped so far.
     pub nonfinite: u64,
+    /// The deep framebuffer, when the render records one: it takes every tile's terms.
+    pub deep: Option<DeepFilm>,
+    /// After [`Film::reshade`]: the parameters and their chain coefficients, with which the
+    /// blocks' colors are recomputed from the terms as later tiles arrive.
+    reshaded: Option<(Reshade, Vec<Vec3>)>,
 }
 
 /// One tile of the grid.
@@ -120,6 +127,85 @@ impl Film {
             cols,
             blocks: vec![Block::Empty; (cols * rows) as usize],
             nonfinite: 0,
+            deep: None,
+            reshaded: None,
+        }
+    }
+
+    /// An empty film that also keeps a deep framebuffer.
+    pub fn with_deep(width: u32, height: u32, deep: DeepFilm) -> Film {
+        Film {
+            deep: Some(deep),
+            ..Film::new(width, height)
+        }
+    }
+
+    /// A film of `n` samples and shadow classes `class` per pixel (row-major) whose colors
+    /// come from `deep` alone ([`Film::reshade`] sets them; black until then).
+    pub fn from_counts(width: u32, height: u32, n: &[u32], class: &[u8], deep: DeepFilm) -> Film {
+        let mut film = Film::with_deep(width, height, deep);
+        for b in 0..film.blocks.len() {
+            let (bx, by) = (b as u32 % film.cols, b as u32 / film.cols);
+            let (bw, bh) = (film.block_width(bx), film.block_height(by));
+            let mut a = Accum {
+                sum: vec![[0.0; 3]; (bw * bh) as usize],
+                sum_lum2: vec![0.0; (bw * bh) as usize],
+                n: Vec::with_capacity((bw * bh) as usize),
+                class: Vec::with_capacity((bw * bh) as usize),
+            };
+            for ty in 0..bh {
+                for tx in 0..bw {
+                    let i = ((by * TILE_SIZE + ty) * width + bx * TILE_SIZE + tx) as usize;
+                    a.n.push(n.get(i).copied().unwrap_or(0));
+                    a.class.push(class.get(i).copied().unwrap_or(0));
+                }
+            }
+            if a.n.iter().any(|&k| k > 0) {
+                film.blocks[b] = Block::Sum(a);
+            }
+        }
+        film
+    }
+
+    /// The parameters of the last [`Film::reshade`], if any.
+    pub fn reshaded(&self) -> Option<&Reshade> {
+        self.reshaded.as_ref().map(|r| &r.0)
+    }
+
+    /// Recomputes every pixel from the deep framebuffer's terms under `r` (no ray traced) and
+    /// keeps doing so for tiles that arrive later. The per-pixel sample counts and shadow
+    /// classes stay; the squared-luminance sums, which the terms cannot give, are dropped, so
+    /// the noise figures are unknown ([`Film::noise`] is None) from here on. The caller decides
+    /// whether the change may be re-shaded ([`DeepFilm::check`]).
+    pub fn reshade(&mut self, r: &Reshade) -> Result<(), String> {
+        let deep = self
+            .deep
+            .as_ref()
+            .ok_or("this render kept no deep framebuffer")?;
+        if let Some(why) = deep.broken() {
+            return Err(format!("the deep framebuffer is incomplete: {why}"));
+        }
+        let co = deep.coefficients(r);
+        let lens: Vec<usize> = (0..self.blocks.len()).map(|b| self.block_len(b)).collect();
+        self.blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, block)| reshade_block(block, deep, b, lens[b], &co));
+        self.reshaded = Some((r.clone(), co));
+        Ok(())
+    }
+
+    /// Pixels in block `b`.
+    fn block_len(&self, b: usize) -> usize {
+        let (bx, by) = (b as u32 % self.cols, b as u32 / self.cols);
+        (self.block_width(bx) * self.block_height(by)) as usize
+    }
+
+    /// After a re-shade, block `b`'s colors from its terms again.
+    fn refresh(&mut self, b: usize) {
+        if let (Some((_, co)), Some(deep)) = (&self.reshaded, &self.deep) {
+            let len = self.block_len(b);
+            reshade_block(&mut self.blocks[b], deep, b, len, co);
         }
     }
 
@@ -163,6 +249,29 @@ impl Film {
         if t.scale > 1 {
             return;
         }
+        if let Some(d) = &mut self.deep {
+            d.merge(t);
+        }
+        self.merge_colors(t);
+        if self.reshaded.is_some() {
+            let mut touched: Vec<usize> = Vec::new();
+            let Tile { x0, y0, w, h } = t.tile;
+            for y in (y0..(y0 + h).min(self.height)).step_by(1) {
+                for x in x0..(x0 + w).min(self.width) {
+                    let b = self.locate(x, y).0;
+                    if !touched.contains(&b) {
+                        touched.push(b);
+                    }
+                }
+            }
+            for b in touched {
+                self.refresh(b);
+            }
+        }
+    }
+
+    /// [`Film::merge`]'s colors, sample counts and classes.
+    fn merge_colors(&mut self, t: &TileResult) {
         self.nonfinite += t.nonfinite;
         let Tile { x0, y0, w, h } = t.tile;
         for ty in 0..h {
@@ -198,6 +307,9 @@ impl Film {
         let whole = [t.sum.len(), t.sum_lum2.len(), t.n.len(), t.class.len()] == [npx; 4];
         match self.block_of(&t) {
             Some(b) if whole && matches!(self.blocks[b], Block::Empty) => {
+                if let Some(d) = &mut self.deep {
+                    d.merge(&t);
+                }
                 self.nonfinite += t.nonfinite;
                 let TileResult {
                     sum,
@@ -212,6 +324,7 @@ impl Film {
                     n,
                     class,
                 });
+                self.refresh(b);
             }
             _ => self.merge(&t),
         }
@@ -255,8 +368,12 @@ impl Film {
         out
     }
 
-    /// Estimated relative standard error of pixel `i`'s mean luminance (None below 2 samples).
+    /// Estimated relative standard error of pixel `i`'s mean luminance (None below 2 samples,
+    /// and after a re-shade).
     pub fn relative_error(&self, x: u32, y: u32) -> Option<f64> {
+        if self.reshaded.is_some() {
+            return None; // the squared sums of the re-shaded colors are not known
+        }
         let p = self.px(x, y);
         let n = p.n as f64;
         if n < 2.0 {
@@ -279,6 +396,22 @@ impl Film {
             }
         }
         Some((acc / (self.width as f64 * self.height as f64)).sqrt())
+    }
+}
+
+/// Block `b`'s colors from the deep framebuffer's terms under the chain coefficients `co`:
+/// `f64` sums, sample counts and classes kept, squared sums zero (unknown).
+fn reshade_block(block: &mut Block, deep: &DeepFilm, b: usize, len: usize, co: &[Vec3]) {
+    if matches!(block, Block::Empty) {
+        return;
+    }
+    let Some(sums) = deep.block_sums(b, co) else {
+        return;
+    };
+    let a = block.accum(len);
+    for ((acc, s), l2) in a.sum.iter_mut().zip(sums).zip(a.sum_lum2.iter_mut()) {
+        *acc = s.to_array().map(f64::from);
+        *l2 = 0.0;
     }
 }
 
@@ -348,6 +481,7 @@ mod tests {
             surfaces: Vec::new(),
             rays: Default::default(),
             nonfinite: 2,
+            deep: None,
         }
     }
 

@@ -146,13 +146,12 @@ pub fn run_to_film(
     threads: usize,
     mut on_event: impl FnMut(&RenderEvent),
 ) -> (super::Film, RayCounts) {
-    let (width, height) = (ctx.settings.width, ctx.settings.height);
+    let mut film = ctx.film();
     let mut renderer = Renderer::new(threads);
     let me = std::thread::current();
     renderer.set_waker(Arc::new(move || me.unpark()));
     let (tx, rx) = crossbeam_channel::unbounded();
     renderer.start(ctx, plan, tx);
-    let mut film = super::Film::new(width, height);
     let mut rays = RayCounts::default();
     loop {
         std::thread::park_timeout(DRAIN_INTERVAL);
@@ -275,6 +274,7 @@ fn run(
                         pass.light_samples,
                         scale,
                         active.as_deref(),
+                        !pass.preview,
                         &cancelled,
                     );
                     mark(&in_flight, generation, shown, false);

@@ -3,6 +3,7 @@
 
 mod adaptive;
 mod camera;
+pub mod deep;
 mod film;
 mod job;
 mod plan;
@@ -11,6 +12,7 @@ mod tile;
 
 pub use adaptive::PixelStats;
 pub use camera::PinholeCamera;
+pub use deep::{DeepFilm, DeepTile, Exactness, Reshade};
 pub use film::Film;
 pub use job::{RenderEvent, Renderer, Waker, run_to_film};
 pub use plan::{PREVIEW_SCALE, PassPlan, final_plan, pass_plan};

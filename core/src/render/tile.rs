@@ -1,10 +1,13 @@
 //! Tiles: the rectangles of the image that workers render, what one tile's pass returns, and
 //! the rendering of one tile (its rows' samples traced together as packets).
 
+use super::deep::{DeepTile, PixelTerms};
 use super::{PinholeCamera, RenderSettings};
 use crate::geometry::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
 use crate::integrator::LightIntegrator;
-use crate::integrator::{Integrator, Path, RayCounts, SampleSettings, Scratch};
+use crate::integrator::{
+    DeepLayout, Integrator, Path, RayCounts, Recorder, SampleSettings, Scratch,
+};
 use crate::prepared::PreparedScene;
 use crate::sampling::{hash, pixel_samples4};
 use crate::scene::Scene;
@@ -65,6 +68,8 @@ pub struct RenderContext {
     pub settings: RenderSettings,
     /// The camera.
     pub camera: PinholeCamera,
+    /// Record the deep framebuffer's terms ([`super::DeepFilm`]) in this layout (None: off).
+    pub deep: Option<DeepLayout>,
 }
 
 impl RenderContext {
@@ -92,6 +97,30 @@ impl RenderContext {
             shade: ShadeParams::from_scene(scene, settings.model),
             settings: settings.clone(),
             camera,
+            deep: None,
+        }
+    }
+
+    /// This context with the deep framebuffer's terms recorded, if the scene allows (the error
+    /// says why not).
+    pub fn with_deep(mut self) -> Result<Self, String> {
+        let layout = DeepLayout::new(
+            &self.accel.lights,
+            self.shade.materials.len(),
+            self.settings.max_depth,
+        )?;
+        self.deep = Some(layout);
+        Ok(self)
+    }
+
+    /// An empty film for this context's renders (with a deep framebuffer when it records one).
+    pub fn film(&self) -> super::Film {
+        let (w, h) = (self.settings.width, self.settings.height);
+        match self.deep {
+            Some(l) => {
+                super::Film::with_deep(w, h, super::DeepFilm::new(w, h, l, self.settings.max_depth))
+            }
+            None => super::Film::new(w, h),
         }
     }
 }
@@ -123,6 +152,8 @@ pub struct TileResult {
     pub rays: RayCounts,
     /// Samples dropped because they were not finite (the framebuffer guard).
     pub nonfinite: u64,
+    /// The samples' deep framebuffer terms, when recorded (those of dropped samples left out).
+    pub deep: Option<Box<DeepTile>>,
 }
 
 /// [`TileResult::surfaces`] of a pixel whose samples saw different surfaces.
@@ -144,7 +175,9 @@ pub fn merge_surfaces(a: u64, b: u64) -> u64 {
 /// triangle; with `active` (one flag per pixel of the tile, row-major) only the active pixels.
 /// At `scale` > 1 the tile is one of the image reduced by `scale` (rounded up): each of its
 /// pixels is one `scale`-square block of the image, sampled over the block.
-/// `cancelled` is polled once per row; a cancelled tile returns `None`.
+/// `cancelled` is polled once per row; a cancelled tile returns `None`. With `record` (and
+/// [`RenderContext::deep`], at scale 1) the tile also carries its deep framebuffer terms.
+#[allow(clippy::too_many_arguments)]
 pub fn render_tile(
     ctx: &RenderContext,
     tile: Tile,
@@ -152,9 +185,12 @@ pub fn render_tile(
     light_samples: u32,
     scale: u32,
     active: Option<&[bool]>,
+    record: bool,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
-    let args = (tile, samples, light_samples, scale.max(1), active);
+    let scale = scale.max(1);
+    let record = ctx.deep.filter(|_| record && scale == 1);
+    let args = (tile, samples, light_samples, scale, active, record);
     match ctx.settings.intersector {
         IntersectorKind::Projected => {
             render_tile_with::<ProjectedIntersector>(ctx, args, cancelled)
@@ -175,11 +211,18 @@ fn written<T: Copy>(n: usize, v: T) -> Vec<T> {
     x
 }
 
-type TileArgs<'a> = (Tile, std::ops::Range<u32>, u32, u32, Option<&'a [bool]>);
+type TileArgs<'a> = (
+    Tile,
+    std::ops::Range<u32>,
+    u32,
+    u32,
+    Option<&'a [bool]>,
+    Option<DeepLayout>,
+);
 
 fn render_tile_with<I: Intersector>(
     ctx: &RenderContext,
-    (tile, samples, light_samples, scale, active): TileArgs,
+    (tile, samples, light_samples, scale, active, record): TileArgs,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let s = &ctx.settings;
@@ -214,8 +257,22 @@ fn render_tile_with<I: Intersector>(
         },
         rays: RayCounts::default(),
         nonfinite: 0,
+        deep: None,
     };
     let mut scratch = Scratch::default();
+    // Deep terms: per pixel of the current row, then the tile's.
+    let slots = record.map_or(0, |l| l.slots());
+    // (Shared by the flush closure and the row loop.)
+    let row_terms: std::cell::RefCell<Vec<PixelTerms>> = Default::default();
+    let mut deep = DeepTile::default();
+    if let Some(layout) = record {
+        scratch.record = Some(Recorder::new(layout, &ctx.accel.lights, ctx.shade.model));
+        row_terms
+            .borrow_mut()
+            .resize(tile.w as usize, PixelTerms::default());
+        deep.offsets.reserve(npx + 1);
+        deep.offsets.push(0);
+    }
     let (fw, fh) = (ctx.camera.width, ctx.camera.height);
     let (w, h) = (fw as f32, fh as f32);
     // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`), at
@@ -225,6 +282,17 @@ fn render_tile_with<I: Intersector>(
     let mut owner: Vec<u32> = Vec::with_capacity(paths.capacity());
     let mut flush = |paths: &mut Vec<Path>, owner: &mut Vec<u32>, out: &mut TileResult| {
         integrator.radiance_packets::<I>(paths, &mut out.rays, &mut scratch);
+        if let Some(rec) = scratch.record.as_mut() {
+            // A dropped (non-finite) sample's terms are dropped with it.
+            let mut row_terms = row_terms.borrow_mut();
+            for t in rec.terms.drain(..) {
+                let p = t.path as usize;
+                if paths[p].radiance.is_finite() {
+                    let tx = owner[p] as usize % tile.w as usize;
+                    row_terms[tx].add(slots, t.key, t.slot as usize, t.value);
+                }
+            }
+        }
         for (p, &k) in paths.iter().zip(owner.iter()) {
             let (c, k) = (p.radiance, k as usize);
             if !c.is_finite() {
@@ -266,7 +334,9 @@ fn render_tile_with<I: Intersector>(
         };
         for (&(k, pixel, sample, [bx, by, bw, bh]), off) in pending.iter().zip(offs) {
             let ray = ctx.camera.ray((bx + off.x * bw) / w, (by + off.y * bh) / h);
-            paths.push(integrator.start(ray, pixel, sample, &mut out.rays));
+            let mut path = integrator.start(ray, pixel, sample, &mut out.rays);
+            path.slot = paths.len() as u32;
+            paths.push(path);
             owner.push(k);
             if paths.len() == BATCH {
                 flush(paths, owner, out);
@@ -305,6 +375,14 @@ fn render_tile_with<I: Intersector>(
         }
         push_pending(&mut pending, &mut paths, &mut owner, &mut out, &mut flush);
         flush(&mut paths, &mut owner, &mut out);
+        if record.is_some() {
+            for t in row_terms.borrow_mut().iter_mut() {
+                t.drain_into(&mut deep);
+            }
+        }
+    }
+    if record.is_some() {
+        out.deep = Some(Box::new(deep));
     }
     Some(out)
 }

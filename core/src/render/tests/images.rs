@@ -375,7 +375,8 @@ fn batches_of_paths_trace_every_sample_once() {
         h: 12,
     };
     let never = || false;
-    let one = render_tile(&ctx, tile, 0..40, s.light_samples, 1, None, &never).expect("tile");
+    let one =
+        render_tile(&ctx, tile, 0..40, s.light_samples, 1, None, false, &never).expect("tile");
     let parts: Vec<_> = (0..5)
         .map(|i| {
             render_tile(
@@ -385,6 +386,7 @@ fn batches_of_paths_trace_every_sample_once() {
                 s.light_samples,
                 1,
                 None,
+                false,
                 &never,
             )
         })
