@@ -26,6 +26,7 @@ fn main() {
     let args = cli::Cli::parse();
     let result = match &args.command {
         Some(Command::Render(a)) => cli::render::render(a),
+        Some(Command::Recolor(a)) => cli::recolor::recolor(a),
         Some(Command::Compare(a)) => cli::compare::compare(a),
         Some(Command::Bench(a)) => cli::bench::bench(a),
         Some(Command::Stress(a)) => cli::stress::stress(a),

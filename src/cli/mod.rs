@@ -4,6 +4,7 @@ pub mod bench;
 pub mod compare;
 pub mod named;
 pub mod options;
+pub mod recolor;
 pub mod render;
 pub mod scenes;
 pub mod stress;
@@ -36,6 +37,9 @@ pub struct Cli {
 pub enum Command {
     /// Render a scene to PNG (and optionally EXR) without a display.
     Render(render::RenderArgs),
+    /// Re-shade a deep framebuffer (`render --deep`) with new materials, ambient or exposure,
+    /// without tracing a ray.
+    Recolor(recolor::RecolorArgs),
     /// Compare an image with a reference (EXR files): RMSE, relative RMSE, max and 99th-percentile
     /// relative error.
     Compare(compare::CompareArgs),

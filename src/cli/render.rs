@@ -5,7 +5,10 @@ use super::outln;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use penumbra_core::image_io;
-use penumbra_core::render::{Film, RenderContext, RenderEvent, RenderSettings, final_plan};
+use penumbra_core::render::deep::file::{self as deep_file, DeepMeta};
+use penumbra_core::render::{
+    Film, RenderContext, RenderEvent, RenderSettings, Reshade, final_plan,
+};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -26,6 +29,9 @@ pub struct RenderArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Also write the deep framebuffer (for `penumbra recolor`).
+    #[arg(long, value_name = "OUT.pdeep")]
+    pub deep: Option<PathBuf>,
     #[command(flatten)]
     pub opts: SceneOptions,
 }
@@ -45,8 +51,17 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     if let Some(e) = &a.exr {
         check_output(e, &[&a.scene, &a.output])?;
     }
+    if let Some(d) = &a.deep {
+        check_output(d, &[&a.scene, &a.output])?;
+    }
     let t_build = Instant::now();
-    let ctx = Arc::new(RenderContext::new(&scene, &settings));
+    let mut ctx = RenderContext::new(&scene, &settings);
+    if a.deep.is_some() {
+        ctx = ctx
+            .with_deep()
+            .map_err(|e| anyhow::anyhow!("--deep: {e}"))?;
+    }
+    let ctx = Arc::new(ctx);
     let build_secs = t_build.elapsed().as_secs_f64();
     outln!(
         "scene: {} triangles, {} area and {} point lights; loaded in {:.3} s, acceleration built in {:.3} s",
@@ -81,6 +96,27 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     )?;
     if let Some(e) = &a.exr {
         image_io::write_exr(e, settings.width, settings.height, &mean)?;
+    }
+    if let Some(path) = &a.deep {
+        let meta = DeepMeta {
+            scene: scene.name.clone(),
+            scene_file: a.scene.canonicalize().ok(),
+            settings: settings.clone(),
+            materials: scene.materials.iter().map(|m| m.name.clone()).collect(),
+            recorded: Reshade::from_scene(&scene, &settings),
+        };
+        deep_file::write(path, &film, &meta).map_err(|e| anyhow::anyhow!("--deep: {e}"))?;
+        if let Some(d) = &film.deep {
+            let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+            outln!(
+                "deep framebuffer: {} entries over {} material chains, {:.1} MB in memory, {:.1} MB in {}",
+                d.entries(),
+                d.chain_count(),
+                d.heap_bytes() as f64 / 1e6,
+                size as f64 / 1e6,
+                path.display()
+            );
+        }
     }
     let secs = elapsed.as_secs_f64();
     outln!(

@@ -405,14 +405,12 @@ fn reshade_block(block: &mut Block, deep: &DeepFilm, b: usize, len: usize, co: &
     if matches!(block, Block::Empty) {
         return;
     }
-    let Some(sums) = deep.block_sums(b, co) else {
+    if deep.blocks[b].is_none() {
         return;
-    };
-    let a = block.accum(len);
-    for ((acc, s), l2) in a.sum.iter_mut().zip(sums).zip(a.sum_lum2.iter_mut()) {
-        *acc = s.to_array().map(f64::from);
-        *l2 = 0.0;
     }
+    let a = block.accum(len);
+    deep.block_sums(b, co, &mut a.sum);
+    a.sum_lum2.fill(0.0);
 }
 
 /// A pixel's mean: its sum over its sample count, black without samples.

@@ -117,26 +117,30 @@ impl DeepFilm {
         out
     }
 
-    /// Per pixel of block `b` (row-major in the block), the sum of its samples under the
-    /// coefficients `co` ([`Self::coefficients`]); None for a block without terms.
-    pub(crate) fn block_sums(&self, b: usize, co: &[Vec3]) -> Option<Vec<Vec3>> {
-        let blk = self.blocks[b].as_ref()?;
+    /// Writes into `out`, per pixel of block `b` (row-major in the block), the sum of its
+    /// samples under the coefficients `co` ([`Self::coefficients`]); false (and `out`
+    /// untouched) for a block without terms.
+    pub(crate) fn block_sums(&self, b: usize, co: &[Vec3], out: &mut [[f64; 3]]) -> bool {
+        let Some(blk) = self.blocks[b].as_ref() else {
+            return false;
+        };
         let s = self.layout.slots();
-        let npx = blk.offsets.len() - 1;
-        let mut out = Vec::with_capacity(npx);
-        for k in 0..npx {
+        let mut vals = blk.vals.chunks_exact(s);
+        let mut chains = blk.chains.iter();
+        for (o, w) in out.iter_mut().zip(blk.offsets.windows(2)) {
             let mut sum = Vec3::ZERO;
-            for e in blk.offsets[k] as usize..blk.offsets[k + 1] as usize {
-                let c = blk.chains[e] as usize;
-                let cv = &co[c * s..(c + 1) * s];
-                let v = &blk.vals[e * s..(e + 1) * s];
+            for _ in w[0]..w[1] {
+                let (Some(&c), Some(v)) = (chains.next(), vals.next()) else {
+                    break;
+                };
+                let cv = &co[c as usize * s..c as usize * s + s];
                 for (x, y) in v.iter().zip(cv) {
                     sum += *x * *y;
                 }
             }
-            out.push(sum);
+            *o = sum.to_array().map(f64::from);
         }
-        Some(out)
+        true
     }
 
     /// Whether going from `old` (what the terms were recorded with) to `new` can be re-shaded,
