@@ -162,20 +162,32 @@ fn point_area_toggle_switches_the_lights() {
     );
 }
 
+/// A color change re-shades the converged image in the same frame, from the deep
+/// framebuffer: no new render generation, no rays, and the image a fresh render with the new
+/// color gives.
 #[test]
-fn changing_a_material_color_changes_the_displayed_image() {
+fn changing_a_material_color_reshades_the_image_without_a_new_render() {
     let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
     settle(&mut h);
     let before = h.state().view.shown.clone();
     assert_eq!(before.len(), 64 * 48 * 3);
     // The hexahedron turns pure green (as the color picker would set it).
     let g0 = h.state().bridge.generation();
+    let rays = h.state().bridge.stats.rays;
     let i = h.state().model.scene.material_index("hexahedron").unwrap();
     h.state_mut().model.scene.materials[i].albedo = glam::Vec3::new(0.0, 1.0, 0.0);
     h.step();
-    assert!(h.state().bridge.generation() > g0);
-    settle(&mut h);
-    let after = h.state().view.shown.clone();
+    let app = h.state();
+    assert_eq!(app.bridge.generation(), g0, "no new render generation");
+    assert_eq!(app.bridge.stats.rays, rays, "no new rays");
+    assert!(app.bridge.stats.converged());
+    let status = StatusBar::text(&app.bridge.stats);
+    assert!(
+        status.contains("re-shaded in") && status.contains("(no rays)"),
+        "{status}"
+    );
+    assert!(status.contains("noise unknown (re-shaded)"), "{status}");
+    let after = app.view.shown.clone();
     let changed = before
         .chunks(3)
         .zip(after.chunks(3))
@@ -189,21 +201,71 @@ fn changing_a_material_color_changes_the_displayed_image() {
     };
     let c = px(&after, 32, 26);
     assert!(c[1] > c[0] && c[1] > c[2], "centre pixel {c:?}");
+    // The linear image equals a fresh render of the new colors.
+    let fresh =
+        penumbra_core::render::render_image(&app.model.scene, &app.model.settings, 1).mean();
+    for (k, (a, b)) in app.bridge.display().iter().zip(&fresh).enumerate() {
+        let d = (*a - *b).abs().max_element();
+        assert!(
+            d <= 1e-5 * b.max_element().max(1e-3),
+            "pixel {k}: {a} vs {b}"
+        );
+    }
+}
+
+/// Raising a ks from 0 cannot be re-shaded (its reflection rays were never traced): the image
+/// is re-shaded approximately at once, and a new render traces them, saying why.
+#[test]
+fn raising_a_ks_from_zero_retraces_and_says_why() {
+    let mut scene = small_seed();
+    let w = scene.material_index("walls").unwrap();
+    scene.materials[w].ks = 0.0;
+    let mut h = harness(PenumbraApp::new(scene, None, 1));
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    h.state_mut().model.scene.materials[w].ks = 0.5;
+    h.step();
+    let app = h.state();
+    assert!(app.bridge.generation() > g0, "a new render");
+    let status = StatusBar::text(&app.bridge.stats);
+    assert!(
+        status.contains("retracing:") && status.contains("ks was 0"),
+        "{status}"
+    );
+    settle(&mut h);
 }
 
 #[test]
-fn scheme_button_applies_the_scheme_and_rerenders() {
+fn scheme_button_applies_the_scheme_by_reshading_and_undo_redo_walk_back() {
     let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
     settle(&mut h);
-    let before = h.state().view.shown.clone();
+    let g0 = h.state().bridge.generation();
+    let seed_look = h.state().view.shown.clone();
+    let seed_materials = h.state().model.scene.materials.clone();
     h.get_by_label("clay").click();
+    h.step();
     h.step();
     let app = h.state();
     let m = &app.model.scene.materials[app.model.scene.material_index("walls").unwrap()];
     assert_eq!(m.albedo, glam::Vec3::splat(0.6));
     assert_eq!(m.ks, 0.0);
-    settle(&mut h);
-    assert_ne!(h.state().view.shown, before);
+    assert_eq!(app.bridge.generation(), g0, "re-shaded, not re-rendered");
+    let clay_look = app.view.shown.clone();
+    assert_ne!(clay_look, seed_look);
+    // Ctrl+Z: back to the seed's colors (still no render); Ctrl+Shift+Z: clay again.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.scene.materials, seed_materials);
+    assert_eq!(h.state().view.shown, seed_look);
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    h.step();
+    h.step();
+    assert_eq!(h.state().view.shown, clay_look);
+    assert_eq!(h.state().bridge.generation(), g0);
 }
 
 fn pngs_in(dir: &Path) -> Vec<PathBuf> {

@@ -13,7 +13,7 @@ use crossbeam_channel::{Receiver, Sender};
 use glam::Vec3;
 use penumbra_core::integrator::RayCounts;
 use penumbra_core::render::{
-    Film, PassPlan, RenderContext, RenderEvent, Renderer, Tile, TileResult,
+    Exactness, Film, PassPlan, RenderContext, RenderEvent, Renderer, Reshade, Tile, TileResult,
 };
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -65,6 +65,23 @@ pub struct JobStats {
     pub noise_history: Vec<[f64; 2]>,
     /// Resolution divisor (1 = full resolution).
     pub scale: u32,
+    /// The last re-shade of this job's image (new materials without new rays), if any.
+    pub reshade: Option<Reshaded>,
+    /// Why the last change could not be re-shaded and is being retraced.
+    pub retrace: Option<String>,
+}
+
+/// A re-shade of the image on screen.
+#[derive(Clone, Copy, Debug)]
+pub struct Reshaded {
+    /// When it was made.
+    pub at: Instant,
+    /// How long it took (terms to display buffer).
+    pub took: Duration,
+    /// Exact, or equal in expectation (Russian roulette).
+    pub exactness: Exactness,
+    /// Re-shades of this job so far.
+    pub count: u32,
 }
 
 impl JobStats {
@@ -91,6 +108,8 @@ struct Job {
     plan: Vec<PassPlan>,
     scale: u32,
     film: Film,
+    /// What the deep framebuffer's terms were recorded with (None: the job keeps none).
+    recorded: Option<Reshade>,
 }
 
 /// What one [`Bridge::poll`] did.
@@ -201,7 +220,11 @@ impl Bridge {
             });
         }
         let s = ctx.settings.clone();
-        let film = Film::new(s.width, s.height);
+        let film = ctx.film();
+        let recorded = ctx.deep.map(|_| Reshade {
+            shade: ctx.shade.clone(),
+            lights: penumbra_core::integrator::light_factors(&ctx.accel.lights, s.model),
+        });
         self.stats = JobStats {
             passes: plan.len() as u32,
             spp_target: s.spp,
@@ -216,8 +239,67 @@ impl Bridge {
             plan,
             scale,
             film,
+            recorded,
         });
         generation
+    }
+
+    /// Re-shades the image on screen with `r` (no ray traced) when the job's deep framebuffer
+    /// allows it: the job renders at full resolution, a real pass is done, and
+    /// [`penumbra_core::render::DeepFilm::check`] accepts the change. Tiles that arrive later
+    /// are re-shaded as they come. The error says why not (the caller retraces).
+    pub fn reshade(&mut self, r: &Reshade) -> Result<Exactness, String> {
+        let t0 = Instant::now();
+        let job = self.job.as_mut().ok_or("no render to re-shade")?;
+        if job.scale != 1 {
+            return Err("the image is a reduced-resolution preview".into());
+        }
+        if self.stats.spp_done == 0 {
+            return Err("no full-resolution pass has finished yet".into());
+        }
+        let (Some(recorded), Some(deep)) = (&job.recorded, &job.film.deep) else {
+            return Err("this render keeps no deep framebuffer".into());
+        };
+        let exactness = deep.check(recorded, r, job.settings.russian_roulette)?;
+        self.show_reshaded(r)?;
+        let took = t0.elapsed();
+        let count = self.stats.reshade.map_or(1, |x| x.count + 1);
+        self.stats.reshade = Some(Reshaded {
+            at: Instant::now(),
+            took,
+            exactness,
+            count,
+        });
+        self.stats.retrace = None;
+        self.stats.noise = None;
+        Ok(exactness)
+    }
+
+    /// Shows the image re-shaded with `r` even though the change needs a retrace (`why`), so
+    /// that the old image in the new colors stays on screen until the new job's tiles cover it.
+    pub fn reshade_approximately(&mut self, r: &Reshade, why: &str) {
+        if self.job.as_ref().is_some_and(|j| j.scale == 1) && self.stats.spp_done > 0 {
+            let _ = self.show_reshaded(r);
+        }
+        self.stats.retrace = Some(why.to_string());
+    }
+
+    fn show_reshaded(&mut self, r: &Reshade) -> Result<(), String> {
+        let job = self.job.as_mut().ok_or("no render to re-shade")?;
+        job.film.reshade(r)?;
+        let (w, h) = (job.film.width, job.film.height);
+        if (w, h) != (self.width, self.height) {
+            return Err("the film is not the display's size".into());
+        }
+        // Only pixels with samples: the rest still shows the preview.
+        let mean = job.film.mean();
+        for (i, c) in mean.into_iter().enumerate() {
+            if self.samples[i] > 0 {
+                self.display[i] = c;
+            }
+        }
+        self.dirty.push(PixelRect { x0: 0, y0: 0, w, h });
+        Ok(())
     }
 
     /// Sets what the render jobs call when new results are worth a look (the window's repaint

@@ -152,7 +152,11 @@ impl ControlsPanel {
             )
             .on_hover_text("Display and PNG scale before the sRGB curve. No retrace.");
 
-            ui.heading("Materials");
+            ui.heading("Materials").on_hover_text(
+                "Color, ks and scheme changes re-shade the finished image from its deep \
+                 framebuffer (no new rays) where they can; raising a ks from 0 retraces.\n\
+                 Ctrl+Z / Ctrl+Shift+Z: undo / redo these edits.",
+            );
             egui::Grid::new("materials").num_columns(3).show(ui, |ui| {
                 for mat in &mut m.scene.materials {
                     ui.label(&mat.name);
@@ -162,7 +166,10 @@ impl ControlsPanel {
                         &mut c,
                         egui::color_picker::Alpha::Opaque,
                     )
-                    .on_hover_text(format!("Albedo of {} (linear RGB)", mat.name));
+                    .on_hover_text(format!(
+                        "Albedo of {} (linear RGB); re-shades without new rays",
+                        mat.name
+                    ));
                     let new = glam::Vec3::new(c.r(), c.g(), c.b())
                         .clamp(glam::Vec3::ZERO, glam::Vec3::ONE);
                     // The picker round-trips through HSV; ignore sub-ulp jitter so an untouched

@@ -19,6 +19,7 @@ pub mod bridge;
 pub mod controls;
 mod export;
 pub mod files;
+pub mod history;
 mod hooks;
 pub mod loader;
 pub mod model;
@@ -35,8 +36,9 @@ pub use model::{Action, Model, PREVIEW_NOISE_THRESHOLD};
 use bridge::Bridge;
 use files::{Files, Purpose};
 use hooks::{env_flag, env_u32};
+use penumbra_core::integrator::DeepLayout;
 use penumbra_core::prepared::PreparedScene;
-use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, pass_plan};
+use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, Reshade, pass_plan};
 use penumbra_core::scene::{self, LightMode, Material, Scene};
 use persist::{Persisted, STORAGE_KEY};
 use std::path::{Path, PathBuf};
@@ -93,6 +95,9 @@ pub struct PenumbraApp {
     /// The environment hooks are applied again once the start-up file has loaded (they set
     /// the loaded scene's settings, not the placeholder's).
     hooks_after_load: bool,
+    /// Undo and redo of material and scheme edits.
+    pub history: history::History,
+    history_version: u64,
 }
 
 impl PenumbraApp {
@@ -119,6 +124,8 @@ impl PenumbraApp {
             loader: loader::Loader::default(),
             pending_restore: None,
             hooks_after_load: false,
+            history: history::History::default(),
+            history_version: 0,
         }
     }
 
@@ -245,14 +252,36 @@ impl PenumbraApp {
     fn handle_input(&mut self, ctx: &egui::Context) {
         // Read outside `ctx.input`: calling back into the context while it is locked deadlocks.
         let typing = ctx.egui_wants_keyboard_input();
-        let (save, open, home, dropped) = ctx.input(|i| {
+        let (save, open, home, dropped, undo, redo, settled) = ctx.input(|i| {
+            let z = i.modifiers.command && i.key_pressed(egui::Key::Z) && !typing;
             (
                 i.modifiers.command && i.key_pressed(egui::Key::S),
                 i.modifiers.command && i.key_pressed(egui::Key::O),
                 i.key_pressed(egui::Key::Home) && !typing,
                 i.raw.dropped_files.first().map(|f| f.path().to_path_buf()),
+                z && !i.modifiers.shift,
+                (z && i.modifiers.shift)
+                    || (i.modifiers.command && i.key_pressed(egui::Key::Y) && !typing),
+                !i.pointer.any_down() && !typing,
             )
         });
+        if self.history_version != self.scene_version {
+            self.history.clear();
+            self.history_version = self.scene_version;
+        }
+        let looks = (self.model.scene.materials.clone(), self.model.scene.ambient);
+        self.history.observe(&looks, settled);
+        let step = if undo {
+            self.history.undo(&looks)
+        } else if redo {
+            self.history.redo(&looks)
+        } else {
+            None
+        };
+        if let Some((materials, ambient)) = step {
+            self.model.scene.materials = materials;
+            self.model.scene.ambient = ambient;
+        }
         if save {
             self.request_export_png();
         }
@@ -301,6 +330,29 @@ impl PenumbraApp {
         if self.running.as_ref() == Some(&key) {
             return;
         }
+        // Only materials or ambient changed: re-shade the image on screen from the deep
+        // framebuffer (no ray) when it can; else retrace, showing it re-shaded meanwhile.
+        let mut retrace_reason = None;
+        if let Some(run) = &self.running
+            && run.scale == 1
+            && scale == 1
+            && run.settings == key.settings
+            && run.camera == key.camera
+            && run.scene_version == key.scene_version
+        {
+            let r = self.reshade_params();
+            match self.bridge.reshade(&r) {
+                Ok(_) => {
+                    self.timing.reshaded = Some(now);
+                    self.running = Some(key);
+                    return;
+                }
+                Err(why) => {
+                    self.bridge.reshade_approximately(&r, &why);
+                    retrace_reason = Some(why);
+                }
+            }
+        }
         let full = (self.model.settings.width, self.model.settings.height);
         let mut s = self.model.settings.clone();
         let plan = if scale > 1 {
@@ -338,10 +390,21 @@ impl PenumbraApp {
                 }
             }
         };
-        let ctx = Arc::new(RenderContext::with_accel(&self.model.scene, &s, accel));
-        let generation = self.bridge.start(ctx, plan, scale, full);
+        let mut ctx = RenderContext::with_accel(&self.model.scene, &s, accel);
+        if scale == 1 {
+            // Full-resolution jobs keep the deep framebuffer, so color edits re-shade.
+            ctx.deep =
+                DeepLayout::new(&ctx.accel.lights, ctx.shade.materials.len(), s.max_depth).ok();
+        }
+        let generation = self.bridge.start(Arc::new(ctx), plan, scale, full);
+        self.bridge.stats.retrace = retrace_reason;
         self.timing.change = Some((generation, now, false, false));
         self.running = Some(key);
+    }
+
+    /// The re-shade parameters of the model's scene and settings.
+    fn reshade_params(&self) -> Reshade {
+        Reshade::from_scene(&self.model.scene, &self.model.settings)
     }
 
     /// Draws the whole window (also what the kittest tests drive).
@@ -378,6 +441,23 @@ impl PenumbraApp {
         }
         self.loading_ui(&ctx);
         self.sync_job(moving);
+        if let Some(at) = self.timing.reshaded.take() {
+            // The re-shaded image goes up in this frame (egui applies texture changes at its
+            // end), not the next one.
+            self.view
+                .upload(&ctx, &mut self.bridge, self.model.exposure);
+            if self.timing.enabled {
+                eprintln!(
+                    "penumbra-timing: reshade frame_start->image_uploaded={:.2}ms change->image_uploaded={:.2}ms reshade={:.2}ms",
+                    t0.elapsed().as_secs_f64() * 1e3,
+                    at.elapsed().as_secs_f64() * 1e3,
+                    self.bridge
+                        .stats
+                        .reshade
+                        .map_or(0.0, |r| r.took.as_secs_f64() * 1e3)
+                );
+            }
+        }
 
         // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise.
         if self.bridge.stats.finished.is_none()

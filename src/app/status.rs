@@ -30,11 +30,12 @@ impl StatusBar {
         } else {
             "rendering".to_string()
         };
-        let noise = match stats.noise {
-            Some(n) => format!("{:.2}%", n * 100.0),
-            None => "–".to_string(),
+        let noise = match (stats.noise, stats.reshade) {
+            (Some(n), _) => format!("{:.2}%", n * 100.0),
+            (None, Some(_)) => "unknown (re-shaded)".to_string(),
+            (None, None) => "–".to_string(),
         };
-        format!(
+        let mut out = format!(
             "pass {}/{} · {}/{} spp · {:.1} s · {:.2} Mrays/s · noise {} · {} rays · {} · {}",
             (stats.pass + 1).min(stats.passes.max(1)),
             stats.passes,
@@ -46,7 +47,22 @@ impl StatusBar {
             count(stats.rays),
             Self::skipped(stats),
             state
-        )
+        );
+        if let Some(r) = &stats.reshade {
+            out.push_str(&format!(
+                " · re-shaded in {:.1} ms (no rays){}",
+                r.took.as_secs_f64() * 1e3,
+                match r.exactness {
+                    penumbra_core::render::Exactness::Exact => "",
+                    penumbra_core::render::Exactness::InExpectation =>
+                        ", equal in expectation (Russian roulette)",
+                }
+            ));
+        }
+        if let Some(why) = &stats.retrace {
+            out.push_str(&format!(" · retracing: {why}"));
+        }
+        out
     }
 
     /// The work skipped so far: "skipped 40.1 M shadow, 0.2 M samples" (kinds with none left

@@ -23,6 +23,8 @@ pub(super) struct Timing {
     /// The last change: its generation, when, and whether its first tiles, resp. its first
     /// pass, were logged.
     pub(super) change: Option<(u64, Instant, bool, bool)>,
+    /// When a change was re-shaded (its image shown this frame, uploaded at its end).
+    pub(super) reshaded: Option<Instant>,
     pub(super) script_start: Option<Instant>,
     pub(super) script_step: u32,
 }
