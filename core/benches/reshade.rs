@@ -14,6 +14,10 @@ fn bench(c: &mut Criterion) {
         .num_threads(2)
         .build()
         .expect("pool");
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     for light in [LightMode::Area, LightMode::Point] {
         let mut s = RenderSettings::from_scene(&scene);
         (s.width, s.height, s.spp, s.max_depth, s.light) = (640, 480, 16, 4, light);
@@ -26,6 +30,9 @@ fn bench(c: &mut Criterion) {
         let name = format!("{light:?}").to_lowercase();
         c.bench_function(&format!("reshade_seed_640x480_16spp/{name}"), |b| {
             b.iter(|| pool.install(|| film.reshade(&new).expect("reshade")))
+        });
+        c.bench_function(&format!("reshade_seed_640x480_16spp_1thread/{name}"), |b| {
+            b.iter(|| one.install(|| film.reshade(&new).expect("reshade")))
         });
         c.bench_function(
             &format!("reshade_and_mean_seed_640x480_16spp/{name}"),

@@ -33,14 +33,47 @@ pub fn srgb_encode(x: f32) -> f32 {
     }
 }
 
+/// The 8-bit sRGB code of linear `v` in [0, 1] by the curve itself.
+#[inline]
+fn srgb8_direct(v: f32) -> u8 {
+    (srgb_encode(v) * 255.0 + 0.5) as u8
+}
+
+/// Per code `k` in 1..=255, the least linear value whose code is at least `k` (found by
+/// bisection over the `f32`s of [0, 1], which are ordered as their bits): a code is then the
+/// number of thresholds at or below the value, eight comparisons instead of a `powf`.
+fn srgb8_thresholds() -> &'static [f32; 255] {
+    static T: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let k = i as u8 + 1;
+            let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if srgb8_direct(f32::from_bits(mid)) >= k {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            f32::from_bits(lo)
+        })
+    })
+}
+
+/// The 8-bit sRGB code of linear `v` (clamped to [0, 1]; NaN is 0).
+#[inline]
+pub fn srgb8(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0); // NaN clamps to NaN, which no threshold is below
+    srgb8_thresholds().partition_point(|&t| t <= v) as u8
+}
+
 /// Linear RGB to 8-bit sRGB: `value * exposure`, clamped to [0, 1], then the sRGB curve.
 pub fn to_srgb8(pixels: &[Vec3], exposure: f32) -> Vec<u8> {
     let mut out = Vec::with_capacity(pixels.len() * 3);
     for p in pixels {
         for c in p.to_array() {
-            let v = (c * exposure).clamp(0.0, 1.0); // NaN clamps to NaN: map it to 0 below
-            let v = if v.is_nan() { 0.0 } else { v };
-            out.push((srgb_encode(v) * 255.0 + 0.5) as u8);
+            out.push(srgb8(c * exposure));
         }
     }
     out
@@ -156,6 +189,29 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The threshold table gives the curve's own codes: at and around every threshold and at
+    /// a million spread values.
+    #[test]
+    fn srgb8_by_thresholds_equals_the_curve() {
+        for &t in srgb8_thresholds() {
+            let b = t.to_bits();
+            for d in 0..8u32 {
+                for x in [b.saturating_sub(d), b + d] {
+                    let v = f32::from_bits(x).min(1.0);
+                    assert_eq!(srgb8(v), srgb8_direct(v), "{v:e}");
+                }
+            }
+        }
+        let mut r = crate::sampling::Rng::new(3);
+        for _ in 0..1_000_000 {
+            let v = r.uniform().powi(3);
+            assert_eq!(srgb8(v), srgb8_direct(v), "{v:e}");
+        }
+        assert_eq!(srgb8(f32::NAN), 0);
+        assert_eq!(srgb8(-1.0), 0);
+        assert_eq!(srgb8(7.0), 255);
+    }
 
     #[test]
     fn srgb_curve_known_values() {

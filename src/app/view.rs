@@ -123,7 +123,16 @@ impl Look {
     /// sRGB bytes of display pixels `range` (row-major indices).
     fn colorize(&self, bridge: &Bridge, range: std::ops::Range<usize>) -> Vec<u8> {
         match self.mode {
-            ViewMode::Image => to_srgb8(&bridge.display()[range], self.exposure),
+            ViewMode::Image => {
+                // A whole image (a re-shade, a new look) in parallel, within a frame.
+                use rayon::prelude::*;
+                let px = &bridge.display()[range];
+                let mut out = vec![0u8; px.len() * 3];
+                out.par_chunks_mut(3 * 4096)
+                    .zip(px.par_chunks(4096))
+                    .for_each(|(o, p)| o.copy_from_slice(&to_srgb8(p, self.exposure)));
+                out
+            }
             ViewMode::Samples => {
                 let k = 1.0 / self.spp_scale.max(1) as f32;
                 bridge.samples()[range]

@@ -346,25 +346,25 @@ impl Film {
         self.px(x, y).class
     }
 
-    /// The running mean, row-major from the top.
+    /// The running mean, row-major from the top (rows in parallel).
     pub fn mean(&self) -> Vec<Vec3> {
         let w = self.width as usize;
         let mut out = vec![Vec3::ZERO; w * self.height as usize];
-        for (b, block) in self.blocks.iter().enumerate() {
-            let (bx, by) = (b as u32 % self.cols, b as u32 / self.cols);
-            let bw = self.block_width(bx);
-            if matches!(block, Block::Empty) {
-                continue; // stays black
-            }
-            let bh = self.block_height(by);
-            for ty in 0..bh {
-                let row = (by * TILE_SIZE + ty) as usize * w + (bx * TILE_SIZE) as usize;
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            let (by, ty) = (y as u32 / TILE_SIZE, y as u32 % TILE_SIZE);
+            for bx in 0..self.cols {
+                let block = &self.blocks[(by * self.cols + bx) as usize];
+                if matches!(block, Block::Empty) {
+                    continue; // stays black
+                }
+                let bw = self.block_width(bx);
                 let k = (ty * bw) as usize;
-                for (tx, o) in out[row..row + bw as usize].iter_mut().enumerate() {
+                let x0 = (bx * TILE_SIZE) as usize;
+                for (tx, o) in row[x0..x0 + bw as usize].iter_mut().enumerate() {
                     *o = mean_of(&block.px(k + tx));
                 }
             }
-        }
+        });
         out
     }
 

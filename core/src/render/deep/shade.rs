@@ -124,21 +124,13 @@ impl DeepFilm {
         let Some(blk) = self.blocks[b].as_ref() else {
             return false;
         };
-        let s = self.layout.slots();
-        let mut vals = blk.vals.chunks_exact(s);
-        let mut chains = blk.chains.iter();
-        for (o, w) in out.iter_mut().zip(blk.offsets.windows(2)) {
-            let mut sum = Vec3::ZERO;
-            for _ in w[0]..w[1] {
-                let (Some(&c), Some(v)) = (chains.next(), vals.next()) else {
-                    break;
-                };
-                let cv = &co[c as usize * s..c as usize * s + s];
-                for (x, y) in v.iter().zip(cv) {
-                    sum += *x * *y;
-                }
-            }
-            *o = sum.to_array().map(f64::from);
+        // The common layouts with their slot count known to the compiler (unrolled inner
+        // loop): one point light (2), one area light (3), two area lights (5).
+        match self.layout.slots() {
+            2 => sums::<2>(blk, co, out),
+            3 => sums::<3>(blk, co, out),
+            5 => sums::<5>(blk, co, out),
+            s => sums_any(blk, s, co, out),
         }
         true
     }
@@ -214,5 +206,45 @@ impl DeepFilm {
         } else {
             Exactness::Exact
         })
+    }
+}
+
+/// [`DeepFilm::block_sums`] for `S` slots per entry.
+fn sums<const S: usize>(blk: &super::DeepBlock, co: &[Vec3], out: &mut [[f64; 3]]) {
+    let (vals, _) = blk.vals.as_chunks::<S>();
+    let (co, _) = co.as_chunks::<S>();
+    let mut e = 0usize;
+    for (o, w) in out.iter_mut().zip(blk.offsets.windows(2)) {
+        let end = (w[1] as usize).min(vals.len()).min(blk.chains.len());
+        let mut sum = Vec3::ZERO;
+        while e < end {
+            let v = &vals[e];
+            if let Some(c) = co.get(blk.chains[e] as usize) {
+                for k in 0..S {
+                    sum += v[k] * c[k];
+                }
+            }
+            e += 1;
+        }
+        *o = [sum.x as f64, sum.y as f64, sum.z as f64];
+    }
+}
+
+/// [`DeepFilm::block_sums`] for any number of slots.
+fn sums_any(blk: &super::DeepBlock, s: usize, co: &[Vec3], out: &mut [[f64; 3]]) {
+    let mut vals = blk.vals.chunks_exact(s);
+    let mut chains = blk.chains.iter();
+    for (o, w) in out.iter_mut().zip(blk.offsets.windows(2)) {
+        let mut sum = Vec3::ZERO;
+        for _ in w[0]..w[1] {
+            let (Some(&c), Some(v)) = (chains.next(), vals.next()) else {
+                break;
+            };
+            let cv = &co[c as usize * s..c as usize * s + s];
+            for (x, y) in v.iter().zip(cv) {
+                sum += *x * *y;
+            }
+        }
+        *o = [sum.x as f64, sum.y as f64, sum.z as f64];
     }
 }
