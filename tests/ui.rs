@@ -120,6 +120,12 @@ fn light_samples_slider_starts_a_new_generation_with_that_value() {
     assert_eq!(app.model.settings.light_samples, 7);
     assert!(app.bridge.generation() > g0, "a new generation started");
     assert_eq!(app.bridge.job_settings().map(|s| s.light_samples), Some(7));
+    // The status bar says why it traces again.
+    let status = StatusBar::text(&app.bridge.stats);
+    assert!(
+        status.contains("retracing: the light samples changed"),
+        "{status}"
+    );
     // Nothing else changed: the new job differs only in its light samples.
     settle(&mut h);
     let g1 = h.state().bridge.generation();

@@ -61,6 +61,40 @@ struct JobKey {
     scene_version: u64,
 }
 
+/// What a new job must trace again for, said in the status bar (None: nothing to say, e.g.
+/// the camera came to rest).
+fn what_changed(old: &JobKey, new: &JobKey) -> Option<String> {
+    let (a, b) = (&old.settings, &new.settings);
+    let what = if old.scene_version != new.scene_version {
+        "a new scene"
+    } else if old.scale != new.scale {
+        return None;
+    } else if old.camera != new.camera {
+        "the camera moved"
+    } else if a.light != b.light {
+        "the lights switched"
+    } else if a.model != b.model {
+        "the shading model changed"
+    } else if a.light_samples != b.light_samples {
+        "the light samples changed"
+    } else if a.spp != b.spp || a.noise_threshold != b.noise_threshold || a.min_spp != b.min_spp {
+        "the pixel samples changed"
+    } else if a.sampler != b.sampler {
+        "the sampler changed"
+    } else if a.light_integrator != b.light_integrator {
+        "the light integrator changed"
+    } else if a.max_depth != b.max_depth {
+        "the reflection depth changed"
+    } else if a.russian_roulette != b.russian_roulette {
+        "Russian roulette was switched"
+    } else if a != b {
+        "the render settings changed"
+    } else {
+        return None;
+    };
+    Some(what.to_string())
+}
+
 /// The previewer application.
 pub struct PenumbraApp {
     /// What the user edits.
@@ -352,6 +386,10 @@ impl PenumbraApp {
                     retrace_reason = Some(why);
                 }
             }
+        } else if let Some(run) = &self.running
+            && scale == 1
+        {
+            retrace_reason = what_changed(run, &key);
         }
         let full = (self.model.settings.width, self.model.settings.height);
         let mut s = self.model.settings.clone();

@@ -263,7 +263,7 @@ fn what_cannot_be_reshaded_is_detected() {
     let film = deep_render(&scene, &s);
     let deep = film.deep.as_ref().expect("deep");
     let old = Reshade::from_scene(&scene, &s);
-    // A ks raised from 0 (the seed's ceiling? its walls have 0.08; make one 0 first).
+    // A ks raised from 0 (the seed's walls have 0.08: render them with 0 first).
     let mut zero = scene.clone();
     let walls = zero
         .materials
