@@ -189,3 +189,124 @@ fn ignored_data_is_reported_once() {
     let m = read(text.as_bytes(), ModelFormat::Obj).expect("obj");
     assert_eq!(m.ignored, vec!["vertex normals", "texture coordinates"]);
 }
+
+/// A binary PLY with extra properties around the ones read (normals, colors, a face flag
+/// before and after the index list, an extra element), in both byte orders, with `short`
+/// and `uint` indices.
+fn rich_ply(m: &TriangleMesh, big: bool, index: &str) -> Vec<u8> {
+    use std::io::Write;
+    let enc = if big {
+        "binary_big_endian"
+    } else {
+        "binary_little_endian"
+    };
+    let mut out = Vec::new();
+    let _ = write!(
+        out,
+        "ply\nformat {enc} 1.0\nelement vertex {}\nproperty double x\nproperty float nx\n\
+         property double y\nproperty float z\nproperty uchar red\nelement edge 2\n\
+         property int a\nproperty int b\nelement face {}\nproperty uchar flag\n\
+         property list uchar {index} vertex_indices\nproperty float q\nend_header\n",
+        m.positions.len(),
+        m.indices.len() + 1
+    );
+    let e = |b: &mut Vec<u8>, le: &[u8]| {
+        let mut v = le.to_vec();
+        if big {
+            v.reverse();
+        }
+        b.extend_from_slice(&v);
+    };
+    for p in &m.positions {
+        let p = p.as_vec3();
+        e(&mut out, &(p.x as f64).to_le_bytes());
+        e(&mut out, &0.5f32.to_le_bytes());
+        e(&mut out, &(p.y as f64).to_le_bytes());
+        e(&mut out, &p.z.to_le_bytes());
+        out.push(200);
+    }
+    for k in 0..4i32 {
+        e(&mut out, &k.to_le_bytes());
+    }
+    let idx = |b: &mut Vec<u8>, k: u32| match index {
+        "short" => e(b, &(k as i16).to_le_bytes()),
+        _ => e(b, &k.to_le_bytes()),
+    };
+    for t in &m.indices {
+        out.push(1);
+        out.push(3);
+        for &k in t {
+            idx(&mut out, k);
+        }
+        e(&mut out, &2.5f32.to_le_bytes());
+    }
+    // A quad, fanned into two triangles.
+    out.push(0);
+    out.push(4);
+    for k in [0, 1, 2, 3] {
+        idx(&mut out, k);
+    }
+    e(&mut out, &0f32.to_le_bytes());
+    out
+}
+
+/// The direct binary reader gives what the generic one gives, on the files penumbra writes
+/// and on richer layouts; on every truncation and on random corruptions both refuse or both
+/// read the same (and never panic).
+#[test]
+fn binary_ply_fast_path_equals_the_generic_reader() {
+    // A small grid (the truncations and corruptions below read it thousands of times).
+    let mut m = TriangleMesh::default();
+    for i in 0..5 {
+        for j in 0..5 {
+            m.positions.push(glam::DVec3::new(
+                i as f64 * 0.3,
+                (i * j) as f64 * 0.01,
+                j as f64 * 0.7,
+            ));
+        }
+    }
+    for i in 0..4u32 {
+        for j in 0..4u32 {
+            let v = |a: u32, b: u32| a * 5 + b;
+            m.indices.push([v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+            m.indices.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+        }
+    }
+    let mut files = vec![
+        ply_with(&m, false),
+        ply_with(&m, true),
+        ply_with(&mesh(), false),
+    ];
+    for big in [false, true] {
+        for index in ["short", "uint"] {
+            files.push(rich_ply(&m, big, index));
+        }
+    }
+    for (i, f) in files.iter().enumerate() {
+        let fast = super::ply::read(f, "m").expect("fast");
+        let generic = super::ply::read_generic(f, "m").expect("generic");
+        assert_eq!(fast, generic, "file {i}");
+        assert!(!fast.faces.is_empty());
+        let step = if f.len() > 10_000 { 997 } else { 3 };
+        for cut in (0..f.len()).step_by(step) {
+            let a = super::ply::read(&f[..cut], "m");
+            let b = super::ply::read_generic(&f[..cut], "m");
+            if let (Ok(a), Ok(b)) = (&a, &b) {
+                assert_eq!(a, b, "file {i} cut {cut}");
+            }
+            assert_eq!(a.is_ok(), b.is_ok(), "file {i} cut {cut}: {a:?} / {b:?}");
+        }
+        let mut r = crate::sampling::Rng::new(i as u64);
+        for _ in 0..60 {
+            let mut g = f.clone();
+            let k = (r.uniform() * g.len() as f32) as usize % g.len();
+            g[k] = (r.uniform() * 256.0) as u8;
+            let a = super::ply::read(&g, "m");
+            let b = super::ply::read_generic(&g, "m");
+            if let (Ok(a), Ok(b)) = (&a, &b) {
+                assert_eq!(a, b, "file {i} byte {k}");
+            }
+        }
+    }
+}
