@@ -64,8 +64,9 @@ mod huge_pages {
         }
     }
 
-    // SAFETY: every block is allocated and freed by `System` with the same (possibly more
-    // aligned) layout; `advise` never touches the memory.
+    // SAFETY: every block is allocated by `System` and freed by glibc's `free` (which
+    // `System.dealloc` calls for every layout, and which needs no size: a block shrunk in place
+    // is freed whole); `advise` never touches the memory.
     unsafe impl GlobalAlloc for Allocator {
         unsafe fn alloc(&self, l: Layout) -> *mut u8 {
             let p = unsafe { System.alloc(layout(l)) };
@@ -83,6 +84,12 @@ mod huge_pages {
         unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
             if l.size() < MIN && new < MIN {
                 return unsafe { System.realloc(p, l, new) };
+            }
+            if new <= l.size() {
+                // A huge-page block shrinks in place (`shrink_to_fit` of a big buffer would
+                // otherwise hold two copies at once); glibc's `free` takes it whatever size
+                // it is later freed with.
+                return p;
             }
             // Across or above the threshold the alignment differs: a new block and a copy.
             let Ok(nl) = Layout::from_size_align(new, l.align()) else {

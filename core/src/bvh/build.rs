@@ -117,23 +117,22 @@ fn build(prims: &mut [BuildPrim], first: u32, nodes: &mut Vec<Node>) -> u32 {
     let mid = if mid == 0 || mid == n { n / 2 } else { mid };
     let (left, right) = prims.split_at_mut(mid);
     let r = if n >= PARALLEL_MIN {
-        // The two subtrees in parallel, each into its own list (node indices relative to
-        // it), then appended: the same nodes in the same order as the sequential build.
-        let (mut a, mut b) = (Vec::new(), Vec::new());
+        // The two subtrees in parallel: the left one straight into `nodes` (where the
+        // sequential build puts it), the right one into a list of its own (node indices
+        // relative to it), then appended: the same nodes in the same order as the sequential
+        // build, with only the right half's nodes held twice for a moment.
+        let mut b = Vec::with_capacity(right.len().div_ceil(2));
         rayon::join(
-            || build(left, first, &mut a),
+            || build(left, first, nodes),
             || build(right, first + mid as u32, &mut b),
         );
-        let base_a = nodes.len() as u32;
-        let base_b = base_a + a.len() as u32;
-        for (list, base) in [(a, base_a), (b, base_b)] {
-            nodes.extend(list.into_iter().map(|mut m| {
-                if m.count == 0 {
-                    m.offset += base;
-                }
-                m
-            }));
-        }
+        let base_b = nodes.len() as u32;
+        nodes.extend(b.into_iter().map(|mut m| {
+            if m.count == 0 {
+                m.offset += base_b;
+            }
+            m
+        }));
         base_b
     } else {
         build(left, first, nodes);
