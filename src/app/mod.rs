@@ -402,6 +402,12 @@ impl PenumbraApp {
             vec![PassPlan::full(&s)]
         } else {
             let mut p = pass_plan(&s);
+            // Right after the camera stops the screen already shows a quarter-resolution
+            // image of this view (the last motion preview): the blocky preview would only
+            // repeat it, so the full-resolution passes start at once.
+            if self.running.as_ref().is_some_and(|r| r.scale > 1) {
+                p.retain(|pass| pass.scale <= 1);
+            }
             if let Some(n) = self.max_passes {
                 p.truncate(n.max(1) as usize);
             }
