@@ -691,3 +691,29 @@ fn dragging_the_camera_in_a_false_color_mode_renders_reduced_then_full() {
         );
     }
 }
+
+/// The light-samples slider is disabled where it does nothing: with the point light and with
+/// exact soft shadows.
+#[test]
+fn light_samples_slider_is_disabled_where_it_does_not_apply() {
+    use egui_kittest::kittest::NodeT;
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    h.step();
+    let disabled = |h: &Harness<'_, PenumbraApp>| {
+        h.get_by_role_and_label(egui::Role::Slider, "Light samples")
+            .accesskit_node()
+            .is_disabled()
+    };
+    assert!(!disabled(&h), "area light, sampled: it applies");
+    h.state_mut().model.settings.light = LightMode::Point;
+    h.step();
+    h.step();
+    assert!(disabled(&h), "point light");
+    h.state_mut().model.settings.light = LightMode::Area;
+    h.state_mut().model.settings.light_integrator =
+        penumbra_core::integrator::LightIntegrator::Exact;
+    h.step();
+    h.step();
+    assert!(disabled(&h), "exact soft shadows");
+    settle(&mut h);
+}

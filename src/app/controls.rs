@@ -32,7 +32,11 @@ impl ControlsPanel {
                         .on_hover_text("Area lights only: soft shadows from shadow-ray samples.")
                 });
             });
-            ui.add(
+            // Light samples only steer sampled area lights.
+            let samples_apply = m.settings.light == LightMode::Area
+                && m.settings.light_integrator != LightIntegrator::Exact;
+            ui.add_enabled(
+                samples_apply,
                 egui::Slider::new(&mut m.settings.light_samples, 1..=256)
                     .logarithmic(true)
                     .text("Light samples"),
@@ -41,7 +45,12 @@ impl ControlsPanel {
                 "Shadow rays per light triangle and pixel sample (a light of more than 8 \
                  triangles: see the README's Mesh lights). More: smoother penumbrae, slower \
                  passes.",
-            );
+            )
+            .on_disabled_hover_text(if m.settings.light == LightMode::Point {
+                "Point lights take one shadow ray each: light samples do not apply."
+            } else {
+                "Exact soft shadows integrate each light's visible part: no light samples."
+            });
             let mut exact = m.settings.light_integrator == LightIntegrator::Exact;
             let toggle = ui
                 .add_enabled(
@@ -177,8 +186,13 @@ impl ControlsPanel {
                     if (new - mat.albedo).abs().max_element() > 1e-6 {
                         mat.albedo = new;
                     }
-                    ui.add(egui::Slider::new(&mut mat.ks, 0.0..=1.0).text("ks"))
-                        .on_hover_text(format!("Mirror coefficient of {}", mat.name));
+                    // Two decimals always, so the label keeps its width while dragging.
+                    ui.add(
+                        egui::Slider::new(&mut mat.ks, 0.0..=1.0)
+                            .fixed_decimals(2)
+                            .text("ks"),
+                    )
+                    .on_hover_text(format!("Mirror coefficient of {}", mat.name));
                     ui.end_row();
                 }
             });
