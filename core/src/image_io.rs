@@ -61,11 +61,35 @@ fn srgb8_thresholds() -> &'static [f32; 255] {
     })
 }
 
-/// The 8-bit sRGB code of linear `v` (clamped to [0, 1]; NaN is 0).
+/// Bins of [`srgb8_start`] over [0, 1].
+const SRGB8_BINS: usize = 4096;
+
+/// Per bin `j`, the code of linear `j / SRGB8_BINS`: a value's code is at least its bin's,
+/// and at most one or two above it (the curve's steepest part spans under one code a bin).
+fn srgb8_start() -> &'static [u8; SRGB8_BINS + 1] {
+    static T: std::sync::OnceLock<[u8; SRGB8_BINS + 1]> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let t = srgb8_thresholds();
+        std::array::from_fn(|j| {
+            let v = j as f32 / SRGB8_BINS as f32;
+            t.partition_point(|&x| x <= v) as u8
+        })
+    })
+}
+
+/// The 8-bit sRGB code of linear `v` (clamped to [0, 1]; NaN is 0): its bin's code, raised
+/// past every threshold at or below `v`.
 #[inline]
 pub fn srgb8(v: f32) -> u8 {
     let v = v.clamp(0.0, 1.0); // NaN clamps to NaN, which no threshold is below
-    srgb8_thresholds().partition_point(|&t| t <= v) as u8
+    let t = srgb8_thresholds();
+    // NaN and the clamped range map into the table (a NaN casts to bin 0).
+    let j = ((v * SRGB8_BINS as f32) as usize).min(SRGB8_BINS);
+    let mut k = srgb8_start()[j] as usize;
+    while k < t.len() && t[k] <= v {
+        k += 1;
+    }
+    k as u8
 }
 
 /// Linear RGB to 8-bit sRGB: `value * exposure`, clamped to [0, 1], then the sRGB curve.
