@@ -303,12 +303,12 @@ impl PenumbraApp {
             self.history.clear();
             self.history_version = self.scene_version;
         }
-        let looks = (self.model.scene.materials.clone(), self.model.scene.ambient);
-        self.history.observe(&looks, settled);
+        let looks = (&self.model.scene.materials[..], self.model.scene.ambient);
+        self.history.observe(looks, settled);
         let step = if undo {
-            self.history.undo(&looks)
+            self.history.undo(looks)
         } else if redo {
-            self.history.redo(&looks)
+            self.history.redo(looks)
         } else {
             None
         };

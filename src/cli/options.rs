@@ -116,14 +116,7 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         }
     }
     for spec in &o.ks {
-        let (name, val) = spec
-            .split_once('=')
-            .ok_or_else(|| anyhow!("--ks {spec}: expected MATERIAL=K"))?;
-        let k: f32 = val
-            .trim()
-            .parse()
-            .map_err(|_| anyhow!("--ks {spec}: \"{val}\" is not a number"))?;
-        check_unit("--ks", k)?;
+        let (name, k) = parse_ks(spec)?;
         let i = scene.material_index(name.trim()).ok_or_else(|| {
             let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
             anyhow!(
@@ -212,6 +205,19 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         s.light_integrator = li;
     }
     Ok(s)
+}
+
+/// A `--ks MATERIAL=K` value: the material's name and `K` in [0, 1].
+pub fn parse_ks(spec: &str) -> Result<(&str, f32)> {
+    let (name, val) = spec
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--ks {spec}: expected MATERIAL=K"))?;
+    let k: f32 = val
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("--ks {spec}: \"{val}\" is not a number"))?;
+    check_unit("--ks", k)?;
+    Ok((name.trim(), k))
 }
 
 fn check_unit(what: &str, k: f32) -> Result<()> {

@@ -1,7 +1,7 @@
 //! `penumbra recolor`: a deep framebuffer (`render --deep`) re-shaded with new materials,
 //! ambient and exposure, without tracing a ray.
 
-use super::options::check_output;
+use super::options::{check_output, parse_ks};
 use super::outln;
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
@@ -92,16 +92,7 @@ pub fn recolor(a: &RecolorArgs) -> Result<()> {
         new.shade.materials[i].albedo = Vec3::new(c[0], c[1], c[2]);
     }
     for spec in &a.ks {
-        let (name, val) = spec
-            .split_once('=')
-            .ok_or_else(|| anyhow!("--ks {spec}: expected MATERIAL=K"))?;
-        let k: f32 = val
-            .trim()
-            .parse()
-            .map_err(|_| anyhow!("--ks {spec}: \"{val}\" is not a number"))?;
-        if !(k.is_finite() && (0.0..=1.0).contains(&k)) {
-            bail!("--ks {spec}: must lie in [0, 1]");
-        }
+        let (name, k) = parse_ks(spec)?;
         let i = index(&format!("--ks {spec}"), name)?;
         new.shade.materials[i].ks = k;
     }

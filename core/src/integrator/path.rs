@@ -151,14 +151,14 @@ impl Integrator<'_> {
                 let lt = &self.accel.lights.area_tris[i as usize];
                 if lt.tri.n.dot(ray.d) < 0.0 {
                     let light = &self.accel.lights.areas[lt.light as usize];
-                    p.radiance += p.weight * self.shade.emitted(light);
+                    let e = self.shade.emitted(light);
+                    p.radiance += p.weight * e;
                     if let Some(rec) = scratch.record.as_mut() {
                         let first = rec.layout.emission_slot();
                         if rec.layout.per_light {
                             let l = self.accel.lights.points.len() + lt.light as usize;
                             rec.push(p.slot, p.chain, first + l, p.rr);
                         } else {
-                            let e = self.shade.emitted(light);
                             for c in 0..3 {
                                 rec.push(p.slot, p.chain, first + c, p.rr * e[c]);
                             }

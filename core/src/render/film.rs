@@ -256,7 +256,7 @@ impl Film {
         if self.reshaded.is_some() {
             let mut touched: Vec<usize> = Vec::new();
             let Tile { x0, y0, w, h } = t.tile;
-            for y in (y0..(y0 + h).min(self.height)).step_by(1) {
+            for y in y0..(y0 + h).min(self.height) {
                 for x in x0..(x0 + w).min(self.width) {
                     let b = self.locate(x, y).0;
                     if !touched.contains(&b) {
