@@ -23,8 +23,8 @@ fn tune_allocator() {}
 
 /// The system allocator, with large buffers (a big scene's triangles, BVH and build
 /// temporaries) advised onto transparent huge pages: each is an mmap of its own (see
-/// [`tune_allocator`]) that is written once right after it is made, and with 4 KB pages the
-/// kernel's page faults took a quarter of a million-triangle scene's load and build.
+/// [`tune_allocator`]) that is written once right after it is made, so on 4 KB pages each
+/// buffer costs a page fault per 4 KB (the README's *Huge pages* has the figures).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 mod huge_pages {
     use std::alloc::{GlobalAlloc, Layout, System};

@@ -41,7 +41,7 @@ fn srgb8_direct(v: f32) -> u8 {
 
 /// Per code `k` in 1..=255, the least linear value whose code is at least `k` (found by
 /// bisection over the `f32`s of [0, 1], which are ordered as their bits): a code is then the
-/// number of thresholds at or below the value, eight comparisons instead of a `powf`.
+/// number of thresholds at or below the value, so no `powf` is needed per value.
 fn srgb8_thresholds() -> &'static [f32; 255] {
     static T: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
     T.get_or_init(|| {
