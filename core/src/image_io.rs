@@ -77,30 +77,57 @@ fn srgb8_start() -> &'static [u8; SRGB8_BINS + 1] {
     })
 }
 
-/// The 8-bit sRGB code of linear `v` (clamped to [0, 1]; NaN is 0): its bin's code, raised
-/// past every threshold at or below `v`.
+/// The two tables of [`srgb8`], looked up once per image rather than once per value.
+#[derive(Clone, Copy)]
+struct Srgb8 {
+    start: &'static [u8; SRGB8_BINS + 1],
+    thresholds: &'static [f32; 255],
+}
+
+impl Srgb8 {
+    fn get() -> Srgb8 {
+        Srgb8 {
+            start: srgb8_start(),
+            thresholds: srgb8_thresholds(),
+        }
+    }
+
+    /// The code of `v`: its bin's code, raised past every threshold at or below `v`.
+    #[inline(always)]
+    fn code(self, v: f32) -> u8 {
+        let v = v.clamp(0.0, 1.0); // NaN clamps to NaN, which no threshold is below
+        // NaN and the clamped range map into the table (a NaN casts to bin 0).
+        let j = ((v * SRGB8_BINS as f32) as usize).min(SRGB8_BINS);
+        let mut k = self.start[j] as usize;
+        while k < self.thresholds.len() && self.thresholds[k] <= v {
+            k += 1;
+        }
+        k as u8
+    }
+}
+
+/// The 8-bit sRGB code of linear `v` (clamped to [0, 1]; NaN is 0).
 #[inline]
 pub fn srgb8(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0); // NaN clamps to NaN, which no threshold is below
-    let t = srgb8_thresholds();
-    // NaN and the clamped range map into the table (a NaN casts to bin 0).
-    let j = ((v * SRGB8_BINS as f32) as usize).min(SRGB8_BINS);
-    let mut k = srgb8_start()[j] as usize;
-    while k < t.len() && t[k] <= v {
-        k += 1;
-    }
-    k as u8
+    Srgb8::get().code(v)
 }
 
 /// Linear RGB to 8-bit sRGB: `value * exposure`, clamped to [0, 1], then the sRGB curve.
 pub fn to_srgb8(pixels: &[Vec3], exposure: f32) -> Vec<u8> {
-    let mut out = Vec::with_capacity(pixels.len() * 3);
-    for p in pixels {
-        for c in p.to_array() {
-            out.push(srgb8(c * exposure));
-        }
-    }
+    let mut out = vec![0; pixels.len() * 3];
+    to_srgb8_into(pixels, exposure, &mut out);
     out
+}
+
+/// [`to_srgb8`] into `out` (three bytes per pixel, `3 × pixels.len()` of them).
+pub fn to_srgb8_into(pixels: &[Vec3], exposure: f32, out: &mut [u8]) {
+    assert_eq!(out.len(), pixels.len() * 3, "output size");
+    let t = Srgb8::get();
+    for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
+        o[0] = t.code(p.x * exposure);
+        o[1] = t.code(p.y * exposure);
+        o[2] = t.code(p.z * exposure);
+    }
 }
 
 /// Writes `bytes` to `path` atomically through `write`.

@@ -292,12 +292,7 @@ impl Bridge {
             return Err("the film is not the display's size".into());
         }
         // Only pixels with samples: the rest still shows the preview.
-        let mean = job.film.mean();
-        for (i, c) in mean.into_iter().enumerate() {
-            if self.samples[i] > 0 {
-                self.display[i] = c;
-            }
-        }
+        job.film.means_where_sampled(&mut self.display);
         self.dirty.push(PixelRect { x0: 0, y0: 0, w, h });
         Ok(())
     }

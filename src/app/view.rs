@@ -10,7 +10,7 @@ use super::Model;
 use super::bridge::{Bridge, PixelRect};
 use super::orbit;
 use egui::{Color32, ColorImage, TextureOptions};
-use penumbra_core::image_io::to_srgb8;
+use penumbra_core::image_io::to_srgb8_into;
 use penumbra_core::integrator::class_bits;
 
 // Nearest when magnified, so 1:1 and reduced-resolution blocks stay crisp.
@@ -130,7 +130,7 @@ impl Look {
                 let mut out = vec![0u8; px.len() * 3];
                 out.par_chunks_mut(3 * 4096)
                     .zip(px.par_chunks(4096))
-                    .for_each(|(o, p)| o.copy_from_slice(&to_srgb8(p, self.exposure)));
+                    .for_each(|(o, p)| to_srgb8_into(p, self.exposure, o));
                 out
             }
             ViewMode::Samples => {
@@ -257,13 +257,23 @@ impl ViewPanel {
             return 0;
         };
         for r in &dirty {
-            let mut rgb = Vec::with_capacity((r.w * r.h * 3) as usize);
-            for y in r.y0..r.y0 + r.h {
-                let i = (y * w + r.x0) as usize;
-                let bytes = look.colorize(bridge, i..i + r.w as usize);
+            let rgb = if r.x0 == 0 && r.w == w {
+                // Whole rows (a re-shade's whole image): one contiguous range, colored in
+                // parallel, instead of a call per row.
+                let i = (r.y0 * w) as usize;
+                let bytes = look.colorize(bridge, i..i + (r.w * r.h) as usize);
                 self.shown[i * 3..i * 3 + bytes.len()].copy_from_slice(&bytes);
-                rgb.extend_from_slice(&bytes);
-            }
+                bytes
+            } else {
+                let mut rgb = Vec::with_capacity((r.w * r.h * 3) as usize);
+                for y in r.y0..r.y0 + r.h {
+                    let i = (y * w + r.x0) as usize;
+                    let bytes = look.colorize(bridge, i..i + r.w as usize);
+                    self.shown[i * 3..i * 3 + bytes.len()].copy_from_slice(&bytes);
+                    rgb.extend_from_slice(&bytes);
+                }
+                rgb
+            };
             let img = ColorImage::from_rgb([r.w as usize, r.h as usize], &rgb);
             tex.set_partial([r.x0 as usize, r.y0 as usize], img, TEX_OPTIONS);
         }

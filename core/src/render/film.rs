@@ -348,24 +348,51 @@ impl Film {
 
     /// The running mean, row-major from the top (rows in parallel).
     pub fn mean(&self) -> Vec<Vec3> {
+        let mut out = vec![Vec3::ZERO; self.width as usize * self.height as usize];
+        self.means_where_sampled(&mut out);
+        out
+    }
+
+    /// Writes each pixel's mean into `out` (row-major, `width × height`) where the pixel has
+    /// samples, leaving the others as they are (a viewer keeps its preview there).
+    pub fn means_where_sampled(&self, out: &mut [Vec3]) {
         let w = self.width as usize;
-        let mut out = vec![Vec3::ZERO; w * self.height as usize];
+        assert_eq!(out.len(), w * self.height as usize, "output size");
         out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             let (by, ty) = (y as u32 / TILE_SIZE, y as u32 % TILE_SIZE);
             for bx in 0..self.cols {
                 let block = &self.blocks[(by * self.cols + bx) as usize];
-                if matches!(block, Block::Empty) {
-                    continue; // stays black
-                }
                 let bw = self.block_width(bx);
                 let k = (ty * bw) as usize;
                 let x0 = (bx * TILE_SIZE) as usize;
-                for (tx, o) in row[x0..x0 + bw as usize].iter_mut().enumerate() {
-                    *o = mean_of(&block.px(k + tx));
+                let row = &mut row[x0..x0 + bw as usize];
+                match block {
+                    Block::Empty => {}
+                    Block::Sum(a) => {
+                        let (n, sum) = (&a.n[k..k + row.len()], &a.sum[k..k + row.len()]);
+                        for ((o, &n), s) in row.iter_mut().zip(n).zip(sum) {
+                            if n > 0 {
+                                // Divided, not multiplied by 1/n: the same bits as `mean_of`.
+                                let n = n as f64;
+                                *o = Vec3::new(
+                                    (s[0] / n) as f32,
+                                    (s[1] / n) as f32,
+                                    (s[2] / n) as f32,
+                                );
+                            }
+                        }
+                    }
+                    _ => {
+                        for (tx, o) in row.iter_mut().enumerate() {
+                            let p = block.px(k + tx);
+                            if p.n > 0 {
+                                *o = mean_of(&p);
+                            }
+                        }
+                    }
                 }
             }
         });
-        out
     }
 
     /// Estimated relative standard error of pixel `i`'s mean luminance (None below 2 samples,
@@ -541,6 +568,10 @@ mod tests {
             // A preview tile changes nothing.
             film.merge_owned(Box::new(tile_of(&mut r, tile, 2)));
             let mean = film.mean();
+            // Over a viewer's preview: pixels without samples keep what was there.
+            let sentinel = Vec3::new(-1.0, 2.0, -3.0);
+            let mut shown = vec![sentinel; npx];
+            film.means_where_sampled(&mut shown);
             for y in 0..h {
                 for x in 0..w {
                     let i = (y * w + x) as usize;
@@ -552,6 +583,7 @@ mod tests {
                     };
                     assert_eq!(film.pixel(x, y).to_array(), want.to_array(), "({x}, {y})");
                     assert_eq!(mean[i], want);
+                    assert_eq!(shown[i], if n == 0 { sentinel } else { want });
                     assert_eq!(film.samples(x, y), n);
                     assert_eq!(film.class(x, y), flat.class[i]);
                     let err = (n >= 2).then(|| {
