@@ -717,3 +717,69 @@ fn light_samples_slider_is_disabled_where_it_does_not_apply() {
     assert!(disabled(&h), "exact soft shadows");
     settle(&mut h);
 }
+
+/// Escape closes the in-window path prompt and the "Replace file?" question, saving nothing.
+#[test]
+fn escape_closes_the_file_prompts() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Path:").is_some(), "the prompt is open");
+    h.key_press(egui::Key::Escape);
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Path:").is_none(), "Escape closed it");
+    assert!(!h.state().files.busy());
+
+    // An existing file: Save asks to replace it, and Escape answers no.
+    let existing = dir.path().join("taken.png");
+    std::fs::write(&existing, b"keep me").unwrap();
+    h.state_mut()
+        .files
+        .request(penumbra::app::files::Purpose::ExportPng, existing.clone());
+    h.step();
+    h.get_by_label("Save").click();
+    h.step();
+    h.step();
+    assert!(
+        h.query_by_label("Replace").is_some(),
+        "asks before replacing"
+    );
+    h.key_press(egui::Key::Escape);
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Replace").is_none());
+    assert!(!h.state().files.busy());
+    assert_eq!(std::fs::read(&existing).unwrap(), b"keep me");
+}
+
+/// The window follows the command line's rule for the physical model's ambient (`render
+/// --model physical` sets it to 0 unless `--ambient` is given): picking Physical sets 0,
+/// Classic brings the scene's ambient back; Reset also resets the exposure.
+#[test]
+fn physical_model_ambient_and_reset_match_the_command_line() {
+    let scene = small_seed();
+    let scene_ambient = scene.ambient;
+    assert!(scene_ambient > 0.0, "the seed has an ambient term");
+    let mut h = harness(PenumbraApp::new(scene, None, 1));
+    h.step();
+    h.get_by_label("Physical").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.scene.ambient, 0.0);
+    h.get_by_label("Classic").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.scene.ambient, scene_ambient);
+
+    h.state_mut().model.exposure = 4.0;
+    h.step();
+    h.get_by_label("Reset").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.exposure, 1.0);
+    settle(&mut h);
+}

@@ -142,6 +142,7 @@ impl ControlsPanel {
             ));
 
             ui.heading("Shading");
+            let model_before = m.settings.model;
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut m.settings.model, ShadingModel::Classic, "Classic")
                     .on_hover_text("The seed's model: Lambert + ambient, no distance falloff.");
@@ -150,16 +151,33 @@ impl ControlsPanel {
                         "Radiometric direct light: 1/r^2 falloff, energy-conserving mirror mix.",
                     );
             });
+            if m.settings.model != model_before {
+                m.scene.ambient = switched_model_ambient(m.settings.model, &m.original);
+            }
             ui.add(egui::Slider::new(&mut m.settings.max_depth, 0..=16).text("Max depth"))
                 .on_hover_text("Maximum number of mirror reflections per camera ray.");
             ui.add(egui::Slider::new(&mut m.scene.ambient, 0.0..=1.0).text("Ambient"))
                 .on_hover_text("Ambient term added to every surface (albedo x ambient).");
-            ui.add(
-                egui::Slider::new(&mut m.exposure, 0.05..=20.0)
-                    .logarithmic(true)
-                    .text("Exposure"),
-            )
-            .on_hover_text("Display and PNG scale before the sRGB curve. No retrace.");
+            // In stops, as viewers show it; the model keeps the linear factor (`--exposure`).
+            let mut stops = exposure_stops(m.exposure);
+            if ui
+                .add(
+                    egui::Slider::new(&mut stops, -EXPOSURE_STOPS..=EXPOSURE_STOPS)
+                        .clamping(egui::SliderClamping::Never)
+                        .step_by(0.1)
+                        .fixed_decimals(1)
+                        .suffix(" EV")
+                        .text("Exposure"),
+                )
+                .on_hover_text(format!(
+                    "Display and PNG scale before the sRGB curve, in stops: +1 EV doubles the \
+                     brightness. Now x{:.3} (the factor `--exposure` takes). No retrace.",
+                    m.exposure
+                ))
+                .changed()
+            {
+                m.exposure = exposure_factor(stops);
+            }
 
             ui.heading("Materials").on_hover_text(
                 "Color, ks and scheme changes re-shade the finished image from its deep \
@@ -253,6 +271,29 @@ impl ControlsPanel {
     }
 }
 
+/// The ambient term after the user picks `model`: the same rule as `render --model` (the
+/// README's *Light-transport models*): physical starts from 0, classic from the scene's own.
+pub fn switched_model_ambient(model: ShadingModel, original: &penumbra_core::scene::Scene) -> f32 {
+    match model {
+        ShadingModel::Physical => 0.0,
+        ShadingModel::Classic => original.ambient,
+    }
+}
+
+/// The exposure slider's range, in stops either side of 0 (x1/16 to x16; a typed value may
+/// go beyond).
+pub const EXPOSURE_STOPS: f32 = 4.0;
+
+/// A linear exposure factor in stops (log2), as the slider shows it.
+pub fn exposure_stops(factor: f32) -> f32 {
+    factor.max(f32::MIN_POSITIVE).log2()
+}
+
+/// The linear factor of `stops`.
+pub fn exposure_factor(stops: f32) -> f32 {
+    stops.exp2()
+}
+
 /// The noise threshold as the slider shows it: "off" at 0, else the fraction.
 fn noise_label(v: f64) -> String {
     // The model holds an f32: compare as one, or 0.01 (0.00999999977 as f64) reads "0.0100".
@@ -282,6 +323,18 @@ fn parse_noise(s: &str) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exposure_stops_are_log2_of_the_factor() {
+        assert_eq!(exposure_stops(1.0), 0.0);
+        assert_eq!(exposure_stops(8.0), 3.0);
+        assert_eq!(exposure_stops(0.25), -2.0);
+        assert_eq!(exposure_factor(-1.0), 0.5);
+        for s in [-6.0f32, -2.3, 0.1, 1.7, 6.0] {
+            assert!((exposure_stops(exposure_factor(s)) - s).abs() < 1e-5, "{s}");
+        }
+        assert!(exposure_stops(0.0).is_finite());
+    }
 
     #[test]
     fn noise_threshold_reads_and_parses_off_fractions_and_percentages() {

@@ -197,11 +197,15 @@ impl Files {
                                 close = true;
                             }
                         }
-                        if ui.button("Cancel").clicked() {
+                        if ui.button("Cancel").on_hover_text("Escape").clicked() {
                             close = true;
                         }
                     });
                 });
+            if ctx.input(|i| i.key_pressed(egui::Key::Escape)) {
+                close = true;
+                chosen = None;
+            }
             if close {
                 self.prompt = None;
             }
@@ -224,11 +228,14 @@ impl Files {
                         if ui.button("Replace").clicked() {
                             answer = Some(true);
                         }
-                        if ui.button("Cancel").clicked() {
+                        if ui.button("Cancel").on_hover_text("Escape").clicked() {
                             answer = Some(false);
                         }
                     });
                 });
+            if ctx.input(|i| i.key_pressed(egui::Key::Escape)) {
+                answer = Some(false);
+            }
             match answer {
                 Some(true) => {
                     let out = (purpose.clone(), path.clone());

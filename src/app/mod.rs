@@ -253,11 +253,7 @@ impl PenumbraApp {
     fn do_action(&mut self, a: Action) {
         match a {
             Action::Reset => {
-                let exposure = self.model.exposure;
-                self.model = Model {
-                    exposure,
-                    ..Model::new(self.model.original.clone(), self.model.path.clone())
-                };
+                self.model = Model::new(self.model.original.clone(), self.model.path.clone());
             }
             Action::ResetCamera => self.model.scene.camera = self.model.original.camera.clone(),
             Action::SaveScheme(name) => {
@@ -599,6 +595,10 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = PenumbraApp::from_env(path, cc.storage);
             let ctx = cc.egui_ctx.clone();
+            // The color pickers' numbers as the materials hold them: linear RGB in [0, 1].
+            ctx.all_styles_mut(|s| {
+                s.visuals.numeric_color_space = egui::style::NumericColorSpace::Linear
+            });
             app.bridge
                 .set_waker(Arc::new(move || ctx.request_repaint()));
             Ok(Box::new(app))
