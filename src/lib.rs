@@ -6,4 +6,5 @@
 pub mod app;
 
 pub mod bench;
+pub mod format;
 pub mod stress;

@@ -118,7 +118,19 @@ fn unreadable_and_non_utf8_files_are_clear_errors() {
     fails_with(
         &penumbra(&["render", bin.to_str().unwrap(), "-o", png]),
         1,
-        &["bin.toml:2:1: file is not valid UTF-8 text"],
+        &["bin.toml:2:1: not a scene or model file: the file is not UTF-8 text"],
+    );
+    // An image opened as a scene is named for what it is.
+    let images = tempfile::tempdir().unwrap();
+    let img = images.path().join("snapshot.png");
+    penumbra_core::image_io::write_png(&img, 2, 2, &[glam::Vec3::ONE; 4], 1.0, &[]).unwrap();
+    fails_with(
+        &penumbra(&["render", img.to_str().unwrap(), "-o", png]),
+        1,
+        &[
+            "snapshot.png",
+            "this is a PNG image, not a scene or model file",
+        ],
     );
     // No read permission (meaningless as root, who reads anyway).
     let locked = dir.path().join("locked.toml");

@@ -194,7 +194,7 @@ fn bad_scene_files_name_file_line_and_column() {
             "{CAMERA}{m}[[triangles]]\nmaterial = \"m\"\nv = [[0.0,0.0,0.0],[1.0,1.0,1.0],[2.0,2.0,2.0]]\n"
         ),
         "11:5",
-        "triangle 0 is degenerate",
+        "triangle #1 is degenerate",
     );
     // Non-finite coordinate.
     expect_scene_error(
@@ -236,7 +236,7 @@ fn unreadable_and_non_utf8_files_are_clear_errors() {
     expect_error(
         &["render", "bin.toml", "-o", "o.png"],
         dir.path(),
-        "not valid UTF-8",
+        "not UTF-8 text",
     );
     std::fs::create_dir(dir.path().join("folder.toml")).unwrap();
     expect_error(

@@ -56,3 +56,47 @@ fn compare_reports_zero_for_identical_images_and_rejects_bad_input() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.exr"));
 }
+
+/// A linear EXR against an sRGB PNG is refused (a clipped 8-bit PNG is not radiance); two
+/// PNGs compare by their sRGB values, and the output says so.
+#[test]
+fn compare_refuses_mixed_kinds_and_compares_pngs_in_srgb() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let img: Vec<Vec3> = (0..12)
+        .map(|i| Vec3::splat(0.1 + i as f32 * 0.05))
+        .collect();
+    let exr = dir.path().join("a.exr");
+    let png = dir.path().join("a.png");
+    let png2 = dir.path().join("b.png");
+    write_exr(&exr, 4, 3, &img).expect("write");
+    penumbra_core::image_io::write_png(&png, 4, 3, &img, 1.0, &[]).expect("write");
+    penumbra_core::image_io::write_png(&png2, 4, 3, &img, 1.0, &[]).expect("write");
+
+    for (x, y) in [(&exr, &png), (&png, &exr)] {
+        let out = run(&[x, y]);
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("cannot be turned back into radiance"), "{err}");
+        assert!(
+            err.contains("linear EXR") && err.contains("sRGB PNG"),
+            "{err}"
+        );
+    }
+
+    let out = run(&[&png, &png2]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("comparing their sRGB values"), "{text}");
+    assert!(text.contains("rel_rmse     0.000000e0"), "{text}");
+
+    // Neither kind: a clear error naming the file.
+    let txt = dir.path().join("notes.exr");
+    std::fs::write(&txt, "not an image").unwrap();
+    let out = run(&[&txt, &exr]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("notes.exr") && err.contains("not an OpenEXR or PNG"),
+        "{err}"
+    );
+}

@@ -783,3 +783,167 @@ fn physical_model_ambient_and_reset_match_the_command_line() {
     assert_eq!(h.state().model.exposure, 1.0);
     settle(&mut h);
 }
+
+/// Exporting before the render has converged says so and offers to export again when it has;
+/// that second file holds the converged image.
+#[test]
+fn an_export_mid_render_says_so_and_can_wait_for_convergence() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("early.png");
+    let mut scene = small_seed();
+    scene.defaults.spp = 64; // long enough that the first frames are mid-render
+    let mut h = harness(PenumbraApp::new(scene, None, 1));
+    h.step();
+    assert!(!h.state().bridge.stats.converged());
+    h.state_mut()
+        .files
+        .request(penumbra::app::files::Purpose::ExportPng, path.clone());
+    h.step();
+    h.step();
+    h.get_by_label("Save").click();
+    h.step();
+    h.step();
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("not converged"), "{notice}");
+    let early = std::fs::read(&path).unwrap();
+    h.get_by_label("Export again when converged").click();
+    h.step();
+    assert!(h.state().export_pending.is_some());
+    settle(&mut h);
+    h.step();
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("converged, "), "{notice}");
+    assert!(h.state().export_pending.is_none());
+    let late = std::fs::read(&path).unwrap();
+    assert_ne!(early, late, "the converged image replaced the preview");
+    // The file holds what is on screen now.
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(&buf[..frame.buffer_size()], &h.state().view.shown[..]);
+}
+
+/// The usual single-key shortcuts: 1 / 2 / 3 switch the view mode, F frames the scene, F1 and
+/// ? toggle the shortcuts window and Escape closes it, Ctrl+E asks for an EXR path.
+#[test]
+fn keyboard_shortcuts_switch_views_frame_the_scene_and_list_themselves() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    h.step();
+    for (key, mode) in [
+        (egui::Key::Num2, ViewMode::Samples),
+        (egui::Key::Num3, ViewMode::Class),
+        (egui::Key::Num1, ViewMode::Image),
+    ] {
+        h.key_press(key);
+        h.step();
+        assert_eq!(h.state().view.mode, mode);
+    }
+    let before = h.state().model.scene.camera.clone();
+    h.key_press(egui::Key::F);
+    h.step();
+    let after = h.state().model.scene.camera.clone();
+    assert_ne!(after.eye, before.eye, "framed");
+    let d0 = (before.eye - before.look_at).normalize();
+    let d1 = (after.eye - after.look_at).normalize();
+    assert!((d0 - d1).length() < 1e-9, "the view direction is kept");
+    h.key_press(egui::Key::Home);
+    h.step();
+    assert_eq!(h.state().model.scene.camera, before);
+
+    h.key_press(egui::Key::F1);
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Keyboard shortcuts").is_some());
+    assert!(h.query_by_label_contains("frame the scene").is_some());
+    h.key_press(egui::Key::Escape);
+    h.step();
+    h.step();
+    assert!(h.query_by_label("Keyboard shortcuts").is_none());
+    h.event(egui::Event::Text("?".into()));
+    h.step();
+    assert!(h.state().show_help);
+
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::E);
+    h.step();
+    h.step();
+    let field = h.get_by_label("Path:");
+    assert!(field.value().unwrap_or_default().ends_with(".exr"));
+    settle(&mut h);
+}
+
+/// The camera's numbers are editable, and an eye moved outside the closed seed room is told
+/// that it sees the walls from behind; back inside, the hint goes.
+#[test]
+fn camera_fields_edit_the_view_and_an_eye_outside_the_room_is_told() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    assert!(h.state().camera_hint.is_none(), "inside the room");
+    h.get_by_label("Camera").click();
+    h.step();
+    h.get_by_role_and_label(egui::Role::Slider, "Field of view");
+    let cam = h.state().model.scene.camera.clone();
+    let dir = (cam.eye - cam.look_at).normalize();
+    // Just behind the wall at the camera's back (the room spans z in [-3, 3]).
+    h.state_mut().model.scene.camera.eye = cam.eye + dir * 1.5;
+    settle(&mut h);
+    let hint = h.state().camera_hint.clone().expect("a hint");
+    assert!(hint.contains("from behind"), "{hint}");
+    assert!(h.query_by_label_contains("from behind").is_some(), "shown");
+    h.key_press(egui::Key::Home);
+    settle(&mut h);
+    assert!(h.state().camera_hint.is_none());
+}
+
+/// Hovering the image shows the pixel under the pointer: its radiance on screen, samples,
+/// noise and shadow class, as the film holds them.
+#[test]
+fn the_pixel_inspector_shows_the_pixel_under_the_pointer() {
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let at = h.state().view.image_rect.expect("drawn").center();
+    h.event(egui::Event::PointerMoved(at));
+    h.step();
+    h.step();
+    let info = h.state().view.inspected.clone().expect("over the image");
+    let (w, hh) = h.state().bridge.size();
+    assert!(info.x < w && info.y < hh);
+    // The centre of the shown image is the image's centre pixel (to a pixel).
+    assert!((info.x as i64 - w as i64 / 2).abs() <= 1, "{info:?}");
+    assert!((info.y as i64 - hh as i64 / 2).abs() <= 1, "{info:?}");
+    let i = (info.y * w + info.x) as usize;
+    let b = &h.state().bridge;
+    assert_eq!(info.radiance, b.display()[i]);
+    assert_eq!(info.samples, b.samples()[i]);
+    assert_eq!(info.class, b.classes()[i]);
+    assert!(info.samples > 0);
+    assert!(info.text().contains(&format!("{} samples", info.samples)));
+    // Off the image: nothing.
+    h.event(egui::Event::PointerMoved(egui::pos2(2.0, 2.0)));
+    h.step();
+    assert!(h.state().view.inspected.is_none());
+}
+
+/// The ACES tone curve re-colors the image on screen (no new render) with the curve's own
+/// values, and back on Clip the image is as before.
+#[test]
+fn the_tone_curve_recolors_the_display_without_a_retrace() {
+    use penumbra_core::image_io::{ToneCurve, to_srgb8_toned_into};
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let clip = h.state().view.shown.clone();
+    let g0 = h.state().bridge.generation();
+    h.get_by_label("ACES").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().model.tone, ToneCurve::Aces);
+    assert_eq!(h.state().bridge.generation(), g0, "no retrace");
+    let mut want = vec![0u8; clip.len()];
+    to_srgb8_toned_into(h.state().bridge.display(), 1.0, ToneCurve::Aces, &mut want);
+    assert_eq!(h.state().view.shown, want);
+    assert_ne!(h.state().view.shown, clip);
+    h.get_by_label("Clip").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().view.shown, clip);
+}

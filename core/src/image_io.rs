@@ -121,13 +121,76 @@ pub fn to_srgb8(pixels: &[Vec3], exposure: f32) -> Vec<u8> {
 
 /// [`to_srgb8`] into `out` (three bytes per pixel, `3 × pixels.len()` of them).
 pub fn to_srgb8_into(pixels: &[Vec3], exposure: f32, out: &mut [u8]) {
+    to_srgb8_toned_into(pixels, exposure, ToneCurve::Clip, out);
+}
+
+/// Linear RGB to 8-bit sRGB through a tone curve: `value * exposure`, then `tone`, clamped to
+/// [0, 1], then the sRGB curve, into `out` (three bytes per pixel).
+pub fn to_srgb8_toned_into(pixels: &[Vec3], exposure: f32, tone: ToneCurve, out: &mut [u8]) {
     assert_eq!(out.len(), pixels.len() * 3, "output size");
     let t = Srgb8::get();
-    for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
-        o[0] = t.code(p.x * exposure);
-        o[1] = t.code(p.y * exposure);
-        o[2] = t.code(p.z * exposure);
+    match tone {
+        ToneCurve::Clip => {
+            for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
+                o[0] = t.code(p.x * exposure);
+                o[1] = t.code(p.y * exposure);
+                o[2] = t.code(p.z * exposure);
+            }
+        }
+        ToneCurve::Aces => {
+            for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
+                o[0] = t.code(aces_narkowicz(p.x * exposure));
+                o[1] = t.code(aces_narkowicz(p.y * exposure));
+                o[2] = t.code(aces_narkowicz(p.z * exposure));
+            }
+        }
     }
+}
+
+/// The curve from exposed linear values to display values in [0, 1], before the sRGB
+/// encoding: what the previewer shows and PNGs hold (EXRs stay linear).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum ToneCurve {
+    /// Values above 1 clip to white (the seed's and the default).
+    #[default]
+    Clip,
+    /// The ACES filmic curve as Krzysztof Narkowicz fitted it (2015), per channel, on the value
+    /// times 0.6 as in his fit: highlights roll off to white instead of clipping.
+    Aces,
+}
+
+impl ToneCurve {
+    /// Every curve, as the previewer lists them.
+    pub const ALL: [ToneCurve; 2] = [ToneCurve::Clip, ToneCurve::Aces];
+
+    /// Its name on the command line and in a PNG's settings.
+    pub fn name(self) -> &'static str {
+        match self {
+            ToneCurve::Clip => "clip",
+            ToneCurve::Aces => "aces",
+        }
+    }
+
+    /// The curve of `name` ([`ToneCurve::name`]).
+    pub fn parse(name: &str) -> Option<ToneCurve> {
+        ToneCurve::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// The display value of exposed linear `v` (not yet clamped; [`srgb8`] clamps).
+    pub fn apply(self, v: f32) -> f32 {
+        match self {
+            ToneCurve::Clip => v,
+            ToneCurve::Aces => aces_narkowicz(v),
+        }
+    }
+}
+
+/// Narkowicz's fit: `x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14)` of `0.6 v` (0 for
+/// negative and NaN input); rises monotonically from 0 toward 1.03, so it is clamped.
+#[inline]
+fn aces_narkowicz(v: f32) -> f32 {
+    let x = v.max(0.0) * 0.6;
+    (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)
 }
 
 /// Writes `bytes` to `path` atomically through `write`.
@@ -207,8 +270,22 @@ pub fn write_png(
     exposure: f32,
     text: &[(&str, String)],
 ) -> Result<(), WriteError> {
-    let data =
-        encode_png(width, height, &to_srgb8(pixels, exposure), text).map_err(|e| werr(path, e))?;
+    write_png_toned(path, width, height, pixels, exposure, ToneCurve::Clip, text)
+}
+
+/// [`write_png`] through the tone curve `tone`.
+pub fn write_png_toned(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Vec3],
+    exposure: f32,
+    tone: ToneCurve,
+    text: &[(&str, String)],
+) -> Result<(), WriteError> {
+    let mut rgb = vec![0; pixels.len() * 3];
+    to_srgb8_toned_into(pixels, exposure, tone, &mut rgb);
+    let data = encode_png(width, height, &rgb, text).map_err(|e| werr(path, e))?;
     write_atomically(path, |f| f.write_all(&data))
 }
 
@@ -226,6 +303,25 @@ pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Vec3]) -> Resul
 
 /// Reads an RGB EXR back (linear f32).
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
+    match image_kind(path)? {
+        ImageKind::Exr => read_values(path),
+        ImageKind::Png => Err(format!(
+            "{}: an 8-bit sRGB PNG, not a linear EXR",
+            path.display()
+        )),
+    }
+}
+
+/// Reads an 8-bit PNG's values as stored: sRGB codes over 255, in [0, 1] (not radiance: a PNG
+/// is clipped and curved, and cannot be turned back into it).
+pub fn read_png_values(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
+    match image_kind(path)? {
+        ImageKind::Png => read_values(path),
+        ImageKind::Exr => Err(format!("{}: a linear EXR, not a PNG", path.display())),
+    }
+}
+
+fn read_values(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
     let img = image::open(path)
         .map_err(|e| format!("{}: {e}", path.display()))?
         .to_rgb32f();
@@ -235,6 +331,31 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec3>), String> {
         h,
         img.pixels().map(|p| Vec3::new(p[0], p[1], p[2])).collect(),
     ))
+}
+
+/// The kinds of image file penumbra writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageKind {
+    /// OpenEXR: linear radiance, floats.
+    Exr,
+    /// PNG: 8-bit sRGB, clipped.
+    Png,
+}
+
+/// The kind of image in `path`, from its first bytes (not its name).
+pub fn image_kind(path: &Path) -> Result<ImageKind, String> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let n = std::fs::File::open(path)
+        .and_then(|f| f.take(8).read(&mut head))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if n >= 4 && head[..4] == [0x76, 0x2f, 0x31, 0x01] {
+        Ok(ImageKind::Exr)
+    } else if n == 8 && head == *b"\x89PNG\r\n\x1a\n" {
+        Ok(ImageKind::Png)
+    } else {
+        Err(format!("{}: not an OpenEXR or PNG image", path.display()))
+    }
 }
 
 #[cfg(test)]
@@ -262,6 +383,37 @@ mod tests {
         assert_eq!(srgb8(f32::NAN), 0);
         assert_eq!(srgb8(-1.0), 0);
         assert_eq!(srgb8(7.0), 255);
+    }
+
+    /// The ACES fit against its formula's values, its shape (0 at 0, monotone, past 1 only
+    /// for large values, which the encoding clamps), and the clip curve left as it was.
+    #[test]
+    fn aces_curve_values_and_shape() {
+        let f = |v: f32| ToneCurve::Aces.apply(v);
+        assert_eq!(f(0.0), 0.0);
+        assert_eq!(f(-1.0), 0.0);
+        assert_eq!(f(f32::NAN), 0.0);
+        // x = 0.6: 0.6 (1.506 + 0.03) / (0.6 (1.458 + 0.59) + 0.14) = 0.9216 / 1.3688.
+        assert!((f(1.0) - 0.9216 / 1.3688).abs() < 1e-6, "{}", f(1.0));
+        let mut last = 0.0;
+        for i in 1..2000 {
+            let y = f(i as f32 * 0.01);
+            assert!(y > last, "monotone at {i}");
+            last = y;
+        }
+        assert!(f(1e6) > 1.0 && f(1e6) < 1.04);
+        assert_eq!(ToneCurve::Clip.apply(3.5), 3.5);
+        let px = [Vec3::new(0.2, 1.0, 8.0)];
+        let mut a = [0u8; 3];
+        to_srgb8_toned_into(&px, 1.0, ToneCurve::Aces, &mut a);
+        assert_eq!(a, [srgb8(f(0.2)), srgb8(f(1.0)), srgb8(f(8.0))]);
+        assert!(a[2] < 255, "a highlight rolls off instead of clipping");
+        let mut c = [0u8; 3];
+        to_srgb8_toned_into(&px, 1.0, ToneCurve::Clip, &mut c);
+        assert_eq!(c.to_vec(), to_srgb8(&px, 1.0));
+        for t in ToneCurve::ALL {
+            assert_eq!(ToneCurve::parse(t.name()), Some(t));
+        }
     }
 
     #[test]

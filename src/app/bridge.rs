@@ -297,6 +297,29 @@ impl Bridge {
         Ok(())
     }
 
+    /// What the pixel inspector shows of display pixel `(x, y)`: its value on screen, samples,
+    /// shadow classes, and its noise where the estimate knows it (None after a re-shade).
+    pub fn pixel_info(&self, x: u32, y: u32) -> Option<crate::app::view::PixelInfo> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = (y * self.width + x) as usize;
+        let noise = self
+            .job
+            .as_ref()
+            .filter(|j| j.scale == 1 && j.film.reshaded().is_none())
+            .filter(|j| (j.film.width, j.film.height) == (self.width, self.height))
+            .and_then(|j| j.film.relative_error(x, y));
+        Some(crate::app::view::PixelInfo {
+            x,
+            y,
+            radiance: self.display[i],
+            samples: self.samples[i],
+            noise,
+            class: self.classes[i],
+        })
+    }
+
     /// Sets what the render jobs call when new results are worth a look (the window's repaint
     /// request), so that a change's first tiles show without waiting for the next timed frame.
     pub fn set_waker(&mut self, waker: penumbra_core::render::Waker) {

@@ -178,6 +178,22 @@ impl ControlsPanel {
             {
                 m.exposure = exposure_factor(stops);
             }
+            ui.horizontal(|ui| {
+                ui.label("Tone curve:");
+                use penumbra_core::image_io::ToneCurve;
+                ui.selectable_value(&mut m.tone, ToneCurve::Clip, "Clip")
+                    .on_hover_text("Values above 1 are white (the seed's, and the default).");
+                ui.selectable_value(&mut m.tone, ToneCurve::Aces, "ACES")
+                    .on_hover_text(
+                        "Narkowicz's fit of the ACES filmic curve: highlights roll off instead of \
+                     clipping. Display and PNG only (recorded in its settings); the EXR stays \
+                     linear. No retrace.",
+                    );
+            });
+
+            egui::CollapsingHeader::new("Camera")
+                .default_open(false)
+                .show(ui, |ui| camera_fields(ui, &mut m.scene.camera));
 
             ui.heading("Materials").on_hover_text(
                 "Color, ks and scheme changes re-shade the finished image from its deep \
@@ -265,10 +281,61 @@ impl ControlsPanel {
                 {
                     action = Some(Action::ResetCamera);
                 }
+                if ui
+                    .button("Frame scene")
+                    .on_hover_text(
+                        "Look at the whole scene from the current direction (also: F key). \
+                         Outside a closed room this shows its outer walls: Home goes back.",
+                    )
+                    .clicked()
+                {
+                    action = Some(Action::FrameScene);
+                }
             });
         });
         action
     }
+}
+
+/// Editable numbers for the camera: eye, look-at (world coordinates) and vertical field of
+/// view. Dragging moves by a fraction of the eye's distance to the look-at point.
+fn camera_fields(ui: &mut egui::Ui, cam: &mut penumbra_core::scene::Camera) {
+    let speed = ((cam.eye - cam.look_at).length() * 0.005).max(1e-4);
+    egui::Grid::new("camera").num_columns(4).show(ui, |ui| {
+        for (label, tip, v) in [
+            ("eye", "Camera position (world coordinates)", &mut cam.eye),
+            ("look at", "The point the camera looks at", &mut cam.look_at),
+        ] {
+            ui.label(label).on_hover_text(tip);
+            let before = *v;
+            for (axis, c) in ["x ", "y ", "z "]
+                .into_iter()
+                .zip([&mut v.x, &mut v.y, &mut v.z])
+            {
+                ui.add(
+                    egui::DragValue::new(c)
+                        .speed(speed)
+                        .prefix(axis)
+                        .max_decimals(4),
+                );
+            }
+            if !v.is_finite() {
+                *v = before;
+            }
+            ui.end_row();
+        }
+    });
+    // The eye and look-at must differ, or there is no view direction.
+    if (cam.eye - cam.look_at).length() < 1e-9 {
+        cam.eye.z += 1e-3;
+    }
+    ui.add(
+        egui::Slider::new(&mut cam.vfov_deg, 5.0..=150.0)
+            .suffix("°")
+            .fixed_decimals(1)
+            .text("Field of view"),
+    )
+    .on_hover_text("Vertical field of view in degrees");
 }
 
 /// The ambient term after the user picks `model`: the same rule as `render --model` (the

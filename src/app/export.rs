@@ -55,19 +55,26 @@ impl PenumbraApp {
             (
                 "penumbra:settings",
                 format!(
-                    "{} exposure={} spp_done={}",
+                    "{} exposure={} tone={} spp_done={}{}",
                     self.model.settings.describe(),
                     self.model.exposure,
-                    self.bridge.stats.spp_done
+                    self.model.tone.name(),
+                    self.bridge.stats.spp_done,
+                    if self.bridge.stats.converged() {
+                        ""
+                    } else {
+                        " not-converged"
+                    }
                 ),
             ),
         ];
-        image_io::write_png(
+        image_io::write_png_toned(
             path,
             w,
             h,
             self.bridge.display(),
             self.model.exposure,
+            self.model.tone,
             &text,
         )
     }

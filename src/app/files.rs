@@ -21,6 +21,11 @@ pub enum Purpose {
 }
 
 impl Purpose {
+    /// Whether it writes the image (PNG or EXR).
+    pub fn is_export(&self) -> bool {
+        matches!(self, Purpose::ExportPng | Purpose::ExportExr)
+    }
+
     fn saves(&self) -> bool {
         !matches!(self, Purpose::Open)
     }

@@ -132,6 +132,16 @@ pub struct PenumbraApp {
     /// Undo and redo of material and scheme edits.
     pub history: history::History,
     history_version: u64,
+    /// An export just written from an unconverged image, offered again for when it converges.
+    pub export_offer: Option<(Purpose, PathBuf)>,
+    /// An export to write once the image on screen has converged.
+    pub export_pending: Option<(Purpose, PathBuf)>,
+    /// The keyboard shortcuts window is open (F1 or ?).
+    pub show_help: bool,
+    /// Said when most camera rays hit surfaces from behind (the eye inside a wall or outside a
+    /// closed room), for the camera it was computed for.
+    pub camera_hint: Option<String>,
+    hint_camera: Option<scene::Camera>,
 }
 
 impl PenumbraApp {
@@ -160,6 +170,11 @@ impl PenumbraApp {
             hooks_after_load: false,
             history: history::History::default(),
             history_version: 0,
+            export_offer: None,
+            export_pending: None,
+            show_help: false,
+            camera_hint: None,
+            hint_camera: None,
         }
     }
 
@@ -216,6 +231,7 @@ impl PenumbraApp {
                 let triangles = scene.surface_count();
                 self.model = Model {
                     exposure: self.model.exposure,
+                    tone: self.model.tone,
                     ..Model::new(*scene, Some(path.clone()))
                 };
                 self.scene_version += 1;
@@ -256,6 +272,19 @@ impl PenumbraApp {
                 self.model = Model::new(self.model.original.clone(), self.model.path.clone());
             }
             Action::ResetCamera => self.model.scene.camera = self.model.original.camera.clone(),
+            Action::FrameScene => {
+                let scene = &self.model.scene;
+                let points = scene.surfaces().flat_map(|(v, _)| v).chain(
+                    scene
+                        .area_lights
+                        .iter()
+                        .flat_map(|l| l.triangles.iter().flatten().copied()),
+                );
+                let mut cam = scene.camera.clone();
+                if orbit::frame(&mut cam, points) {
+                    self.model.scene.camera = cam;
+                }
+            }
             Action::SaveScheme(name) => {
                 let p = self.scheme_copy_name(&name);
                 self.files.request(Purpose::SaveScheme(name), p);
@@ -273,9 +302,46 @@ impl PenumbraApp {
             Purpose::ExportExr => self.export_exr(&path).map_err(|e| e.to_string()),
             Purpose::SaveScheme(name) => self.save_scheme(name, &path),
         };
+        self.export_offer = None;
         match res {
+            Ok(()) if purpose.is_export() && !self.bridge.stats.converged() => {
+                let s = &self.bridge.stats;
+                self.notice = Some(format!(
+                    "saved {}: not converged ({}/{} spp{}); the render is still running",
+                    path.display(),
+                    s.spp_done,
+                    s.spp_target,
+                    if s.spp_done == 0 { ", a preview" } else { "" }
+                ));
+                self.export_offer = Some((purpose, path));
+            }
             Ok(()) => self.notice = Some(format!("saved {}", path.display())),
             Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Writes the export waiting for convergence once the image on screen has converged.
+    fn finish_pending_export(&mut self) {
+        if !self.bridge.stats.converged() {
+            return;
+        }
+        let Some((purpose, path)) = self.export_pending.take() else {
+            return;
+        };
+        let res = match purpose {
+            Purpose::ExportPng => self.export_png(&path),
+            Purpose::ExportExr => self.export_exr(&path),
+            _ => return,
+        };
+        match res {
+            Ok(()) => {
+                self.notice = Some(format!(
+                    "saved {} (converged, {} spp)",
+                    path.display(),
+                    self.bridge.stats.spp_done
+                ))
+            }
+            Err(e) => self.error = Some(e.to_string()),
         }
     }
 
@@ -295,6 +361,43 @@ impl PenumbraApp {
                 !i.pointer.any_down() && !typing,
             )
         });
+        // Single keys act only when no text field has the keyboard and no modifier is held.
+        let plain = |i: &egui::InputState, k| !typing && i.modifiers.is_none() && i.key_pressed(k);
+        let (export_exr, frame, help, escape, mode) = ctx.input(|i| {
+            (
+                i.modifiers.command && i.key_pressed(egui::Key::E),
+                plain(i, egui::Key::F),
+                plain(i, egui::Key::F1)
+                    || (!typing
+                        && i.events
+                            .iter()
+                            .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))),
+                i.key_pressed(egui::Key::Escape),
+                [
+                    (egui::Key::Num1, view::ViewMode::Image),
+                    (egui::Key::Num2, view::ViewMode::Samples),
+                    (egui::Key::Num3, view::ViewMode::Class),
+                ]
+                .into_iter()
+                .find(|(k, _)| plain(i, *k))
+                .map(|(_, m)| m),
+            )
+        });
+        if help {
+            self.show_help = !self.show_help;
+        } else if escape {
+            self.show_help = false;
+        }
+        if export_exr {
+            let p = self.default_name("exr");
+            self.files.request(Purpose::ExportExr, p);
+        }
+        if frame {
+            self.do_action(Action::FrameScene);
+        }
+        if let Some(m) = mode {
+            self.view.mode = m;
+        }
         if self.history_version != self.scene_version {
             self.history.clear();
             self.history_version = self.scene_version;
@@ -430,6 +533,7 @@ impl PenumbraApp {
                 }
             }
         };
+        self.update_camera_hint(&accel);
         let mut ctx = RenderContext::with_accel(&self.model.scene, &s, accel);
         if scale == 1 {
             // Full-resolution jobs keep the deep framebuffer, so color edits re-shade.
@@ -440,6 +544,26 @@ impl PenumbraApp {
         self.bridge.stats.retrace = retrace_reason;
         self.timing.change = Some((generation, now, false, false));
         self.running = Some(key);
+    }
+
+    /// Checks, once per camera, whether most of the view sees surfaces from behind.
+    fn update_camera_hint(&mut self, accel: &PreparedScene) {
+        let cam = &self.model.scene.camera;
+        if self.hint_camera.as_ref() == Some(cam) {
+            return;
+        }
+        let (back, hit) = penumbra_core::render::back_face_share(accel, cam, 12);
+        // Of the rays that hit anything: a model seen from outside its bounds hits little but
+        // front faces; a closed room seen from outside hits only back faces.
+        let share = if hit > 0.0 { back / hit } else { 0.0 };
+        self.camera_hint = (share > 0.5).then(|| {
+            format!(
+                "{:.0} % of what the camera sees, it sees from behind: the eye is inside a wall \
+                 or outside a closed room (Home: the scene's camera, F: frame the scene)",
+                share * 100.0
+            )
+        });
+        self.hint_camera = Some(cam.clone());
     }
 
     /// The re-shade parameters of the model's scene and settings.
@@ -457,9 +581,10 @@ impl PenumbraApp {
         }
         self.run_timing_script(&ctx);
         let poll = self.bridge.poll(Duration::from_millis(6));
-        let uploaded = self
-            .view
-            .upload(&ctx, &mut self.bridge, self.model.exposure);
+        self.finish_pending_export();
+        let uploaded =
+            self.view
+                .upload(&ctx, &mut self.bridge, self.model.exposure, self.model.tone);
         self.log_latency(uploaded, poll.finished);
 
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
@@ -480,12 +605,13 @@ impl PenumbraApp {
             self.file_chosen(purpose, path);
         }
         self.loading_ui(&ctx);
+        self.help_ui(&ctx);
         self.sync_job(moving);
         if let Some(at) = self.timing.reshaded.take() {
             // The re-shaded image goes up in this frame (egui applies texture changes at its
             // end), not the next one.
             self.view
-                .upload(&ctx, &mut self.bridge, self.model.exposure);
+                .upload(&ctx, &mut self.bridge, self.model.exposure, self.model.tone);
             if self.timing.enabled {
                 eprintln!(
                     "penumbra-timing: reshade frame_start->image_uploaded={:.2}ms change->image_uploaded={:.2}ms reshade={:.2}ms",
@@ -512,7 +638,50 @@ impl PenumbraApp {
     }
 }
 
+/// The keyboard shortcuts, as the help window lists them.
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("Ctrl+O", "open a scene or model file"),
+    ("Ctrl+S", "export the image as PNG"),
+    ("Ctrl+E", "save the linear image as EXR"),
+    (
+        "Ctrl+Z / Ctrl+Shift+Z, Ctrl+Y",
+        "undo / redo color, ks and scheme edits",
+    ),
+    ("F", "frame the scene (keep the view direction)"),
+    ("Home", "back to the scene file's camera"),
+    (
+        "1 / 2 / 3",
+        "view the image / samples per pixel / shadow classes",
+    ),
+    (
+        "drag / right or middle drag / wheel",
+        "orbit / pan / dolly the camera",
+    ),
+    ("Escape", "close a dialog or this window; cancel a load"),
+    ("F1 or ?", "show or hide this list"),
+];
+
 impl PenumbraApp {
+    /// The keyboard shortcuts window (F1 or ?).
+    fn help_ui(&mut self, ctx: &egui::Context) {
+        let mut open = self.show_help;
+        egui::Window::new("Keyboard shortcuts")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+            .show(ctx, |ui| {
+                egui::Grid::new("shortcuts").num_columns(2).show(ui, |ui| {
+                    for (keys, what) in SHORTCUTS {
+                        ui.strong(*keys);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+            });
+        self.show_help = open;
+    }
+
     /// The progress window while a file loads or a structure builds, with a cancel.
     fn loading_ui(&mut self, ctx: &egui::Context) {
         let Some(status) = self.loader.status() else {

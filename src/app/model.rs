@@ -18,6 +18,8 @@ pub struct Model {
     pub settings: RenderSettings,
     /// Display exposure (display and PNG only; no retrace).
     pub exposure: f32,
+    /// Display and PNG tone curve (no retrace; the EXR stays linear).
+    pub tone: penumbra_core::image_io::ToneCurve,
     /// The scheme last applied.
     pub scheme: Option<String>,
 }
@@ -39,6 +41,7 @@ impl Model {
             scene,
             path,
             exposure: 1.0,
+            tone: Default::default(),
             scheme: None,
         }
     }
@@ -51,6 +54,8 @@ pub enum Action {
     Reset,
     /// Back to the scene's camera.
     ResetCamera,
+    /// The camera framing the scene's bounds along its current view direction.
+    FrameScene,
     /// Save the current colors as a scheme into a copy of the scene file.
     SaveScheme(String),
 }

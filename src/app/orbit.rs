@@ -55,6 +55,27 @@ pub fn dolly(cam: &mut Camera, amount: f64) {
     }
 }
 
+/// Frames the points (a scene's vertices): the look-at at the centre of their bounding box,
+/// the eye back along the current view direction so that the bounding sphere fills about 80 %
+/// of the image height. False (camera untouched) without finite points.
+pub fn frame(cam: &mut Camera, points: impl Iterator<Item = DVec3>) -> bool {
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for p in points.filter(|p| p.is_finite()) {
+        (lo, hi) = (lo.min(p), hi.max(p));
+    }
+    if lo.x > hi.x {
+        return false;
+    }
+    let centre = (lo + hi) * 0.5;
+    let radius = ((hi - lo).length() * 0.5).max(1e-6);
+    let dir = (cam.eye - cam.look_at).try_normalize().unwrap_or(DVec3::Z);
+    let half = (cam.vfov_deg.to_radians() * 0.5).clamp(1e-3, 1.5);
+    let distance = radius / (0.8 * half.sin());
+    cam.look_at = centre;
+    cam.eye = centre + dir * distance;
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,5 +93,24 @@ mod tests {
         pan(&mut c, 0.1, 0.0);
         assert!(((c.eye - c.look_at) - (before.eye - before.look_at)).length() < 1e-9);
         assert!((c.eye - before.eye).length() > 0.0);
+    }
+
+    /// Framing puts the look-at at the bounds' centre, keeps the view direction, and the
+    /// bounding sphere's silhouette (half-angle asin(r / d)) spans 80 % of the field of view.
+    #[test]
+    fn frame_fits_the_bounding_sphere_along_the_view_direction() {
+        let mut c = seed_scene().camera;
+        let dir0 = (c.eye - c.look_at).normalize();
+        let pts = [DVec3::new(-1.0, 2.0, 3.0), DVec3::new(5.0, 4.0, -1.0)];
+        assert!(frame(&mut c, pts.into_iter()));
+        assert!((c.look_at - DVec3::new(2.0, 3.0, 1.0)).length() < 1e-12);
+        assert!(((c.eye - c.look_at).normalize() - dir0).length() < 1e-12);
+        let r = (pts[1] - pts[0]).length() * 0.5;
+        let d = (c.eye - c.look_at).length();
+        let half = (c.vfov_deg.to_radians() * 0.5).sin();
+        assert!(((r / d) - 0.8 * half).abs() < 1e-12);
+        let before = c.clone();
+        assert!(!frame(&mut c, std::iter::empty()));
+        assert_eq!(c, before);
     }
 }

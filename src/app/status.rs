@@ -2,6 +2,7 @@
 //! plot of noise vs time.
 
 use super::bridge::JobStats;
+pub use crate::format::count;
 
 /// The bottom panel.
 #[derive(Default)]
@@ -35,12 +36,18 @@ impl StatusBar {
             (None, Some(_)) => "unknown (re-shaded)".to_string(),
             (None, None) => "–".to_string(),
         };
+        // Before the first full-resolution pass the image is a preview: no samples of the
+        // estimate yet.
+        let samples = if stats.spp_done == 0 && stats.finished.is_none() {
+            format!("preview, {} spp to come", stats.spp_target)
+        } else {
+            format!("{}/{} spp", stats.spp_done, stats.spp_target)
+        };
         let mut out = format!(
-            "pass {}/{} · {}/{} spp · {:.1} s · {:.2} Mrays/s · noise {} · {} rays · {} · {}",
+            "pass {}/{} · {} · {:.1} s · {:.2} Mrays/s · noise {} · {} rays · {} · {}",
             (stats.pass + 1).min(stats.passes.max(1)),
             stats.passes,
-            stats.spp_done,
-            stats.spp_target,
+            samples,
             secs,
             rate,
             noise,
@@ -59,7 +66,7 @@ impl StatusBar {
                 }
             ));
         }
-        if let Some(why) = &stats.retrace {
+        if let Some(why) = stats.retrace.as_ref().filter(|_| stats.finished.is_none()) {
             out.push_str(&format!(" · retracing: {why}"));
         }
         out
@@ -99,7 +106,8 @@ impl StatusBar {
             ui.toggle_value(&mut self.show_plot, "noise plot")
                 .on_hover_text("Plot the noise figure against time");
         });
-        if self.show_plot {
+        // No plot until it has a point (an empty axis says nothing).
+        if self.show_plot && !stats.noise_history.is_empty() {
             let pts: Vec<[f64; 2]> = stats
                 .noise_history
                 .iter()
@@ -115,20 +123,6 @@ impl StatusBar {
                     p.line(egui_plot::Line::new("noise %", pts));
                 });
         }
-    }
-}
-
-/// A count for the status bar: "950", "12.3 k", "40.1 M", "1.20 G".
-pub fn count(n: u64) -> String {
-    let x = n as f64;
-    if n < 1_000 {
-        n.to_string()
-    } else if n < 1_000_000 {
-        format!("{:.1} k", x / 1e3)
-    } else if n < 1_000_000_000 {
-        format!("{:.1} M", x / 1e6)
-    } else {
-        format!("{:.2} G", x / 1e9)
     }
 }
 
@@ -157,5 +151,10 @@ mod tests {
             "skipped 40.1 M shadow, 7 reflection, 200.0 k samples"
         );
         assert!(StatusBar::text(&s).contains("12.3 M rays · skipped 40.1 M shadow"));
+        // A preview says so instead of "0/16 spp".
+        s.spp_target = 16;
+        assert!(StatusBar::text(&s).contains("preview, 16 spp to come"));
+        s.spp_done = 4;
+        assert!(StatusBar::text(&s).contains("4/16 spp"));
     }
 }

@@ -33,11 +33,18 @@ impl PenumbraApp {
             }
             if ui
                 .button("Save EXR…")
-                .on_hover_text("Save the linear image as OpenEXR (f32, no tone mapping)")
+                .on_hover_text("Save the linear image as OpenEXR (f32, no tone mapping; Ctrl+E)")
                 .clicked()
             {
                 let p = self.default_name("exr");
                 self.files.request(Purpose::ExportExr, p);
+            }
+            if ui
+                .button("?")
+                .on_hover_text("Keyboard shortcuts (F1)")
+                .clicked()
+            {
+                self.show_help = !self.show_help;
             }
             ui.separator();
             let name = match &self.model.path {
@@ -46,6 +53,9 @@ impl PenumbraApp {
             };
             ui.label(name);
         });
+        if let Some(h) = &self.camera_hint {
+            ui.colored_label(egui::Color32::from_rgb(240, 200, 90), h);
+        }
         if let Some(e) = self.error.clone() {
             ui.horizontal(|ui| {
                 ui.colored_label(
@@ -59,8 +69,26 @@ impl PenumbraApp {
         } else if let Some(n) = self.notice.clone() {
             ui.horizontal(|ui| {
                 ui.label(n);
+                if self.export_offer.is_some()
+                    && ui
+                        .button("Export again when converged")
+                        .on_hover_text(
+                            "Write the same file again once the render has taken all its \
+                             samples (changes meanwhile restart the wait)",
+                        )
+                        .clicked()
+                {
+                    self.export_pending = self.export_offer.take();
+                    if let Some((_, p)) = &self.export_pending {
+                        self.notice = Some(format!(
+                            "will save {} when the render converges",
+                            p.display()
+                        ));
+                    }
+                }
                 if ui.small_button("x").on_hover_text("Dismiss").clicked() {
                     self.notice = None;
+                    self.export_offer = None;
                 }
             });
         }

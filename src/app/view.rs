@@ -10,14 +10,24 @@ use super::Model;
 use super::bridge::{Bridge, PixelRect};
 use super::orbit;
 use egui::{Color32, ColorImage, TextureOptions};
-use penumbra_core::image_io::to_srgb8_into;
+use penumbra_core::image_io::{ToneCurve, to_srgb8_toned_into};
 use penumbra_core::integrator::class_bits;
 
-// Nearest when magnified, so 1:1 and reduced-resolution blocks stay crisp.
-const TEX_OPTIONS: TextureOptions = TextureOptions {
-    magnification: egui::TextureFilter::Nearest,
-    ..TextureOptions::LINEAR
-};
+/// How the image texture is filtered when shown `scale` screen pixels per image pixel: smooth
+/// (linear, mipmapped when smaller) at Fit's odd factors, where nearest sampling repeats some
+/// rows and columns and edges look stair-stepped; nearest from 2x up, so big pixels stay crisp.
+pub fn texture_options(scale: f32) -> TextureOptions {
+    TextureOptions {
+        magnification: if scale >= 2.0 {
+            egui::TextureFilter::Nearest
+        } else {
+            egui::TextureFilter::Linear
+        },
+        minification: egui::TextureFilter::Linear,
+        mipmap_mode: Some(egui::TextureFilter::Linear),
+        ..TextureOptions::LINEAR
+    }
+}
 
 /// What the view did this frame.
 #[derive(Clone, Copy, Debug, Default)]
@@ -99,14 +109,21 @@ struct Look {
     mode: ViewMode,
     /// Display exposure (image mode only, else 0).
     exposure: f32,
+    /// Display tone curve (image mode only, else clip).
+    tone: ToneCurve,
     /// Samples per pixel at the top of the heatmap (samples mode only, else 0).
     spp_scale: u32,
 }
 
 impl Look {
-    fn new(mode: ViewMode, exposure: f32, spp_target: u32) -> Look {
+    fn new(mode: ViewMode, exposure: f32, tone: ToneCurve, spp_target: u32) -> Look {
         Look {
             mode,
+            tone: if mode == ViewMode::Image {
+                tone
+            } else {
+                ToneCurve::Clip
+            },
             exposure: if mode == ViewMode::Image {
                 exposure
             } else {
@@ -130,7 +147,7 @@ impl Look {
                 let mut out = vec![0u8; px.len() * 3];
                 out.par_chunks_mut(3 * 4096)
                     .zip(px.par_chunks(4096))
-                    .for_each(|(o, p)| to_srgb8_into(p, self.exposure, o));
+                    .for_each(|(o, p)| to_srgb8_toned_into(p, self.exposure, self.tone, o));
                 out
             }
             ViewMode::Samples => {
@@ -209,18 +226,64 @@ pub struct ViewPanel {
     pub shown: Vec<u8>,
     /// The legend figures of the false-color mode shown (updated with the texture).
     pub legend: Legend,
+    /// Screen pixels per image pixel in the last frame (picks the texture filter).
+    pub screen_scale: f32,
+    options: TextureOptions,
+    /// The pixel under the pointer, if it is over the image.
+    pub inspected: Option<PixelInfo>,
+    /// Where the image was drawn in the last frame (points).
+    pub image_rect: Option<egui::Rect>,
+}
+
+/// What the pixel inspector shows of one pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelInfo {
+    /// Column and row (from the top).
+    pub x: u32,
+    /// Row from the top.
+    pub y: u32,
+    /// Linear radiance (or color) on screen, before exposure.
+    pub radiance: glam::Vec3,
+    /// Samples the pixel has taken.
+    pub samples: u32,
+    /// Relative standard error of its mean, when known.
+    pub noise: Option<f64>,
+    /// Its shadow classes (or-ed over its samples).
+    pub class: u8,
+}
+
+impl PixelInfo {
+    /// The inspector's text.
+    pub fn text(&self) -> String {
+        format!(
+            "pixel ({}, {}) · radiance {:.4} {:.4} {:.4} · {} samples · noise {} · {}",
+            self.x,
+            self.y,
+            self.radiance.x,
+            self.radiance.y,
+            self.radiance.z,
+            self.samples,
+            self.noise
+                .map_or("unknown".to_string(), |n| format!("{:.2}%", n * 100.0)),
+            CLASSES[class_index(self.class)].0
+        )
+    }
 }
 
 impl Default for ViewPanel {
     fn default() -> Self {
         ViewPanel {
             texture: None,
-            look: Look::new(ViewMode::Image, 1.0, 1),
+            look: Look::new(ViewMode::Image, 1.0, ToneCurve::Clip, 1),
             one_to_one: false,
             outline_tiles: true,
             mode: ViewMode::Image,
             shown: Vec::new(),
             legend: Legend::default(),
+            screen_scale: 1.0,
+            options: texture_options(1.0),
+            inspected: None,
+            image_rect: None,
         }
     }
 }
@@ -228,28 +291,36 @@ impl Default for ViewPanel {
 impl ViewPanel {
     /// Uploads what changed in the bridge's display buffers to the texture, colored for the
     /// view mode; a new mode, exposure or heatmap scale re-colors everything.
-    pub fn upload(&mut self, ctx: &egui::Context, bridge: &mut Bridge, exposure: f32) -> usize {
+    pub fn upload(
+        &mut self,
+        ctx: &egui::Context,
+        bridge: &mut Bridge,
+        exposure: f32,
+        tone: ToneCurve,
+    ) -> usize {
         let (w, h) = bridge.size();
         let dirty = bridge.take_dirty();
         if w == 0 || h == 0 {
             return 0;
         }
         let size = [w as usize, h as usize];
-        let look = Look::new(self.mode, exposure, bridge.stats.spp_target);
+        let look = Look::new(self.mode, exposure, tone, bridge.stats.spp_target);
+        let options = texture_options(self.screen_scale);
         let full = match &self.texture {
             None => true,
-            Some(t) => t.size() != size || self.look != look,
+            Some(t) => t.size() != size || self.look != look || self.options != options,
         };
         if full || !dirty.is_empty() {
             self.legend = Legend::of(self.mode, bridge);
         }
         if full {
             self.look = look;
+            self.options = options;
             self.shown = look.colorize(bridge, 0..(w * h) as usize);
             let img = ColorImage::from_rgb(size, &self.shown);
             match &mut self.texture {
-                Some(t) if t.size() == size => t.set(img, TEX_OPTIONS),
-                _ => self.texture = Some(ctx.load_texture("framebuffer", img, TEX_OPTIONS)),
+                Some(t) if t.size() == size => t.set(img, options),
+                _ => self.texture = Some(ctx.load_texture("framebuffer", img, options)),
             }
             return dirty.len().max(1);
         }
@@ -275,7 +346,7 @@ impl ViewPanel {
                 rgb
             };
             let img = ColorImage::from_rgb([r.w as usize, r.h as usize], &rgb);
-            tex.set_partial([r.x0 as usize, r.y0 as usize], img, TEX_OPTIONS);
+            tex.set_partial([r.x0 as usize, r.y0 as usize], img, options);
         }
         dirty.len()
     }
@@ -374,6 +445,8 @@ impl ViewPanel {
             img_size * k.max(0.01)
         };
         let rect = egui::Rect::from_center_size(area.center(), shown);
+        self.screen_scale = shown.x * ppp / img_size.x;
+        self.image_rect = Some(rect);
         let painter = painter.with_clip_rect(area);
         painter.image(
             tex.id(),
@@ -395,6 +468,32 @@ impl ViewPanel {
                     egui::StrokeKind::Inside,
                 );
             }
+        }
+
+        // The pixel inspector: what the pixel under the pointer holds.
+        self.inspected = resp
+            .hover_pos()
+            .filter(|p| rect.contains(*p))
+            .and_then(|p| {
+                let k = shown.x / img_size.x;
+                let x = (((p.x - rect.min.x) / k) as u32).min(w - 1);
+                let y = (((p.y - rect.min.y) / k) as u32).min(h - 1);
+                bridge.pixel_info(x, y)
+            });
+        if let Some(info) = &self.inspected
+            && let Some(p) = resp.hover_pos()
+            && !resp.dragged()
+        {
+            let galley = painter.layout_no_wrap(
+                info.text(),
+                egui::FontId::monospace(11.0),
+                Color32::from_gray(230),
+            );
+            let at =
+                (p + egui::vec2(14.0, 14.0)).min(area.max - galley.size() - egui::vec2(4.0, 4.0));
+            let bg = egui::Rect::from_min_size(at, galley.size()).expand(3.0);
+            painter.rect_filled(bg, 3.0, Color32::from_black_alpha(200));
+            painter.galley(at, galley, Color32::from_gray(230));
         }
 
         // Camera: angles and pans are relative to the shown image's height.

@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct CompareArgs {
-    /// The image to judge (EXR).
+    /// The image to judge (EXR; or PNG, if the reference is one too).
     pub image: PathBuf,
-    /// The reference (EXR); relative errors divide by its values.
+    /// The reference (EXR, or PNG); relative errors divide by its values.
     pub reference: PathBuf,
     /// Write a false-color map of the per-pixel relative error (PNG).
     #[arg(long)]
@@ -23,11 +23,40 @@ pub struct CompareArgs {
 
 /// `penumbra compare`.
 pub fn compare(a: &CompareArgs) -> Result<()> {
+    use image_io::ImageKind;
+    let kind =
+        |p: &Path| image_io::image_kind(p).map_err(|e| anyhow!("cannot read the image: {e}"));
+    let both_png = match (kind(&a.image)?, kind(&a.reference)?) {
+        (ImageKind::Exr, ImageKind::Exr) => false,
+        (ImageKind::Png, ImageKind::Png) => true,
+        (ka, kb) => {
+            let name = |k| match k {
+                ImageKind::Exr => "a linear EXR",
+                ImageKind::Png => "an 8-bit sRGB PNG",
+            };
+            bail!(
+                "{} is {} but {} is {}: a clipped 8-bit PNG cannot be turned back into \
+                 radiance; compare EXR with EXR (render --exr), or PNG with PNG",
+                a.image.display(),
+                name(ka),
+                a.reference.display(),
+                name(kb)
+            );
+        }
+    };
     let read = |p: &Path| {
-        image_io::read_exr(p).map_err(|e| anyhow!("{}: cannot read the image: {e}", p.display()))
+        if both_png {
+            image_io::read_png_values(p)
+        } else {
+            image_io::read_exr(p)
+        }
+        .map_err(|e| anyhow!("cannot read the image: {e}"))
     };
     let (wa, ha, img) = read(&a.image)?;
     let (wb, hb, reference) = read(&a.reference)?;
+    if both_png {
+        outln!("both images are 8-bit sRGB PNGs: comparing their sRGB values (0-1), not radiance");
+    }
     if (wa, ha) != (wb, hb) {
         bail!(
             "{} is {wa}x{ha} but {} is {wb}x{hb}: the images must have the same size",

@@ -41,6 +41,9 @@ pub struct RecolorArgs {
     /// Exposure applied before the sRGB curve (PNG only).
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
+    /// Tone curve of the PNG (clip or aces; see `render --tonemap`).
+    #[arg(long, default_value = "clip", value_parser = super::render::parse_tone)]
+    pub tonemap: image_io::ToneCurve,
 }
 
 /// `penumbra recolor`.
@@ -136,10 +139,17 @@ pub fn recolor(a: &RecolorArgs) -> Result<()> {
         ),
         (
             "penumbra:settings",
-            format!("{} exposure={} recolored", s.describe(), a.exposure),
+            format!(
+                "{} exposure={} tone={} recolored",
+                s.describe(),
+                a.exposure,
+                a.tonemap.name()
+            ),
         ),
     ];
-    image_io::write_png(&a.output, s.width, s.height, &mean, a.exposure, &text)?;
+    image_io::write_png_toned(
+        &a.output, s.width, s.height, &mean, a.exposure, a.tonemap, &text,
+    )?;
     if let Some(e) = &a.exr {
         image_io::write_exr(e, s.width, s.height, &mean)?;
     }

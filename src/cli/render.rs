@@ -26,6 +26,10 @@ pub struct RenderArgs {
     /// Exposure applied before the sRGB curve (PNG only).
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
+    /// Tone curve of the PNG: clip (values above 1 are white) or aces (Narkowicz's fit of the
+    /// ACES filmic curve). The EXR stays linear.
+    #[arg(long, default_value = "clip", value_parser = parse_tone)]
+    pub tonemap: image_io::ToneCurve,
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -34,6 +38,14 @@ pub struct RenderArgs {
     pub deep: Option<PathBuf>,
     #[command(flatten)]
     pub opts: SceneOptions,
+}
+
+/// A `--tonemap` value.
+pub fn parse_tone(s: &str) -> Result<image_io::ToneCurve, String> {
+    image_io::ToneCurve::parse(s).ok_or_else(|| {
+        let names: Vec<&str> = image_io::ToneCurve::ALL.iter().map(|c| c.name()).collect();
+        format!("unknown tone curve \"{s}\" (one of: {})", names.join(", "))
+    })
 }
 
 /// `penumbra render`.
@@ -83,15 +95,21 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         ("penumbra:scene", a.scene.display().to_string()),
         (
             "penumbra:settings",
-            format!("{} exposure={}", settings.describe(), a.exposure),
+            format!(
+                "{} exposure={} tone={}",
+                settings.describe(),
+                a.exposure,
+                a.tonemap.name()
+            ),
         ),
     ];
-    image_io::write_png(
+    image_io::write_png_toned(
         &a.output,
         settings.width,
         settings.height,
         &mean,
         a.exposure,
+        a.tonemap,
         &text,
     )?;
     if let Some(e) = &a.exr {
@@ -119,21 +137,22 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         }
     }
     let secs = elapsed.as_secs_f64();
+    use penumbra::format::count;
     outln!(
         "rays traced: {} (primary {}, shadow {}, reflection {}); {:.1} M rays/s; wall time {:.3} s",
-        rays.total(),
-        rays.primary,
-        rays.shadow,
-        rays.reflection,
+        count(rays.total()),
+        count(rays.primary),
+        count(rays.shadow),
+        count(rays.reflection),
         rays.total() as f64 / secs / 1e6,
         secs
     );
     let npx = settings.width as u64 * settings.height as u64;
     outln!(
         "skipped: {} shadow rays (lit or umbra), {} reflection rays (Russian roulette), {} pixel samples (adaptive; {:.2} samples per pixel taken of {})",
-        rays.shadow_skipped,
-        rays.reflection_skipped,
-        rays.samples_skipped,
+        count(rays.shadow_skipped),
+        count(rays.reflection_skipped),
+        count(rays.samples_skipped),
         (npx * settings.spp as u64 - rays.samples_skipped) as f64 / npx as f64,
         settings.spp
     );

@@ -457,57 +457,83 @@ impl StressReport {
         serde_json::to_string_pretty(self).expect("the report serializes")
     }
 
-    /// The human-readable table: one column per intersector.
+    /// The human-readable table: one column per intersector, and a last column saying what
+    /// each row is to the verdict (fails the run, fails only for the watertight intersector,
+    /// information, or faults injected on purpose); a figure that cannot fail the run for its
+    /// intersector carries "(info)".
     pub fn table(&self) -> String {
+        use Role::*;
         let names: Vec<&String> = self.by_intersector.keys().collect();
         let figs: Vec<&Figures> = self.by_intersector.values().collect();
-        let mut rows: Vec<(String, Vec<String>)> = Vec::new();
-        let mut row = |label: &str, f: &dyn Fn(&Figures) -> String| {
-            rows.push((label.to_string(), figs.iter().map(|x| f(x)).collect()));
+        let watertight: Vec<bool> = names
+            .iter()
+            .map(|n| n.as_str() == WatertightIntersector::NAME)
+            .collect();
+        let mut rows: Vec<(String, Vec<String>, Role)> = Vec::new();
+        let mut row = |label: &str, role: Role, f: &dyn Fn(&Figures) -> String| {
+            let cells = figs
+                .iter()
+                .zip(&watertight)
+                .map(|(x, &wt)| {
+                    let c = f(x);
+                    if role == WatertightGate && !wt {
+                        format!("{c} (info)")
+                    } else {
+                        c
+                    }
+                })
+                .collect();
+            rows.push((label.to_string(), cells, role));
         };
-        row("leaks (watertightness)", &|f| frac(f.leaks, f.leak_rays));
+        row("leaks (watertightness)", WatertightGate, &|f| {
+            frac(f.leaks, f.leak_rays)
+        });
         if let Some(first) = figs.first() {
             for m in first.leaks_by_mesh.keys() {
                 let m2 = m.clone();
-                row(&format!("  {m}"), &move |f| {
+                row(&format!("  {m}"), WatertightGate, &move |f| {
                     let t = f.leaks_by_mesh.get(&m2).copied().unwrap_or_default();
                     frac(t.count, t.of)
                 });
             }
             for p in first.leaks_by_placement.keys() {
                 let p2 = p.clone();
-                row(&format!("  {p}"), &move |f| {
+                row(&format!("  {p}"), WatertightGate, &move |f| {
                     let t = f.leaks_by_placement.get(&p2).copied().unwrap_or_default();
                     frac(t.count, t.of)
                 });
             }
         }
-        row("fan leaks (penumbra shadow rays)", &|f| {
+        row("fan leaks (penumbra shadow rays)", WatertightGate, &|f| {
             frac(f.fan_leaks, f.fan_segments)
         });
-        row("acne (false self-hits)", &|f| frac(f.acne, f.acne_rays));
-        row("  grazing, not traced (info)", &|f| {
+        row("acne (false self-hits)", WatertightGate, &|f| {
+            frac(f.acne, f.acne_rays)
+        });
+        row("  grazing, not traced", Info, &|f| {
             f.acne_grazing.to_string()
         });
-        row("missed_near_hits", &|f| {
+        row("missed_near_hits", WatertightGate, &|f| {
             frac(f.missed_near_hits, f.near_hit_rays)
         });
-        row("  camera far (info)", &|f| {
+        row("  camera far", Info, &|f| {
             frac(f.missed_near_hits_far, f.near_hit_rays_far)
         });
-        row("nan (degenerate rays)", &|f| frac(f.nan, f.degenerate_rays));
-        row("bad_hits", &|f| frac(f.bad_hits, f.degenerate_rays));
-        row("panics", &|f| f.panics.to_string());
-        row("samples_off_triangle", &|f| {
+        row("nan (degenerate rays)", Gate, &|f| {
+            frac(f.nan, f.degenerate_rays)
+        });
+        row("bad_hits", Gate, &|f| frac(f.bad_hits, f.degenerate_rays));
+        row("panics", Gate, &|f| f.panics.to_string());
+        row("samples_off_triangle", Gate, &|f| {
             frac(f.samples_off_triangle, f.light_samples)
         });
-        row("image rel. RMSE (max)", &|f| {
+        row("image rel. RMSE (max)", Gate, &|f| {
             format!("{:.2e}", f.image_max_rel_rmse)
         });
         if let Some(first) = figs.first() {
             for k in first.image_rel_rmse.keys() {
                 let k2 = k.clone();
-                row(&format!("  {k}"), &move |f| {
+                row(&format!("  {k}"), Info, &move |f| {
                     format!(
                         "{:.2e}",
                         f.image_rel_rmse.get(&k2).copied().unwrap_or(f64::NAN)
@@ -515,17 +541,17 @@ impl StressReport {
                 });
             }
         }
-        row("non-finite samples dropped", &|f| {
+        row("non-finite samples dropped", Injected, &|f| {
             format!("{} / {}", f.nonfinite_dropped, f.guard_samples)
         });
-        row("non-finite pixels averaged", &|f| {
+        row("non-finite pixels averaged", Gate, &|f| {
             f.nonfinite_averaged.to_string()
         });
-        row("guard errors", &|f| f.guard_errors.to_string());
+        row("guard errors", Gate, &|f| f.guard_errors.to_string());
 
         let w0 = rows.iter().map(|r| r.0.len()).max().unwrap_or(0).max(4);
         let mut widths: Vec<usize> = names.iter().map(|n| n.len()).collect();
-        for (_, cells) in &rows {
+        for (_, cells, _) in &rows {
             for (w, c) in widths.iter_mut().zip(cells) {
                 *w = (*w).max(c.len());
             }
@@ -534,15 +560,45 @@ impl StressReport {
         for (n, w) in names.iter().zip(&widths) {
             s += &format!("  {n:>w$}");
         }
-        s.push('\n');
-        for (label, cells) in &rows {
+        s += "  counts as\n";
+        for (label, cells, role) in &rows {
             s += &format!("{label:w0$}");
             for (c, w) in cells.iter().zip(&widths) {
                 s += &format!("  {c:>w$}");
             }
-            s.push('\n');
+            s += &format!("  {}\n", role.describe());
         }
+        s += &format!(
+            "\ncounts as: \"fails the run\": a nonzero figure (image RMSE: above {IMAGE_TOLERANCE:e}) \
+             fails it, for every intersector; \"fails for watertight\": for the default \
+             intersector, and marked (info) for the others; \"injected on purpose\": the suite \
+             feeds NaN and infinite samples, and the figure is the guard dropping them.\n"
+        );
         s
+    }
+}
+
+/// What a row of the stress table is to the verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    /// Any nonzero figure fails the run, for every intersector.
+    Gate,
+    /// Fails the run for the watertight intersector (the default); reported for the others.
+    WatertightGate,
+    /// Information only.
+    Info,
+    /// Faults injected on purpose: the figure shows the guard catching them.
+    Injected,
+}
+
+impl Role {
+    fn describe(self) -> &'static str {
+        match self {
+            Role::Gate => "fails the run",
+            Role::WatertightGate => "fails for watertight",
+            Role::Info => "info",
+            Role::Injected => "injected on purpose",
+        }
     }
 }
 

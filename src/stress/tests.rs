@@ -8,8 +8,27 @@ fn small_run_is_clean() {
         threads: 2,
     };
     let r = run(&cfg);
-    eprintln!("{}", r.table());
+    let table = r.table();
+    eprintln!("{table}");
     assert_eq!(r.failures(), Vec::<String>::new());
+    // The table says what each row is to the verdict, in the row itself.
+    let line = |start: &str| {
+        table
+            .lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or_else(|| panic!("no row {start:?} in\n{table}"))
+            .to_string()
+    };
+    assert!(line("non-finite samples dropped").ends_with("injected on purpose"));
+    assert!(line("panics").ends_with("fails the run"));
+    let leaks = line("leaks (watertightness)");
+    assert!(leaks.ends_with("fails for watertight"));
+    // The projected intersector's leak figure is marked as information; the watertight one's not.
+    assert_eq!(
+        leaks.matches("(info)").count(),
+        r.by_intersector.len() - 1,
+        "{leaks}"
+    );
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The pinhole camera in the prepared scene's local coordinates (whose origin is where the eye
 //! was when the scene was prepared, so that moving the camera needs no new BVH).
 
-use crate::geometry::Ray;
+use crate::geometry::{Ray, WatertightIntersector};
+use crate::prepared::{PreparedScene, Prim};
 use crate::scene;
 use glam::{DVec3, Vec3};
 
@@ -60,5 +61,54 @@ impl PinholeCamera {
             (i as f32 + 0.5) / self.width as f32,
             (j as f32 + 0.5) / self.height as f32,
         )
+    }
+}
+
+/// What `cam` sees of `accel` through an `n × n` grid of image points: the share of those rays
+/// that hit a surface from behind (its geometric normal facing away from the eye) and the
+/// share that hit anything. Most rays hitting back faces means the eye is inside a wall or
+/// outside a closed room (a model's camera, outside its bounds, sees front faces).
+pub fn back_face_share(accel: &PreparedScene, cam: &scene::Camera, n: u32) -> (f64, f64) {
+    let n = n.max(1);
+    let c = PinholeCamera::with_origin(cam, cam.width.max(1), cam.height.max(1), accel.origin);
+    let (mut back, mut hit) = (0u32, 0u32);
+    for j in 0..n {
+        for i in 0..n {
+            let ray = c.ray((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+            if let Some(h) = accel
+                .bvh
+                .closest::<WatertightIntersector>(&ray, f32::INFINITY)
+            {
+                hit += 1;
+                let surface = matches!(accel.prims[h.prim as usize], Prim::Surface(_));
+                if surface && accel.bvh.triangle(h.prim).n.dot(ray.d) > 0.0 {
+                    back += 1;
+                }
+            }
+        }
+    }
+    let all = (n * n) as f64;
+    (back as f64 / all, hit as f64 / all)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{LightMode, seed_scene};
+
+    /// Inside the seed room every ray meets a wall's front; from outside, behind the wall at
+    /// the camera's back, most meet walls from behind.
+    #[test]
+    fn back_faces_are_seen_from_outside_a_closed_room_only() {
+        let scene = seed_scene();
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        let (back, hit) = back_face_share(&accel, &scene.camera, 16);
+        assert_eq!(back, 0.0, "inside the room");
+        assert_eq!(hit, 1.0, "a closed room");
+        let mut out = scene.camera.clone();
+        let dir = (out.eye - out.look_at).normalize();
+        out.eye += dir * 1.5; // just behind the wall at the camera's back (z = 3)
+        let (back, hit) = back_face_share(&accel, &out, 16);
+        assert!(back > 0.5 * hit && hit > 0.5, "{back} of {hit}");
     }
 }

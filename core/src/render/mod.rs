@@ -11,7 +11,7 @@ mod settings;
 mod tile;
 
 pub use adaptive::PixelStats;
-pub use camera::PinholeCamera;
+pub use camera::{PinholeCamera, back_face_share};
 pub use deep::{DeepFilm, DeepTile, Exactness, Reshade};
 pub use film::Film;
 pub use job::{RenderEvent, Renderer, Waker, run_to_film};

@@ -57,7 +57,7 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
         SceneError {
             file: file.clone(),
             location: Some((l, c)),
-            message: "file is not valid UTF-8 text".into(),
+            message: not_text_message(e.as_bytes()),
         }
     })?;
     let name = path
@@ -70,6 +70,30 @@ pub fn load_scene_file(path: &Path) -> Result<Scene, SceneError> {
         }
         s
     })
+}
+
+/// Why a file that is not UTF-8 text cannot be a scene: an image or a binary model named by
+/// its signature, else plain "not text".
+fn not_text_message(bytes: &[u8]) -> String {
+    let kind = if bytes.starts_with(b"\x89PNG") {
+        Some("a PNG image")
+    } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        Some("an OpenEXR image")
+    } else if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
+        Some("a JPEG image")
+    } else if bytes.starts_with(b"PDEEP") {
+        Some("a deep framebuffer (open it with `penumbra recolor`)")
+    } else {
+        None
+    };
+    match kind {
+        Some(k) => format!(
+            "this is {k}, not a scene or model file (scenes are TOML; models .obj, .gltf, .glb, .ply)"
+        ),
+        None => "not a scene or model file: the file is not UTF-8 text (scenes are TOML; \
+                 models .obj, .gltf, .glb, .ply)"
+            .into(),
+    }
 }
 
 fn line_col_bytes(bytes: &[u8], offset: usize) -> (usize, usize) {
@@ -199,7 +223,8 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
     let mut triangles = Vec::with_capacity(raw.triangles.len());
     for (i, t) in raw.triangles.iter().enumerate() {
         let t = t.get_ref();
-        let v = triangle(&cx, &t.v, &format!("triangle {i}"))?;
+        // Numbered from 1 in messages, as a reader counts the file's entries.
+        let v = triangle(&cx, &t.v, &format!("triangle #{}", i + 1))?;
         triangles.push(SceneTriangle {
             v,
             material: find_material(&t.material)?,
@@ -209,7 +234,7 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
     let mut point_lights = Vec::new();
     for (i, l) in raw.point_lights.iter().enumerate() {
         let l = l.get_ref();
-        let what = format!("point light {i}");
+        let what = format!("point light #{}", i + 1);
         let position = finite_vec(&cx, &l.position, &format!("{what} position"))?;
         let color = color(&cx, &l.color, &format!("{what} color"))?;
         let intensity = match &l.intensity {
@@ -225,13 +250,13 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
 
     for (i, l) in raw.area_lights.iter().enumerate() {
         let l = l.get_ref();
-        let what = format!("area light {i}");
+        let what = format!("area light #{}", i + 1);
         if l.triangles.get_ref().is_empty() {
             return Err(cx.at(l.triangles.span(), format!("{what} has no triangles")));
         }
         let mut tris = Vec::new();
         for (j, t) in l.triangles.get_ref().iter().enumerate() {
-            tris.push(triangle(&cx, t, &format!("{what} triangle {j}"))?);
+            tris.push(triangle(&cx, t, &format!("{what} triangle #{}", j + 1))?);
         }
         let color = color(&cx, &l.color, &format!("{what} color"))?;
         let radiance = match &l.radiance {
