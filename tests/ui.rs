@@ -947,3 +947,49 @@ fn the_tone_curve_recolors_the_display_without_a_retrace() {
     h.step();
     assert_eq!(h.state().view.shown, clip);
 }
+
+/// A camera bookmark added in the window brings the view back after the camera moved, and
+/// "Save views…" writes a copy of the scene file that loads back with it.
+#[test]
+fn camera_views_are_added_recalled_and_saved_into_a_copy() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("room.toml");
+    std::fs::write(
+        &scene_path,
+        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
+    )
+    .unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open_and_wait(&scene_path);
+    let mut h = harness(app);
+    h.step();
+    h.get_by_label("Camera").click();
+    h.step();
+    h.state_mut().controls.view_name = "start".into();
+    h.step();
+    h.get_by_label("Add view").click();
+    h.step();
+    h.step();
+    let start = h.state().model.scene.camera.clone();
+    assert_eq!(h.state().model.scene.views.len(), 1);
+    h.state_mut().model.scene.camera.eye.x += 0.7;
+    h.step();
+    h.get_by_label("start").click();
+    h.step();
+    assert_eq!(h.state().model.scene.camera, start);
+
+    h.get_by_label("Save views…").click();
+    h.step();
+    h.step();
+    let proposed = h.get_by_label("Path:").value().unwrap_or_default();
+    assert!(proposed.ends_with("room-views.toml"), "{proposed}");
+    h.get_by_label("Save").click();
+    h.step();
+    h.step();
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    let back = penumbra_core::scene::load_scene_file(&dir.path().join("room-views.toml")).unwrap();
+    assert_eq!(back.views.len(), 1);
+    assert_eq!(back.views[0].name, "start");
+    assert_eq!(back.views[0].eye, start.eye);
+    settle(&mut h);
+}

@@ -12,9 +12,66 @@ use penumbra_core::scene::{LightMode, SamplerKind, ShadingModel};
 pub struct ControlsPanel {
     /// Name typed for "save scheme".
     pub scheme_name: String,
+    /// Name typed for "add view".
+    pub view_name: String,
 }
 
 impl ControlsPanel {
+    /// The camera bookmarks: one button per view (recalls it), a name and "Add view", and
+    /// "Save views…" (a copy of the scene file with them, as schemes are saved).
+    fn views_ui(&mut self, ui: &mut egui::Ui, m: &mut Model) -> Option<Action> {
+        let mut action = None;
+        ui.label("Views:").on_hover_text(
+            "Camera bookmarks: the scene file's [views.NAME] and the ones added here.",
+        );
+        ui.horizontal_wrapped(|ui| {
+            if m.scene.views.is_empty() {
+                ui.weak("none yet");
+            }
+            for v in &m.scene.views {
+                if ui
+                    .button(&v.name)
+                    .on_hover_text(format!(
+                        "Look as the view \"{}\" does (eye {:.2} {:.2} {:.2})",
+                        v.name, v.eye.x, v.eye.y, v.eye.z
+                    ))
+                    .clicked()
+                {
+                    v.apply(&mut m.scene.camera);
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut self.view_name)
+                    .hint_text("new view name")
+                    .desired_width(110.0),
+            )
+            .on_hover_text("Name for the camera's current view.");
+            let ok = !self.view_name.trim().is_empty();
+            if ui
+                .add_enabled(ok, egui::Button::new("Add view"))
+                .on_hover_text(
+                    "Bookmark the current view under this name (replacing one of the same name).",
+                )
+                .clicked()
+            {
+                action = Some(Action::AddView(self.view_name.trim().to_string()));
+            }
+            if ui
+                .add_enabled(!m.scene.views.is_empty(), egui::Button::new("Save views…"))
+                .on_hover_text(
+                    "Write a copy of the scene file with these views (as [views.NAME]). The \
+                     original file is never overwritten.",
+                )
+                .clicked()
+            {
+                action = Some(Action::SaveViews);
+            }
+        });
+        action
+    }
+
     /// Draws the controls; returns an action for the shell to carry out.
     pub fn ui(&mut self, ui: &mut egui::Ui, m: &mut Model) -> Option<Action> {
         let mut action = None;
@@ -193,7 +250,12 @@ impl ControlsPanel {
 
             egui::CollapsingHeader::new("Camera")
                 .default_open(false)
-                .show(ui, |ui| camera_fields(ui, &mut m.scene.camera));
+                .show(ui, |ui| {
+                    camera_fields(ui, &mut m.scene.camera);
+                    if let Some(a) = self.views_ui(ui, m) {
+                        action = Some(a);
+                    }
+                });
 
             ui.heading("Materials").on_hover_text(
                 "Color, ks and scheme changes re-shade the finished image from its deep \

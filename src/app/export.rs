@@ -87,6 +87,22 @@ impl PenumbraApp {
 
     /// Writes a copy of the scene with the current colors added as scheme `name`.
     pub fn save_scheme(&mut self, name: &str, path: &Path) -> Result<(), String> {
+        let scheme = self.model.scene.current_scheme(name);
+        let mut copy = self.model.original.clone();
+        copy.schemes.retain(|s| s.name != name);
+        copy.schemes.push(scheme.clone());
+        self.save_copy(path, copy)?;
+        // Offer the new scheme at once.
+        for s in [&mut self.model.scene, &mut self.model.original] {
+            s.schemes.retain(|s| s.name != name);
+            s.schemes.push(scheme.clone());
+        }
+        Ok(())
+    }
+
+    /// Writes `copy` (the loaded scene with the user's schemes or views added) to `path`,
+    /// never over the scene file it came from.
+    pub fn save_copy(&self, path: &Path, copy: scene::Scene) -> Result<(), String> {
         if let Some(orig) = &self.model.path {
             let same = match (orig.canonicalize(), path.canonicalize()) {
                 (Ok(a), Ok(b)) => a == b,
@@ -99,10 +115,6 @@ impl PenumbraApp {
                 ));
             }
         }
-        let scheme = self.model.scene.current_scheme(name);
-        let mut copy = self.model.original.clone();
-        copy.schemes.retain(|s| s.name != name);
-        copy.schemes.push(scheme.clone());
         // Model files are named relative to the new file's folder (or absolutely).
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -114,12 +126,6 @@ impl PenumbraApp {
             &dir,
         )?;
         image_io::write_atomically(path, |f| f.write_all(text.as_bytes()))
-            .map_err(|e| e.to_string())?;
-        // Offer the new scheme at once.
-        for s in [&mut self.model.scene, &mut self.model.original] {
-            s.schemes.retain(|s| s.name != name);
-            s.schemes.push(scheme.clone());
-        }
-        Ok(())
+            .map_err(|e| e.to_string())
     }
 }

@@ -18,6 +18,8 @@ pub enum Purpose {
     ExportExr,
     /// Write a copy of the scene with this scheme added.
     SaveScheme(String),
+    /// Write a copy of the scene with the camera bookmarks.
+    SaveViews,
 }
 
 impl Purpose {
@@ -36,13 +38,14 @@ impl Purpose {
             Purpose::ExportPng => "Export PNG",
             Purpose::ExportExr => "Save EXR",
             Purpose::SaveScheme(_) => "Save scheme into a copy of the scene",
+            Purpose::SaveViews => "Save the camera views into a copy of the scene",
         }
     }
 
     fn filter(&self) -> (&'static str, &'static [&'static str]) {
         match self {
             Purpose::Open => ("Scene or model", &["toml", "obj", "gltf", "glb", "ply"]),
-            Purpose::SaveScheme(_) => ("Scene", &["toml"]),
+            Purpose::SaveScheme(_) | Purpose::SaveViews => ("Scene", &["toml"]),
             Purpose::ExportPng => ("PNG image", &["png"]),
             Purpose::ExportExr => ("OpenEXR image", &["exr"]),
         }

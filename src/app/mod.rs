@@ -285,6 +285,18 @@ impl PenumbraApp {
                     self.model.scene.camera = cam;
                 }
             }
+            Action::AddView(name) => {
+                let v = scene::NamedView::of(&name, &self.model.scene.camera);
+                for s in [&mut self.model.scene, &mut self.model.original] {
+                    s.views.retain(|x| x.name != name);
+                    s.views.push(v.clone());
+                    s.views.sort_by(|a, b| a.name.cmp(&b.name));
+                }
+            }
+            Action::SaveViews => {
+                let p = self.scheme_copy_name("views");
+                self.files.request(Purpose::SaveViews, p);
+            }
             Action::SaveScheme(name) => {
                 let p = self.scheme_copy_name(&name);
                 self.files.request(Purpose::SaveScheme(name), p);
@@ -301,6 +313,7 @@ impl PenumbraApp {
             Purpose::ExportPng => self.export_png(&path).map_err(|e| e.to_string()),
             Purpose::ExportExr => self.export_exr(&path).map_err(|e| e.to_string()),
             Purpose::SaveScheme(name) => self.save_scheme(name, &path),
+            Purpose::SaveViews => self.save_copy(&path, self.model.original.clone()),
         };
         self.export_offer = None;
         match res {

@@ -58,4 +58,8 @@ pub enum Action {
     FrameScene,
     /// Save the current colors as a scheme into a copy of the scene file.
     SaveScheme(String),
+    /// Add the camera's view as a bookmark with this name (replacing one of the same name).
+    AddView(String),
+    /// Write a copy of the scene file with the camera bookmarks.
+    SaveViews,
 }

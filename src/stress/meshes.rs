@@ -251,6 +251,7 @@ pub(crate) fn scene_of(tris: &[[DVec3; 3]], eye: DVec3) -> Scene {
         point_lights: Vec::new(),
         area_lights: Vec::new(),
         schemes: Vec::new(),
+        views: Vec::new(),
         defaults: RenderDefaults {
             light: LightMode::Area,
             light_samples: 1,

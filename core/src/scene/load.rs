@@ -143,28 +143,8 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
 
     let cam_span = raw.camera.span();
     let c = raw.camera.into_inner();
-    let eye = finite_vec(&cx, &c.eye, "camera.eye")?;
-    let look_at = finite_vec(&cx, &c.look_at, "camera.look_at")?;
-    let up = finite_vec(&cx, &c.up, "camera.up")?;
-    if (look_at - eye).length() == 0.0 {
-        return Err(cx.at(
-            c.look_at.span(),
-            "camera.look_at equals camera.eye; the view direction is undefined",
-        ));
-    }
-    if (look_at - eye).cross(up).length() <= 1e-12 * (look_at - eye).length() * up.length() {
-        return Err(cx.at(
-            c.up.span(),
-            "camera.up is zero or parallel to the view direction",
-        ));
-    }
-    let vfov = *c.vfov_deg.get_ref();
-    if !(vfov.is_finite() && vfov > 0.0 && vfov < 180.0) {
-        return Err(cx.at(
-            c.vfov_deg.span(),
-            format!("camera.vfov_deg must be in (0, 180) degrees, got {vfov}"),
-        ));
-    }
+    let (eye, look_at, up, vfov) =
+        check_view(&cx, &c.eye, &c.look_at, &c.up, &c.vfov_deg, "camera")?;
     let width = image_side(&cx, &c.width, "camera.width")?;
     let height = image_side(&cx, &c.height, "camera.height")?;
     let _ = cam_span;
@@ -293,6 +273,21 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
         });
     }
 
+    let mut views = Vec::new();
+    for (name, v) in &raw.views {
+        let what = format!("views.{name}");
+        let r = v.get_ref();
+        let (eye, look_at, up, vfov_deg) =
+            check_view(&cx, &r.eye, &r.look_at, &r.up, &r.vfov_deg, &what)?;
+        views.push(NamedView {
+            name: name.clone(),
+            eye,
+            look_at,
+            up,
+            vfov_deg,
+        });
+    }
+
     let default_light = if area_lights.is_empty() && !point_lights.is_empty() {
         LightMode::Point
     } else {
@@ -344,9 +339,45 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
         point_lights,
         area_lights,
         schemes,
+        views,
         defaults,
         warnings,
     })
+}
+
+/// A camera's or a view's eye, look-at, up and field of view, checked (`what` names it:
+/// `camera`, `views.NAME`).
+fn check_view(
+    cx: &Ctx,
+    eye: &Spanned<V3<f64>>,
+    look_at: &Spanned<V3<f64>>,
+    up: &Spanned<V3<f64>>,
+    vfov_deg: &Spanned<f64>,
+    what: &str,
+) -> Result<(DVec3, DVec3, DVec3, f64), SceneError> {
+    let e = finite_vec(cx, eye, &format!("{what}.eye"))?;
+    let l = finite_vec(cx, look_at, &format!("{what}.look_at"))?;
+    let u = finite_vec(cx, up, &format!("{what}.up"))?;
+    if (l - e).length() == 0.0 {
+        return Err(cx.at(
+            look_at.span(),
+            format!("{what}.look_at equals {what}.eye; the view direction is undefined"),
+        ));
+    }
+    if (l - e).cross(u).length() <= 1e-12 * (l - e).length() * u.length() {
+        return Err(cx.at(
+            up.span(),
+            format!("{what}.up is zero or parallel to the view direction"),
+        ));
+    }
+    let vfov = *vfov_deg.get_ref();
+    if !(vfov.is_finite() && vfov > 0.0 && vfov < 180.0) {
+        return Err(cx.at(
+            vfov_deg.span(),
+            format!("{what}.vfov_deg must be in (0, 180) degrees, got {vfov}"),
+        ));
+    }
+    Ok((e, l, u, vfov))
 }
 
 fn known_list(names: &[&str]) -> String {

@@ -145,6 +145,43 @@ pub struct SchemeEntry {
     pub ks: f32,
 }
 
+/// A camera bookmark: a named view (eye, look-at, up, field of view); the image size stays
+/// the scene camera's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedView {
+    /// The view's name.
+    pub name: String,
+    /// Position of the eye.
+    pub eye: DVec3,
+    /// Point looked at.
+    pub look_at: DVec3,
+    /// Up hint.
+    pub up: DVec3,
+    /// Vertical field of view in degrees.
+    pub vfov_deg: f64,
+}
+
+impl NamedView {
+    /// The view of `cam`, named `name`.
+    pub fn of(name: &str, cam: &Camera) -> NamedView {
+        NamedView {
+            name: name.to_string(),
+            eye: cam.eye,
+            look_at: cam.look_at,
+            up: cam.up,
+            vfov_deg: cam.vfov_deg,
+        }
+    }
+
+    /// `cam` looking as this view does (its image size kept).
+    pub fn apply(&self, cam: &mut Camera) {
+        cam.eye = self.eye;
+        cam.look_at = self.look_at;
+        cam.up = self.up;
+        cam.vfov_deg = self.vfov_deg;
+    }
+}
+
 /// A named set of material albedos and mirror coefficients.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColorScheme {
@@ -212,6 +249,8 @@ pub struct Scene {
     pub area_lights: Vec<AreaLight>,
     /// Named color schemes.
     pub schemes: Vec<ColorScheme>,
+    /// Camera bookmarks (`[views.NAME]`), in name order.
+    pub views: Vec<NamedView>,
     /// Defaults for the render settings.
     pub defaults: RenderDefaults,
     /// What loading noticed but did not refuse (dropped degenerate triangles, ignored vertex

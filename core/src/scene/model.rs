@@ -146,6 +146,7 @@ pub fn model_scene(path: &Path) -> Result<Scene, SceneError> {
         point_lights,
         area_lights,
         schemes: Vec::new(),
+        views: Vec::new(),
         defaults: RenderDefaults {
             light: LightMode::Area,
             light_samples: 16,

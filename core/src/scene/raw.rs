@@ -108,6 +108,19 @@ pub(super) struct RawScene {
     pub(super) area_lights: Vec<Spanned<RawAreaLight>>,
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub(super) schemes: BTreeMap<String, BTreeMap<Spanned<String>, Spanned<RawMaterial>>>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub(super) views: BTreeMap<String, Spanned<RawView>>,
+}
+
+/// A camera bookmark: `[views.NAME]` with a camera's eye, look-at, up and field of view.
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawView {
+    pub(super) eye: Spanned<V3<f64>>,
+    pub(super) look_at: Spanned<V3<f64>>,
+    #[serde(default = "default_up")]
+    pub(super) up: Spanned<V3<f64>>,
+    pub(super) vfov_deg: Spanned<f64>,
 }
 
 #[derive(Deserialize, Serialize)]
@@ -304,6 +317,19 @@ impl RawScene {
                         .map(|e| (sp(name(e.material)), material(e.albedo, e.ks)))
                         .collect();
                     (s.name.clone(), entries)
+                })
+                .collect(),
+            views: scene
+                .views
+                .iter()
+                .map(|v| {
+                    let raw = RawView {
+                        eye: v3(v.eye),
+                        look_at: v3(v.look_at),
+                        up: v3(v.up),
+                        vfov_deg: sp(v.vfov_deg),
+                    };
+                    (v.name.clone(), sp(raw))
                 })
                 .collect(),
         }

@@ -60,4 +60,38 @@ mod tests {
         back.schemes.sort_by(|a, b| a.name.cmp(&b.name));
         assert_eq!(back, scene);
     }
+
+    /// Camera bookmarks come back as written, and a bad one is an error at its line.
+    #[test]
+    fn views_round_trip_and_bad_views_are_errors_at_their_line() {
+        use crate::scene::NamedView;
+        let mut scene = seed_scene();
+        let mut cam = scene.camera.clone();
+        cam.eye = glam::DVec3::new(1.5, 2.5, 2.0);
+        cam.vfov_deg = 35.5;
+        scene.views.push(NamedView::of("corner", &cam));
+        scene.views.push(NamedView::of("start", &scene.camera));
+        let text = scene_to_toml(&scene, "views").expect("writes");
+        assert!(text.contains("[views.corner]"), "{text}");
+        let back = parse_scene(&text, "copy.toml").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back.views, scene.views);
+        let mut c2 = back.camera.clone();
+        back.views[0].apply(&mut c2);
+        assert_eq!((c2.eye, c2.vfov_deg, c2.width), (cam.eye, 35.5, cam.width));
+
+        let bad = text.replace("vfov_deg = 35.5", "vfov_deg = 200.0");
+        let e = parse_scene(&bad, "bad.toml")
+            .expect_err("refused")
+            .to_string();
+        assert!(
+            e.contains("views.corner.vfov_deg must be in (0, 180)"),
+            "{e}"
+        );
+        let line = bad
+            .lines()
+            .position(|l| l.contains("vfov_deg = 200.0"))
+            .unwrap()
+            + 1;
+        assert!(e.starts_with(&format!("bad.toml:{line}:")), "{e}");
+    }
 }

@@ -50,6 +50,7 @@ impl Builder {
                 point_lights: Vec::new(),
                 area_lights: Vec::new(),
                 schemes: Vec::new(),
+                views: Vec::new(),
                 defaults: RenderDefaults {
                     light: LightMode::Area,
                     light_samples: 40,
