@@ -993,3 +993,64 @@ fn camera_views_are_added_recalled_and_saved_into_a_copy() {
     assert_eq!(back.views[0].eye, start.eye);
     settle(&mut h);
 }
+
+/// Without a desktop dialog the path prompt is a file browser: it lists the folder's
+/// subfolders and the files of the purpose's kinds, goes into a folder on a click, and puts a
+/// file in the path field on a click; recent files are offered.
+#[test]
+fn the_in_window_file_browser_lists_folders_and_opens_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "not a scene").unwrap();
+    let scene_path = dir.path().join("sub").join("room.toml");
+    std::fs::write(
+        &scene_path,
+        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
+    )
+    .unwrap();
+    let listing = penumbra::app::files::list_dir(dir.path(), &["toml"]).unwrap();
+    assert_eq!(
+        listing,
+        vec![penumbra::app::files::Entry {
+            name: "sub".into(),
+            is_dir: true
+        }],
+        "folders and matching files only"
+    );
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    h.step();
+    h.state_mut().files.request(
+        penumbra::app::files::Purpose::Open,
+        dir.path().join("missing.toml"),
+    );
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("Folder:").is_some());
+    h.get_by_label("sub/").click();
+    h.step();
+    h.step();
+    h.get_by_label("room.toml").click();
+    h.step();
+    h.step();
+    assert_eq!(
+        h.get_by_label("Path:").value().unwrap_or_default(),
+        scene_path.display().to_string(),
+        "a click puts the file in the field (a double click opens it)"
+    );
+    h.get_by_label("Open").click();
+    h.step();
+    until_loaded(&mut h);
+    assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    assert_eq!(h.state().model.path.as_deref(), Some(scene_path.as_path()));
+    let recent = &h.state().files.recent;
+    assert_eq!(recent.first(), Some(&scene_path.canonicalize().unwrap()));
+    // The next prompt offers it.
+    h.state_mut().files.request(
+        penumbra::app::files::Purpose::Open,
+        dir.path().to_path_buf(),
+    );
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("Recent:").is_some());
+    settle(&mut h);
+}

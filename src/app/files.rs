@@ -64,6 +64,75 @@ pub enum DialogMode {
 struct Prompt {
     purpose: Purpose,
     text: String,
+    /// The folder listed below the path field, and its entries (or why it cannot be read).
+    listing: Option<(PathBuf, Result<Vec<Entry>, String>)>,
+}
+
+/// An entry of the in-window file browser.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Entry {
+    /// The file or folder name.
+    pub name: String,
+    /// A folder (listed first, opened by a click).
+    pub is_dir: bool,
+}
+
+/// Most entries the browser lists of one folder.
+const MAX_ENTRIES: usize = 2000;
+
+/// The folder the browser shows for the path typed: the path itself if it is a folder, else
+/// its parent if that exists, else the working folder.
+pub fn browse_dir(text: &str) -> PathBuf {
+    let p = expand(text.trim());
+    if p.is_dir() {
+        return p;
+    }
+    match p.parent() {
+        Some(d) if d.as_os_str().is_empty() => PathBuf::from("."),
+        Some(d) if d.is_dir() => d.to_path_buf(),
+        _ => std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
+    }
+}
+
+/// The folders and the files with one of `exts` (any case) in `dir`, folders first, each
+/// group by name; hidden entries (a leading dot) left out; at most [`MAX_ENTRIES`].
+pub fn list_dir(dir: &Path, exts: &[&str]) -> Result<Vec<Entry>, String> {
+    let rd = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut out: Vec<Entry> = rd
+        .filter_map(Result::ok)
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with('.') {
+                return None;
+            }
+            let is_dir = e.path().is_dir();
+            let wanted = is_dir
+                || Path::new(&name)
+                    .extension()
+                    .is_some_and(|x| exts.iter().any(|w| x.eq_ignore_ascii_case(w)));
+            wanted.then_some(Entry { name, is_dir })
+        })
+        .collect();
+    out.sort_by(|a, b| b.is_dir.cmp(&a.is_dir).then_with(|| a.name.cmp(&b.name)));
+    out.truncate(MAX_ENTRIES);
+    Ok(out)
+}
+
+/// A proposed path whose folder exists: `default`, or its file name in the working folder
+/// when its folder is gone.
+fn existing_default(default: PathBuf) -> PathBuf {
+    let dir_ok = default.is_dir()
+        || default
+            .parent()
+            .is_some_and(|d| d.as_os_str().is_empty() || d.is_dir());
+    if dir_ok {
+        return default;
+    }
+    let cwd = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
+    match default.file_name() {
+        Some(n) if default.extension().is_some() => cwd.join(n),
+        _ => cwd,
+    }
 }
 
 /// Pending file requests and their small windows.
@@ -73,6 +142,8 @@ pub struct Files {
     prompt: Option<Prompt>,
     confirm: Option<(Purpose, PathBuf)>,
     pending: Option<(Purpose, PathBuf, Instant, Receiver<Option<PathBuf>>)>,
+    /// Scene and model files opened lately (newest first), offered by the path prompt.
+    pub recent: Vec<PathBuf>,
 }
 
 /// Whether a system file dialog can probably be shown: rfd needs the desktop portal (over the
@@ -97,6 +168,7 @@ impl Default for Files {
             prompt: None,
             confirm: None,
             pending: None,
+            recent: Vec::new(),
         }
     }
 }
@@ -116,7 +188,8 @@ impl Files {
             DialogMode::PathField => {
                 self.prompt = Some(Prompt {
                     purpose,
-                    text: default.display().to_string(),
+                    text: existing_default(default).display().to_string(),
+                    listing: None,
                 })
             }
             DialogMode::Auto => {
@@ -166,7 +239,8 @@ impl Files {
                         self.mode = DialogMode::PathField;
                         self.prompt = Some(Prompt {
                             purpose: purpose.clone(),
-                            text: default.display().to_string(),
+                            text: existing_default(default.clone()).display().to_string(),
+                            listing: None,
                         });
                     }
                 }
@@ -192,6 +266,10 @@ impl Files {
                         )
                         .labelled_by(label.id);
                     let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                    if let Some(p) = browser_ui(ui, prompt, &self.recent) {
+                        chosen = Some((prompt.purpose.clone(), p));
+                        close = true;
+                    }
                     ui.horizontal(|ui| {
                         let label = if prompt.purpose.saves() {
                             "Save"
@@ -256,6 +334,104 @@ impl Files {
         }
         None
     }
+}
+
+impl Files {
+    /// Remembers `path` as the newest recent file (at most eight kept).
+    pub fn remember(&mut self, path: &Path) {
+        let p = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        self.recent.retain(|r| *r != p);
+        self.recent.insert(0, p);
+        self.recent.truncate(8);
+    }
+}
+
+/// The in-window file browser under the path field: recent files (for Open), the folder of the
+/// typed path with an Up button, its folders and matching files. A click on a folder goes in,
+/// on a file puts it in the field; a double click on a file chooses it (returned).
+fn browser_ui(ui: &mut egui::Ui, prompt: &mut Prompt, recent: &[PathBuf]) -> Option<PathBuf> {
+    let mut chosen = None;
+    if !prompt.purpose.saves() && !recent.is_empty() {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Recent:");
+            for r in recent {
+                let name = r
+                    .file_name()
+                    .map_or("".into(), |n| n.to_string_lossy().to_string());
+                if ui
+                    .button(name)
+                    .on_hover_text(r.display().to_string())
+                    .clicked()
+                {
+                    chosen = Some(r.clone());
+                }
+            }
+        });
+    }
+    let dir = browse_dir(&prompt.text);
+    if prompt.listing.as_ref().is_none_or(|(d, _)| *d != dir) {
+        let (_, exts) = prompt.purpose.filter();
+        prompt.listing = Some((dir.clone(), list_dir(&dir, exts)));
+    }
+    let file_name = Path::new(prompt.text.trim())
+        .file_name()
+        .filter(|_| prompt.purpose.saves() && !Path::new(prompt.text.trim()).is_dir())
+        .map(|n| n.to_os_string());
+    let mut go = None;
+    ui.horizontal(|ui| {
+        ui.label(format!("Folder: {}", dir.display()));
+        if let Some(up) = dir
+            .canonicalize()
+            .ok()
+            .and_then(|d| d.parent().map(Path::to_path_buf))
+            && ui
+                .small_button("Up")
+                .on_hover_text("The parent folder")
+                .clicked()
+        {
+            go = Some(up);
+        }
+    });
+    if let Some((_, entries)) = &prompt.listing {
+        egui::ScrollArea::vertical()
+            .id_salt("file_browser")
+            .max_height(200.0)
+            .show(ui, |ui| match entries {
+                Err(e) => {
+                    ui.colored_label(egui::Color32::from_rgb(255, 110, 100), e);
+                }
+                Ok(list) if list.is_empty() => {
+                    ui.weak("no folders or matching files here");
+                }
+                Ok(list) => {
+                    for e in list {
+                        let label = if e.is_dir {
+                            format!("{}/", e.name)
+                        } else {
+                            e.name.clone()
+                        };
+                        let r = ui.add(egui::Label::new(label).sense(egui::Sense::click()));
+                        let path = dir.join(&e.name);
+                        if e.is_dir && r.clicked() {
+                            go = Some(path);
+                        } else if !e.is_dir && r.double_clicked() {
+                            chosen = Some(path);
+                        } else if !e.is_dir && r.clicked() {
+                            prompt.text = path.display().to_string();
+                        }
+                    }
+                }
+            });
+    }
+    if let Some(d) = go {
+        prompt.text = match &file_name {
+            Some(n) => d.join(n),
+            None => d,
+        }
+        .display()
+        .to_string();
+    }
+    chosen
 }
 
 fn expand(t: &str) -> PathBuf {

@@ -199,6 +199,9 @@ impl PenumbraApp {
             }
         }
         app.apply_env_hooks();
+        if let Some(r) = app.recent.clone() {
+            app.files.remember(&r);
+        }
         app
     }
 
@@ -236,6 +239,7 @@ impl PenumbraApp {
                 };
                 self.scene_version += 1;
                 self.accel = Some(((light, self.scene_version), accel));
+                self.files.remember(&path);
                 self.error = None;
                 let mut notice = format!("opened {} ({triangles} triangles)", path.display());
                 for w in &warnings {
