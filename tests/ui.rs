@@ -1054,3 +1054,170 @@ fn the_in_window_file_browser_lists_folders_and_opens_a_file() {
     assert!(h.query_by_label_contains("Recent:").is_some());
     settle(&mut h);
 }
+
+/// "Render final" renders the scene as it is at the chosen sample count into a file in the
+/// background, leaving the preview alone, and the file equals `penumbra render`'s with the
+/// same settings, bit for bit.
+#[test]
+fn render_final_writes_what_the_command_line_renders_and_leaves_the_preview() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("room.toml");
+    std::fs::write(
+        &scene_path,
+        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
+    )
+    .unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open_and_wait(&scene_path);
+    let mut h = harness(app);
+    settle(&mut h);
+    let g0 = h.state().bridge.generation();
+    let shown = h.state().view.shown.clone();
+    h.get_by_label("Render final…").click();
+    h.step();
+    h.step();
+    h.state_mut().final_spp = 6;
+    let out = dir.path().join("final.exr");
+    h.state_mut()
+        .files
+        .request(penumbra::app::files::Purpose::RenderFinal, out.clone());
+    h.step();
+    h.step();
+    h.get_by_label("Save").click();
+    h.step();
+    let notice = h
+        .state_mut()
+        .final_render
+        .as_mut()
+        .expect("started")
+        .wait()
+        .expect("rendered");
+    assert!(notice.contains("6 spp"), "{notice}");
+    h.step();
+    assert_eq!(
+        h.state().bridge.generation(),
+        g0,
+        "the preview was left alone"
+    );
+    assert_eq!(h.state().view.shown, shown);
+
+    let s = &h.state().model.settings;
+    let cli_exr = dir.path().join("cli.exr");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_penumbra"))
+        .arg("render")
+        .arg(&scene_path)
+        .arg("-o")
+        .arg(dir.path().join("cli.png"))
+        .arg("--exr")
+        .arg(&cli_exr)
+        .args(["--spp", "6", "--threads", "2"])
+        .args(["--noise-threshold", &s.noise_threshold.to_string()])
+        .args(["--min-spp", &s.min_spp.to_string()])
+        .output()
+        .expect("runs");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let (_, _, a) = penumbra_core::image_io::read_exr(&out).unwrap();
+    let (_, _, b) = penumbra_core::image_io::read_exr(&cli_exr).unwrap();
+    assert_eq!(a, b, "bit for bit");
+}
+
+/// Shift+drag on the image draws a render region: the new job traces only the tiles that meet
+/// it, the region's pixels equal those of a full render with the same settings, and "Clear
+/// region" renders the whole image again.
+#[test]
+fn a_shift_drag_region_renders_only_there_and_equals_the_full_render() {
+    use penumbra::app::view::region_of;
+    assert_eq!(
+        region_of((3.2, 9.9), (1.5, 4.0)).map(|r| (r.x0, r.y0, r.w, r.h)),
+        Some((1, 4, 3, 6))
+    );
+    assert_eq!(
+        region_of((3.0, 3.0), (3.5, 9.0)),
+        None,
+        "no whole pixel wide"
+    );
+    let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
+    settle(&mut h);
+    let full = h.state().bridge.display().to_vec();
+    let rect = h.state().view.image_rect.expect("drawn");
+    let (w, hh) = h.state().bridge.size();
+    let at = |fx: f32, fy: f32| rect.min + egui::vec2(rect.width() * fx, rect.height() * fy);
+    let (a, b) = (at(0.05, 0.1), at(0.3, 0.4));
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    h.event(egui::Event::PointerMoved(a));
+    h.event(egui::Event::PointerButton {
+        pos: a,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::SHIFT,
+    });
+    h.step();
+    for i in 1..=5 {
+        let t = i as f32 / 5.0;
+        h.event(egui::Event::PointerMoved(a + (b - a) * t));
+        h.step();
+    }
+    h.event(egui::Event::PointerButton {
+        pos: b,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::SHIFT,
+    });
+    h.step();
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    h.step();
+    let region = h.state().model.region.expect("a region was drawn");
+    assert!(
+        region.x0 < w / 3 && region.w > 2 && region.h > 2,
+        "{region:?}"
+    );
+    assert_eq!(
+        h.state().model.scene.camera,
+        small_seed().camera,
+        "drawing a region does not orbit"
+    );
+    // Forget the old image, so every pixel shown comes from the region's job.
+    settle(&mut h);
+    let b2 = &h.state().bridge;
+    let mut traced_outside_tiles = 0;
+    for y in 0..hh {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            let p = penumbra_core::render::Tile {
+                x0: x,
+                y0: y,
+                w: 1,
+                h: 1,
+            };
+            if region.meets(&p) {
+                assert_eq!(b2.display()[i], full[i], "({x}, {y})");
+            }
+            let tile = penumbra_core::render::Tile {
+                x0: x / 32 * 32,
+                y0: y / 32 * 32,
+                w: 32,
+                h: 32,
+            };
+            if !tile.meets(&region) && b2.job_samples(x, y) > 0 {
+                traced_outside_tiles += 1;
+            }
+        }
+    }
+    assert_eq!(
+        traced_outside_tiles, 0,
+        "only the region's tiles were traced"
+    );
+    h.get_by_label("Clear region").click();
+    h.step();
+    assert!(h.state().model.region.is_none());
+    settle(&mut h);
+    assert_eq!(
+        h.state().bridge.display(),
+        &full[..],
+        "the whole image again"
+    );
+}

@@ -173,6 +173,15 @@ impl Bridge {
         self.job.as_ref().map(|j| &j.settings)
     }
 
+    /// Samples the running job's estimate holds at pixel `(x, y)` (0 without a job or outside
+    /// its film; previews do not count).
+    pub fn job_samples(&self, x: u32, y: u32) -> u32 {
+        self.job
+            .as_ref()
+            .filter(|j| x < j.film.width && y < j.film.height)
+            .map_or(0, |j| j.film.samples(x, y))
+    }
+
     /// Display size (the full image size).
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)

@@ -20,6 +20,8 @@ pub enum Purpose {
     SaveScheme(String),
     /// Write a copy of the scene with the camera bookmarks.
     SaveViews,
+    /// Render the final image into this file (PNG, or EXR by its name).
+    RenderFinal,
 }
 
 impl Purpose {
@@ -39,6 +41,7 @@ impl Purpose {
             Purpose::ExportExr => "Save EXR",
             Purpose::SaveScheme(_) => "Save scheme into a copy of the scene",
             Purpose::SaveViews => "Save the camera views into a copy of the scene",
+            Purpose::RenderFinal => "Render final image",
         }
     }
 
@@ -48,6 +51,7 @@ impl Purpose {
             Purpose::SaveScheme(_) | Purpose::SaveViews => ("Scene", &["toml"]),
             Purpose::ExportPng => ("PNG image", &["png"]),
             Purpose::ExportExr => ("OpenEXR image", &["exr"]),
+            Purpose::RenderFinal => ("PNG or OpenEXR image", &["png", "exr"]),
         }
     }
 }

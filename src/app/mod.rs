@@ -19,6 +19,7 @@ pub mod bridge;
 pub mod controls;
 mod export;
 pub mod files;
+pub mod final_render;
 pub mod history;
 mod hooks;
 pub mod loader;
@@ -59,6 +60,7 @@ struct JobKey {
     camera: scene::Camera,
     scale: u32,
     scene_version: u64,
+    region: Option<penumbra_core::render::Tile>,
 }
 
 /// What a new job must trace again for, said in the status bar (None: nothing to say, e.g.
@@ -71,6 +73,8 @@ fn what_changed(old: &JobKey, new: &JobKey) -> Option<String> {
         return None;
     } else if old.camera != new.camera {
         "the camera moved"
+    } else if old.region != new.region {
+        "the render region changed"
     } else if a.light != b.light {
         "the lights switched"
     } else if a.model != b.model {
@@ -138,6 +142,12 @@ pub struct PenumbraApp {
     pub export_pending: Option<(Purpose, PathBuf)>,
     /// The keyboard shortcuts window is open (F1 or ?).
     pub show_help: bool,
+    /// The "Render final" window is open.
+    pub show_final: bool,
+    /// Samples per pixel of the final render.
+    pub final_spp: u32,
+    /// The final render under way, if any.
+    pub final_render: Option<final_render::FinalRender>,
     /// Said when most camera rays hit surfaces from behind (the eye inside a wall or outside a
     /// closed room), for the camera it was computed for.
     pub camera_hint: Option<String>,
@@ -173,6 +183,9 @@ impl PenumbraApp {
             export_offer: None,
             export_pending: None,
             show_help: false,
+            show_final: false,
+            final_spp: 256,
+            final_render: None,
             camera_hint: None,
             hint_camera: None,
         }
@@ -318,6 +331,10 @@ impl PenumbraApp {
             Purpose::ExportExr => self.export_exr(&path).map_err(|e| e.to_string()),
             Purpose::SaveScheme(name) => self.save_scheme(name, &path),
             Purpose::SaveViews => self.save_copy(&path, self.model.original.clone()),
+            Purpose::RenderFinal => {
+                self.start_final(path);
+                return;
+            }
         };
         self.export_offer = None;
         match res {
@@ -476,6 +493,7 @@ impl PenumbraApp {
             camera: self.model.scene.camera.clone(),
             scale,
             scene_version: self.scene_version,
+            region: self.model.region,
         };
         if self.running.as_ref() == Some(&key) {
             return;
@@ -489,6 +507,7 @@ impl PenumbraApp {
             && run.settings == key.settings
             && run.camera == key.camera
             && run.scene_version == key.scene_version
+            && run.region == key.region
         {
             let r = self.reshade_params();
             match self.bridge.reshade(&r) {
@@ -552,6 +571,7 @@ impl PenumbraApp {
         };
         self.update_camera_hint(&accel);
         let mut ctx = RenderContext::with_accel(&self.model.scene, &s, accel);
+        ctx.region = self.model.region;
         if scale == 1 {
             // Full-resolution jobs keep the deep framebuffer, so color edits re-shade.
             ctx.deep =
@@ -623,6 +643,7 @@ impl PenumbraApp {
         }
         self.loading_ui(&ctx);
         self.help_ui(&ctx);
+        self.final_ui(&ctx);
         self.sync_job(moving);
         if let Some(at) = self.timing.reshaded.take() {
             // The re-shaded image goes up in this frame (egui applies texture changes at its
@@ -679,6 +700,79 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
 ];
 
 impl PenumbraApp {
+    /// Starts the final render of the current scene and settings at `final_spp` into `path`
+    /// (the preview is left as it is).
+    pub fn start_final(&mut self, path: PathBuf) {
+        let mut s = self.model.settings.clone();
+        s.spp = self.final_spp.max(1);
+        self.final_render = Some(final_render::FinalRender::start(
+            self.model.scene.clone(),
+            s,
+            default_threads(),
+            path,
+            self.model.exposure,
+            self.model.tone,
+        ));
+        self.show_final = true;
+    }
+
+    /// The "Render final" window: the sample count and a file, then progress and Cancel.
+    fn final_ui(&mut self, ctx: &egui::Context) {
+        if let Some(f) = &mut self.final_render
+            && let Some(outcome) = f.finished()
+        {
+            match outcome {
+                Ok(n) => self.notice = Some(n),
+                Err(e) => self.error = Some(format!("final render: {e}")),
+            }
+            self.final_render = None;
+        }
+        if !self.show_final {
+            return;
+        }
+        let mut open = true;
+        let mut choose = false;
+        egui::Window::new("Render final")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .show(ctx, |ui| match &self.final_render {
+                Some(f) => {
+                    ui.label(format!("{} spp into {}", f.spp, f.path.display()));
+                    ui.add(egui::ProgressBar::new(f.progress()).show_percentage());
+                    ui.label(format!("{:.1} s", f.started.elapsed().as_secs_f64()));
+                    if ui
+                        .button("Cancel")
+                        .on_hover_text("Stop; nothing is written")
+                        .clicked()
+                    {
+                        f.cancel();
+                    }
+                    ctx.request_repaint_after(Duration::from_millis(100));
+                }
+                None => {
+                    ui.label(
+                        "The scene and settings as they are now, at this many samples per \
+                         pixel, into a file (PNG, or EXR by its name), as `penumbra render` \
+                         renders them; the preview stays.",
+                    );
+                    ui.add(
+                        egui::Slider::new(&mut self.final_spp, 1..=4096)
+                            .logarithmic(true)
+                            .text("Final samples per pixel"),
+                    );
+                    choose = ui.button("Choose file and render…").clicked();
+                }
+            });
+        if choose {
+            let p = self.default_name("png");
+            self.files.request(Purpose::RenderFinal, p);
+        }
+        if !open {
+            self.show_final = false;
+        }
+    }
+
     /// The keyboard shortcuts window (F1 or ?).
     fn help_ui(&mut self, ctx: &egui::Context) {
         let mut open = self.show_help;

@@ -22,6 +22,8 @@ pub struct Model {
     pub tone: penumbra_core::image_io::ToneCurve,
     /// The scheme last applied.
     pub scheme: Option<String>,
+    /// The render region (image pixels), if the user drew one: only its tiles are traced.
+    pub region: Option<penumbra_core::render::Tile>,
 }
 
 /// The previewer's noise threshold on first run, on reset and for a newly opened scene. The
@@ -43,6 +45,7 @@ impl Model {
             exposure: 1.0,
             tone: Default::default(),
             scheme: None,
+            region: None,
         }
     }
 }

@@ -40,6 +40,13 @@ impl PenumbraApp {
                 self.files.request(Purpose::ExportExr, p);
             }
             if ui
+                .button("Render final…")
+                .on_hover_text("Render the current view at a chosen sample count into a file, in the background")
+                .clicked()
+            {
+                self.show_final = true;
+            }
+            if ui
                 .button("?")
                 .on_hover_text("Keyboard shortcuts (F1)")
                 .clicked()

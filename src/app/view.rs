@@ -233,6 +233,21 @@ pub struct ViewPanel {
     pub inspected: Option<PixelInfo>,
     /// Where the image was drawn in the last frame (points).
     pub image_rect: Option<egui::Rect>,
+    /// Where a Shift+drag that draws a render region started (screen points).
+    region_drag: Option<egui::Pos2>,
+}
+
+/// The render region spanned by two image points (pixels, fractional), None when it covers
+/// no whole pixel.
+pub fn region_of(a: (f32, f32), b: (f32, f32)) -> Option<penumbra_core::render::Tile> {
+    let (x0, x1) = (a.0.min(b.0).floor() as u32, a.0.max(b.0).ceil() as u32);
+    let (y0, y1) = (a.1.min(b.1).floor() as u32, a.1.max(b.1).ceil() as u32);
+    (x1 > x0 + 1 && y1 > y0 + 1).then_some(penumbra_core::render::Tile {
+        x0,
+        y0,
+        w: x1 - x0,
+        h: y1 - y0,
+    })
 }
 
 /// What the pixel inspector shows of one pixel.
@@ -284,6 +299,7 @@ impl Default for ViewPanel {
             options: texture_options(1.0),
             inspected: None,
             image_rect: None,
+            region_drag: None,
         }
     }
 }
@@ -422,7 +438,15 @@ impl ViewPanel {
                 .on_hover_text("One image pixel per screen pixel");
             ui.checkbox(&mut self.outline_tiles, "tile outlines")
                 .on_hover_text("Outline the tiles being traced right now");
-            ui.label("· drag: orbit · right/middle drag: pan · wheel: dolly · Home: reset");
+            ui.label("· drag: orbit · right/middle drag: pan · wheel: dolly · Shift+drag: region");
+            if m.region.is_some()
+                && ui
+                    .button("Clear region")
+                    .on_hover_text("Render the whole image again")
+                    .clicked()
+            {
+                m.region = None;
+            }
         });
         self.mode_bar(ui, bridge.stats.spp_target);
         let (resp, painter) =
@@ -496,9 +520,53 @@ impl ViewPanel {
             painter.galley(at, galley, Color32::from_gray(230));
         }
 
+        // Render region: Shift + left drag draws it (in image pixels), instead of orbiting.
+        let k = shown.x / img_size.x;
+        let to_px = |p: egui::Pos2| {
+            let q = (p - rect.min) / k;
+            (q.x.clamp(0.0, w as f32), q.y.clamp(0.0, h as f32))
+        };
+        let shift = ui.input(|i| i.modifiers.shift);
+        if shift && resp.drag_started_by(egui::PointerButton::Primary) {
+            self.region_drag = resp.interact_pointer_pos();
+        }
+        if let Some(start) = self.region_drag {
+            if let Some(now) = resp.interact_pointer_pos() {
+                painter.rect_stroke(
+                    egui::Rect::from_two_pos(start, now),
+                    0.0,
+                    egui::Stroke::new(1.0, Color32::WHITE),
+                    egui::StrokeKind::Inside,
+                );
+            }
+            if resp.drag_stopped() || !resp.dragged() {
+                if let Some(end) = resp
+                    .interact_pointer_pos()
+                    .or(ui.input(|i| i.pointer.latest_pos()))
+                {
+                    m.region = region_of(to_px(start), to_px(end));
+                }
+                self.region_drag = None;
+            }
+        }
+        if let Some(r) = m.region {
+            let rr = egui::Rect::from_min_size(
+                rect.min + egui::vec2(r.x0 as f32, r.y0 as f32) * k,
+                egui::vec2(r.w as f32, r.h as f32) * k,
+            );
+            painter.rect_stroke(
+                rr,
+                0.0,
+                egui::Stroke::new(1.5, Color32::from_rgb(120, 220, 255)),
+                egui::StrokeKind::Outside,
+            );
+        }
+
         // Camera: angles and pans are relative to the shown image's height.
         let hgt = rect.height().max(1.0) as f64;
-        if resp.dragged_by(egui::PointerButton::Primary) {
+        if self.region_drag.is_some() {
+            // Drawing a region, not moving the camera.
+        } else if resp.dragged_by(egui::PointerButton::Primary) {
             let d = resp.drag_delta();
             if d != egui::Vec2::ZERO {
                 orbit::orbit(
@@ -524,7 +592,7 @@ impl ViewPanel {
                 out.moving = true;
             }
         }
-        if resp.dragged() {
+        if resp.dragged() && self.region_drag.is_none() && !shift {
             out.moving = true;
         }
         out

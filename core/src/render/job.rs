@@ -144,8 +144,20 @@ pub fn run_to_film(
     ctx: Arc<RenderContext>,
     plan: Vec<PassPlan>,
     threads: usize,
-    mut on_event: impl FnMut(&RenderEvent),
+    on_event: impl FnMut(&RenderEvent),
 ) -> (super::Film, RayCounts) {
+    run_to_film_until(ctx, plan, threads, on_event, &AtomicBool::new(false))
+        .unwrap_or_else(|| unreachable!("never stopped"))
+}
+
+/// [`run_to_film`], cancelled when `stop` is set (checked at each wake-up): None then.
+pub fn run_to_film_until(
+    ctx: Arc<RenderContext>,
+    plan: Vec<PassPlan>,
+    threads: usize,
+    mut on_event: impl FnMut(&RenderEvent),
+    stop: &AtomicBool,
+) -> Option<(super::Film, RayCounts)> {
     let mut film = ctx.film();
     let mut renderer = Renderer::new(threads);
     let me = std::thread::current();
@@ -155,6 +167,10 @@ pub fn run_to_film(
     let mut rays = RayCounts::default();
     loop {
         std::thread::park_timeout(DRAIN_INTERVAL);
+        if stop.load(Ordering::Relaxed) {
+            renderer.cancel();
+            return None;
+        }
         loop {
             match rx.try_recv() {
                 Ok(ev) => {
@@ -167,7 +183,7 @@ pub fn run_to_film(
                 }
                 Err(crossbeam_channel::TryRecvError::Empty) => break,
                 // The job sends `Finished` last, then drops its sender.
-                Err(crossbeam_channel::TryRecvError::Disconnected) => return (film, rays),
+                Err(crossbeam_channel::TryRecvError::Disconnected) => return Some((film, rays)),
             }
         }
     }
@@ -252,6 +268,10 @@ fn run(
                     if cancelled() {
                         return RayCounts::default();
                     }
+                    let shown = scaled_tile(tile, scale, s.width, s.height);
+                    if ctx.region.is_some_and(|r| !r.meets(&shown)) {
+                        return RayCounts::default();
+                    }
                     let mut tile_stats = adaptive.then(|| match stats[ti].lock() {
                         Ok(g) => g,
                         Err(p) => p.into_inner(),
@@ -265,7 +285,6 @@ fn run(
                             })
                             .collect()
                     });
-                    let shown = scaled_tile(tile, scale, s.width, s.height);
                     mark(&in_flight, generation, shown, true);
                     let result = render_tile(
                         &ctx,

@@ -14,7 +14,7 @@ pub use adaptive::PixelStats;
 pub use camera::{PinholeCamera, back_face_share};
 pub use deep::{DeepFilm, DeepTile, Exactness, Reshade};
 pub use film::Film;
-pub use job::{RenderEvent, Renderer, Waker, run_to_film};
+pub use job::{RenderEvent, Renderer, Waker, run_to_film, run_to_film_until};
 pub use plan::{PREVIEW_SCALE, PassPlan, final_plan, pass_plan};
 pub use settings::{DEFAULT_MIN_SPP, RenderSettings};
 pub use tile::{

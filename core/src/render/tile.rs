@@ -33,6 +33,16 @@ pub struct Tile {
     pub h: u32,
 }
 
+impl Tile {
+    /// Whether the two rectangles share a pixel.
+    pub fn meets(&self, o: &Tile) -> bool {
+        self.x0 < o.x0 + o.w
+            && o.x0 < self.x0 + self.w
+            && self.y0 < o.y0 + o.h
+            && o.y0 < self.y0 + self.h
+    }
+}
+
 /// The tiles of a `width` x `height` image, centre first (the interesting part shows up first).
 pub fn tiles(width: u32, height: u32) -> Vec<Tile> {
     let mut out = Vec::new();
@@ -70,6 +80,9 @@ pub struct RenderContext {
     pub camera: PinholeCamera,
     /// Record the deep framebuffer's terms ([`super::DeepFilm`]) in this layout (None: off).
     pub deep: Option<DeepLayout>,
+    /// A render region (image pixels): only the tiles that meet it are traced, each exactly as
+    /// in a full render, so the region's pixels equal a full render's (None: the whole image).
+    pub region: Option<Tile>,
 }
 
 impl RenderContext {
@@ -98,6 +111,7 @@ impl RenderContext {
             settings: settings.clone(),
             camera,
             deep: None,
+            region: None,
         }
     }
 

@@ -141,3 +141,52 @@ fn the_waker_is_called_per_pass_not_per_tile() {
     assert_eq!(wakes, 2 * passes + 1);
     assert!(tiles.len() > wakes, "{} tiles, {wakes} wakes", tiles.len());
 }
+
+/// A render region traces only the tiles that meet it, and its pixels equal the full
+/// render's bit for bit (with adaptive sampling too); pixels of tiles away from it stay
+/// without samples.
+#[test]
+fn a_region_renders_its_pixels_exactly_as_the_full_image_does() {
+    let scene = seed_scene();
+    for adaptive in [false, true] {
+        let mut s = small(&scene);
+        if adaptive {
+            s.spp = 8;
+            s.noise_threshold = 0.02;
+            s.min_spp = 2;
+        }
+        let full = render_image(&scene, &s, 2);
+        let region = Tile {
+            x0: 37,
+            y0: 21,
+            w: 20,
+            h: 9,
+        };
+        let mut ctx = RenderContext::new(&scene, &s);
+        ctx.region = Some(region);
+        let (part, rays) = run_to_film(Arc::new(ctx), final_plan(&s), 2, |_| {});
+        assert!(rays.total() > 0);
+        let mut outside = 0;
+        for y in 0..s.height {
+            for x in 0..s.width {
+                let p = Tile {
+                    x0: x,
+                    y0: y,
+                    w: 1,
+                    h: 1,
+                };
+                if region.meets(&p) {
+                    assert_eq!(
+                        part.pixel(x, y).to_array().map(f32::to_bits),
+                        full.pixel(x, y).to_array().map(f32::to_bits),
+                        "({x}, {y}), adaptive {adaptive}"
+                    );
+                    assert_eq!(part.samples(x, y), full.samples(x, y));
+                } else if part.samples(x, y) == 0 {
+                    outside += 1;
+                }
+            }
+        }
+        assert!(outside > 0, "tiles away from the region are not traced");
+    }
+}
