@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Screenshots of the real previewer window under Xvfb (Mesa llvmpipe), at a fixed window size.
-# Needs: xvfb xauth imagemagick x11-apps libx11-6 libxcursor1 libxi6 libxkbcommon-x11-0 libgl1
+# Needs: xvfb xauth imagemagick x11-apps xdotool libx11-6 libxcursor1 libxi6 libxkbcommon-x11-0 libgl1
 # libegl1 libgl1-mesa-dri. The state of each shot is set with the previewer's PENUMBRA_* hooks
 # (README, "Previewer"); the script waits for the app's "render finished" log line.
 # SHOTS="previewer-spp previewer-class" makes only the named shots.
@@ -28,6 +28,7 @@ trap 'kill $XVFB 2>/dev/null || true; rm -f "$BIN"' EXIT
 sleep 1
 export DISPLAY="$DISPLAY_NUM"
 
+
 # shot NAME TIMEOUT_SECONDS [VAR=VALUE ...]: start the app with the hooks, wait until the render
 # finished (or the timeout), give it a moment to present the frame, capture the screen.
 shot() {
@@ -50,7 +51,10 @@ shot() {
       break
     fi
   done
-  sleep 1.5
+  sleep 1
+  # The pointer off the image (a motion event the window sees), or the pixel inspector shows.
+  xdotool mousemove 600 $((H - 1)) mousemove 1 $((H - 1))
+  sleep 1
   xwd -root -silent | "$CONVERT" xwd:- "$OUT/$name.png"
   grep "render finished" "$log" | tail -1 || true
   kill "$app" 2>/dev/null || true
@@ -72,3 +76,7 @@ shot previewer-dusk 900 PENUMBRA_SPP=4 PENUMBRA_SCHEME=dusk
 # at least 4 samples): converged pixels stop early, the penumbrae and edges go on to 16.
 shot previewer-spp 900 PENUMBRA_VIEW=samples
 shot previewer-class 900 PENUMBRA_SPP=4 PENUMBRA_VIEW=class
+# The ACES tone curve (display only), camera bookmarks in the Camera section, a render region.
+shot previewer-aces 900 PENUMBRA_SPP=4 PENUMBRA_TONE=aces
+shot previewer-views 900 PENUMBRA_SPP=4 PENUMBRA_VIEWS=start,overview
+shot previewer-region 900 PENUMBRA_SPP=16 PENUMBRA_REGION=250,190,150,120

@@ -14,6 +14,8 @@ pub struct ControlsPanel {
     pub scheme_name: String,
     /// Name typed for "add view".
     pub view_name: String,
+    /// Open the Camera section in the next frame (a hook for screenshots).
+    pub camera_open: bool,
 }
 
 impl ControlsPanel {
@@ -248,8 +250,9 @@ impl ControlsPanel {
                     );
             });
 
+            // Opened once on request (egui's memory, which a start may restore, keeps it after).
             egui::CollapsingHeader::new("Camera")
-                .default_open(false)
+                .open(std::mem::take(&mut self.camera_open).then_some(true))
                 .show(ui, |ui| {
                     camera_fields(ui, &mut m.scene.camera);
                     if let Some(a) = self.views_ui(ui, m) {

@@ -64,6 +64,28 @@ impl PenumbraApp {
             }
             Err(_) => {}
         }
+        if let Ok(name) = std::env::var("PENUMBRA_TONE") {
+            match penumbra_core::image_io::ToneCurve::parse(&name) {
+                Some(t) => self.model.tone = t,
+                None => self.error = Some(format!("PENUMBRA_TONE: no tone curve \"{name}\"")),
+            }
+        }
+        if let Ok(names) = std::env::var("PENUMBRA_VIEWS") {
+            // Bookmarks of the current camera, the Camera section open (for screenshots).
+            for n in names.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+                self.do_action(super::Action::AddView(n.to_string()));
+            }
+            self.controls.camera_open = true;
+        }
+        if let Ok(r) = std::env::var("PENUMBRA_REGION") {
+            let v: Vec<u32> = r.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+            match v[..] {
+                [x0, y0, w, h] if w > 0 && h > 0 => {
+                    self.model.region = Some(penumbra_core::render::Tile { x0, y0, w, h })
+                }
+                _ => self.error = Some(format!("PENUMBRA_REGION: \"{r}\" is not X,Y,W,H")),
+            }
+        }
         self.max_passes = env_u32("PENUMBRA_MAX_PASSES");
         self.timing.enabled = env_flag("PENUMBRA_TRACE_TIMING");
         if env_flag("PENUMBRA_TIMING_SCRIPT") {

@@ -8,7 +8,9 @@
 //! `PENUMBRA_SCHEME=NAME` applies a color scheme at start, `PENUMBRA_LIGHT=point|area` picks the
 //! lights, `PENUMBRA_SPP=N` and `PENUMBRA_LIGHT_SAMPLES=N` override those settings,
 //! `PENUMBRA_NOISE_THRESHOLD=T` sets the noise threshold (0: off),
-//! `PENUMBRA_VIEW=image|samples|class` picks the view mode, `PENUMBRA_MAX_PASSES=N` stops after
+//! `PENUMBRA_VIEW=image|samples|class` picks the view mode, `PENUMBRA_TONE=clip|aces` the tone
+//! curve, `PENUMBRA_VIEWS=A,B` adds camera bookmarks of the start camera (Camera section open),
+//! `PENUMBRA_REGION=X,Y,W,H` sets a render region, `PENUMBRA_MAX_PASSES=N` stops after
 //! N passes (a mid-convergence state), `PENUMBRA_FRESH=1` ignores and does not write the saved
 //! state, `PENUMBRA_THREADS=N` sets the tracing threads,
 //! `PENUMBRA_TRACE_TIMING=1` logs frame times and latencies to stderr, `PENUMBRA_TIMING_SCRIPT=1`
@@ -540,7 +542,8 @@ impl PenumbraApp {
             // Right after the camera stops the screen already shows a quarter-resolution
             // image of this view (the last motion preview): the blocky preview would only
             // repeat it, so the full-resolution passes start at once.
-            if self.running.as_ref().is_some_and(|r| r.scale > 1) {
+            // (A region's previews would paint blocks around it: its full passes come quickly.)
+            if self.running.as_ref().is_some_and(|r| r.scale > 1) || self.model.region.is_some() {
                 p.retain(|pass| pass.scale <= 1);
             }
             if let Some(n) = self.max_passes {
