@@ -14,7 +14,7 @@ use penumbra_core::image_io::{ToneCurve, to_srgb8_toned_into};
 use penumbra_core::integrator::class_bits;
 
 /// How the image texture is filtered when shown `scale` screen pixels per image pixel: smooth
-/// (linear, mipmapped when smaller) at Fit's odd factors, where nearest sampling repeats some
+/// (linear; mipmapped when shown smaller) at Fit's odd factors, where nearest sampling repeats some
 /// rows and columns and edges look stair-stepped; nearest from 2x up, so big pixels stay crisp.
 pub fn texture_options(scale: f32) -> TextureOptions {
     TextureOptions {
@@ -24,7 +24,9 @@ pub fn texture_options(scale: f32) -> TextureOptions {
             egui::TextureFilter::Linear
         },
         minification: egui::TextureFilter::Linear,
-        mipmap_mode: Some(egui::TextureFilter::Linear),
+        // Mipmaps only where the image is shown smaller: rebuilding them after every upload
+        // costs the software renderer CPU time that a re-shade's next frame then lacks.
+        mipmap_mode: (scale < 1.0).then_some(egui::TextureFilter::Linear),
         ..TextureOptions::LINEAR
     }
 }
