@@ -23,6 +23,20 @@ fn small_seed() -> Scene {
     s
 }
 
+/// The small seed written as `room.toml` in `dir` and opened from there (so that default
+/// file names land in `dir`); the file's path and the app.
+fn opened_small_seed(dir: &Path) -> (PathBuf, PenumbraApp) {
+    let scene_path = dir.join("room.toml");
+    std::fs::write(
+        &scene_path,
+        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
+    )
+    .unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open_and_wait(&scene_path);
+    (scene_path, app)
+}
+
 fn harness(app: PenumbraApp) -> Harness<'static, PenumbraApp> {
     let mut app = app;
     app.files.mode = DialogMode::PathField;
@@ -288,14 +302,7 @@ fn pngs_in(dir: &Path) -> Vec<PathBuf> {
 fn ctrl_s_exports_a_valid_png_of_the_image_size() {
     let dir = tempfile::tempdir().unwrap();
     // A scene file in the temp folder, so that the default export name lands there.
-    let scene_path = dir.path().join("room.toml");
-    std::fs::write(
-        &scene_path,
-        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
-    )
-    .unwrap();
-    let mut app = PenumbraApp::new(seed_scene(), None, 1);
-    app.open_and_wait(&scene_path);
+    let (_, app) = opened_small_seed(dir.path());
     assert!(app.error.is_none(), "{:?}", app.error);
     let mut h = harness(app);
     settle(&mut h);
@@ -953,14 +960,7 @@ fn the_tone_curve_recolors_the_display_without_a_retrace() {
 #[test]
 fn camera_views_are_added_recalled_and_saved_into_a_copy() {
     let dir = tempfile::tempdir().unwrap();
-    let scene_path = dir.path().join("room.toml");
-    std::fs::write(
-        &scene_path,
-        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
-    )
-    .unwrap();
-    let mut app = PenumbraApp::new(seed_scene(), None, 1);
-    app.open_and_wait(&scene_path);
+    let (_, app) = opened_small_seed(dir.path());
     let mut h = harness(app);
     h.step();
     h.get_by_label("Camera").click();
@@ -1061,14 +1061,7 @@ fn the_in_window_file_browser_lists_folders_and_opens_a_file() {
 #[test]
 fn render_final_writes_what_the_command_line_renders_and_leaves_the_preview() {
     let dir = tempfile::tempdir().unwrap();
-    let scene_path = dir.path().join("room.toml");
-    std::fs::write(
-        &scene_path,
-        penumbra_core::scene::scene_to_toml(&small_seed(), "test").expect("writes"),
-    )
-    .unwrap();
-    let mut app = PenumbraApp::new(seed_scene(), None, 1);
-    app.open_and_wait(&scene_path);
+    let (scene_path, app) = opened_small_seed(dir.path());
     let mut h = harness(app);
     settle(&mut h);
     let g0 = h.state().bridge.generation();
