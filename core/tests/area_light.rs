@@ -84,6 +84,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             light_integrator: Default::default(),
             russian_roulette: false,
             signatures: false,
+            gi: Default::default(),
         },
     };
     let floor = Triangle::new(

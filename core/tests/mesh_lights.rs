@@ -81,6 +81,7 @@ fn light(triangles: Vec<[DVec3; 3]>, radiance: f32, color: Vec3) -> AreaLight {
         color,
         radiance,
         from_mesh: None,
+        albedo: Vec3::ZERO,
     }
 }
 
@@ -118,6 +119,7 @@ impl Setup {
                 light_integrator: integrator,
                 russian_roulette: false,
                 signatures: false,
+                gi: Default::default(),
             },
         };
         let sp = ShadingPoint {

@@ -6,7 +6,7 @@ use clap::Args;
 use penumbra_core::geometry::IntersectorKind;
 use penumbra_core::integrator::LightIntegrator;
 use penumbra_core::render::RenderSettings;
-use penumbra_core::scene::{self, LightMode, SamplerKind, Scene, ShadingModel};
+use penumbra_core::scene::{self, GiMode, LightMode, SamplerKind, Scene, ShadingModel};
 use std::path::{Path, PathBuf};
 
 /// Largest number of pixels an image may have (the film keeps 36 bytes a pixel).
@@ -83,6 +83,14 @@ pub struct SceneOptions {
     /// Area-light integrator: shadow-ray sampling or exact visible polygons.
     #[arg(long, value_parser = named::<LightIntegrator>())]
     pub light_integrator: Option<LightIntegrator>,
+    /// Global illumination (physical model): off, path (path tracing) or radiosity (instant
+    /// radiosity). Default: the scene's `[render] gi`, else off.
+    #[arg(long, value_parser = named::<GiMode>())]
+    pub gi: Option<GiMode>,
+    /// Instant radiosity without the clamp on each virtual point light's contribution:
+    /// unbiased, but with unbounded variance near corners.
+    #[arg(long)]
+    pub no_vpl_clamp: bool,
 }
 
 /// Loads a scene and applies the options: returns the scene with its overrides and the settings.
@@ -204,6 +212,22 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
     if let Some(li) = o.light_integrator {
         s.light_integrator = li;
     }
+    if let Some(g) = o.gi {
+        if g != GiMode::Off && s.model != ShadingModel::Physical {
+            bail!("--gi {} applies to the physical model only: add --model physical", g.name());
+        }
+        s.gi = g;
+    } else if s.model != ShadingModel::Physical {
+        // `--model classic` over a scene whose `[render]` asks for GI.
+        s.gi = GiMode::Off;
+    }
+    if s.gi != GiMode::Off {
+        if let Some(a) = o.ambient.filter(|a| *a != 0.0) {
+            bail!("--ambient {a} with --gi: global illumination replaces the ambient term (it is 0 under GI)");
+        }
+        scene.ambient = 0.0;
+    }
+    s.vpl_clamp = !o.no_vpl_clamp;
     Ok(s)
 }
 

@@ -139,11 +139,16 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     let secs = elapsed.as_secs_f64();
     use penumbra::format::count;
     outln!(
-        "rays traced: {} (primary {}, shadow {}, reflection {}); {:.1} M rays/s; wall time {:.3} s",
+        "rays traced: {} (primary {}, shadow {}, reflection {}{}); {:.1} M rays/s; wall time {:.3} s",
         count(rays.total()),
         count(rays.primary),
         count(rays.shadow),
         count(rays.reflection),
+        if rays.indirect > 0 {
+            format!(", indirect {}", count(rays.indirect))
+        } else {
+            String::new()
+        },
         rays.total() as f64 / secs / 1e6,
         secs
     );

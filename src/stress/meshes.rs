@@ -259,6 +259,7 @@ pub(crate) fn scene_of(tris: &[[DVec3; 3]], eye: DVec3) -> Scene {
             max_depth: 0,
             model: ShadingModel::Classic,
             sampler: SamplerKind::Halton,
+            gi: Default::default(),
         },
         warnings: Vec::new(),
     }

@@ -2,6 +2,7 @@
 //! lit, nothing in umbra, and in penumbra `N` shadow rays toward light samples, tested against
 //! the possible occluders (the shared-origin fan, a loop, or the light's occluder BVH).
 
+use super::gi::power_heuristic;
 use super::{FAN_CANDIDATES, Integrator, PACKET_CANDIDATES, RayCounts, Scratch, class_bits};
 use crate::geometry::{
     Intersector, Ray, SHADOW_T_MAX, ShadingPoint, Triangle, gamma, point_error, spawn_ray_to,
@@ -104,6 +105,10 @@ impl Integrator<'_> {
         // Unclassified (`--naive`) rays test the whole scene, the light included.
         let occluders = &self.accel.area_occluders[lt.light as usize];
         let isolated = occluders.isolated && self.settings.classify_shadows;
+        let scratch_mis_pd = scratch.mis.pd;
+        if scratch_mis_pd > 0.0 {
+            scratch.mis.sampled.push(li as u32);
+        }
         let Scratch {
             points,
             candidates,
@@ -167,6 +172,19 @@ impl Integrator<'_> {
                 };
                 (sx[j], sy[j], sz[j], st[j]) = (d.x, d.y, d.z, t_max);
                 weights[j] = wt;
+            }
+        }
+        if scratch_mis_pd > 0.0 {
+            // Path tracing samples this triangle's emission from the cosine lobe too: each
+            // light sample gets its power-heuristic weight against that ([`super::gi`]).
+            let pl_scale = n as f32 / lt.area;
+            for (j, w) in weights.iter_mut().enumerate() {
+                if *w > 0.0 {
+                    let s = LightSample::at(points[j], tri, sp);
+                    let pl = pl_scale * s.dist2 / s.cos_y;
+                    let pb = scratch_mis_pd * s.cos_x * std::f32::consts::FRAC_1_PI;
+                    *w *= power_heuristic(pl, pb);
+                }
             }
         }
         counts.shadow += segments.t_max.iter().filter(|t| **t > 0.0).count() as u64;

@@ -9,6 +9,8 @@ pub struct RayCounts {
     pub shadow: u64,
     /// Mirror reflection rays.
     pub reflection: u64,
+    /// Diffuse bounce rays of global illumination (`--gi path`).
+    pub indirect: u64,
     /// Shadow rays not traced because the point was classified fully lit or in umbra.
     pub shadow_skipped: u64,
     /// Reflection rays not traced because Russian roulette ended the path.
@@ -20,13 +22,14 @@ pub struct RayCounts {
 impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.primary + self.shadow + self.reflection
+        self.primary + self.shadow + self.reflection + self.indirect
     }
     /// Adds another count.
     pub fn add(&mut self, o: &RayCounts) {
         self.primary += o.primary;
         self.shadow += o.shadow;
         self.reflection += o.reflection;
+        self.indirect += o.indirect;
         self.shadow_skipped += o.shadow_skipped;
         self.reflection_skipped += o.reflection_skipped;
         self.samples_skipped += o.samples_skipped;

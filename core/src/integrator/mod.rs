@@ -7,17 +7,20 @@ mod area;
 mod counts;
 mod direct;
 pub mod exact;
+mod gi;
 mod group;
 mod packets;
 mod path;
 mod record;
 
 pub use counts::RayCounts;
+pub use gi::{GI_RR_DEPTH, cosine_hemisphere};
 pub use path::{Path, SURFACE_WEIGHT};
 pub use record::{DeepLayout, MAX_SLOTTED_LIGHTS, Recorder, Term, light_factors};
 
 use crate::geometry::fan::{Fan, Segments};
 use crate::prepared::PreparedScene;
+pub use crate::scene::GiMode;
 use crate::scene::SamplerKind;
 use crate::shading::ShadeParams;
 use exact::ExactScratch;
@@ -55,6 +58,8 @@ pub struct SampleSettings {
     /// Compute each path's surface signature ([`Path::surfaces`]); only adaptive sampling
     /// reads it, so other renders skip the hashing (then every signature is 1).
     pub signatures: bool,
+    /// Global illumination.
+    pub gi: GiMode,
 }
 
 /// Russian roulette threshold (opt-in, [`SampleSettings::russian_roulette`]): a mirror path whose
@@ -119,4 +124,5 @@ pub struct Scratch {
     poly_candidates: Vec<u32>,
     exact: ExactScratch,
     live: Vec<u32>,
+    mis: gi::MisScratch,
 }

@@ -27,6 +27,13 @@ impl Integrator<'_> {
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) {
+        if self.settings.gi == super::GiMode::Path {
+            // Diffuse bounces scatter rays apart: one path at a time.
+            for p in paths.iter_mut().filter(|p| !p.done) {
+                self.trace_gi::<I>(p, counts, scratch);
+            }
+            return;
+        }
         let bvh = &self.accel.bvh;
         let mut live = std::mem::take(&mut scratch.live);
         live.clear();

@@ -16,7 +16,7 @@ pub const SURFACE_WEIGHT: f32 = 0.04;
 
 /// Folds surface `key` into a path signature.
 #[inline]
-fn fold_surface(sig: u64, key: u64) -> u64 {
+pub(super) fn fold_surface(sig: u64, key: u64) -> u64 {
     (sig ^ key)
         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
         .rotate_left(29)
@@ -24,7 +24,7 @@ fn fold_surface(sig: u64, key: u64) -> u64 {
 
 /// A key per surface: coplanar triangles of one material (the two halves of a wall) share it.
 #[inline]
-fn surface_key(tri: &Triangle, id: u64) -> u64 {
+pub(super) fn surface_key(tri: &Triangle, id: u64) -> u64 {
     let n = tri.n + Vec3::ZERO; // -0.0 as 0.0
     (id << 48)
         ^ (n.x.to_bits() as u64)
@@ -52,8 +52,8 @@ pub struct Path {
     pub done: bool,
     pub(super) weight: f32,
     pub(super) depth: u32,
-    pixel: u64,
-    sample: u64,
+    pub(super) pixel: u64,
+    pub(super) sample: u64,
     /// Index of the path in its batch: the [`super::record::Term::path`] of its terms.
     pub slot: u32,
     /// Key of the materials met so far ([`super::DeepLayout::push`]), when recording.
@@ -88,6 +88,9 @@ impl Integrator<'_> {
         scratch: &mut Scratch,
     ) -> Vec3 {
         let mut path = self.start(ray, pixel, sample, counts);
+        if self.settings.gi == super::GiMode::Path {
+            self.trace_gi::<I>(&mut path, counts, scratch);
+        }
         while !path.done {
             let hit = self.accel.bvh.closest::<I>(&path.ray, f32::INFINITY);
             self.step::<I>(&mut path, hit, counts, scratch);

@@ -41,6 +41,8 @@ pub struct AreaSource {
     pub color: Vec3,
     /// Physical radiance (RGB).
     pub radiance: Vec3,
+    /// Diffuse albedo of the emitting side under global illumination (0: black).
+    pub albedo: Vec3,
 }
 
 /// An area light of up to this many triangles keeps the seed's rule (N shadow samples per
@@ -102,6 +104,7 @@ impl Lights {
                     out.areas.push(AreaSource {
                         color: l.color,
                         radiance: l.color * l.radiance,
+                        albedo: l.albedo,
                     });
                     let tris: Vec<Triangle> = l
                         .triangles

@@ -2,7 +2,7 @@
 
 use crate::geometry::IntersectorKind;
 use crate::integrator::LightIntegrator;
-use crate::scene::{LightMode, SamplerKind, Scene, ShadingModel};
+use crate::scene::{GiMode, LightMode, SamplerKind, Scene, ShadingModel};
 
 /// Everything that determines a rendered image besides the scene (SPEC §5's options).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -49,6 +49,13 @@ pub struct RenderSettings {
     /// reflection with `ks > 0` is traced to `max_depth`.
     #[serde(default)]
     pub russian_roulette: bool,
+    /// Global illumination (physical model only; off: SPEC §3's direct light and mirrors).
+    #[serde(default)]
+    pub gi: GiMode,
+    /// Instant radiosity: bound each virtual point light's contribution (biased, bounded
+    /// variance); off, the estimate converges to path tracing's.
+    #[serde(default = "yes")]
+    pub vpl_clamp: bool,
 }
 
 /// Default of [`RenderSettings::min_spp`].
@@ -83,13 +90,21 @@ impl RenderSettings {
             noise_threshold: 0.0,
             min_spp: DEFAULT_MIN_SPP,
             russian_roulette: false,
+            gi: d.gi,
+            vpl_clamp: true,
         }
     }
 
     /// A one-line description, recorded in PNG text chunks.
     pub fn describe(&self) -> String {
+        let gi = match self.gi {
+            GiMode::Off => String::new(),
+            GiMode::Path => " gi=path".into(),
+            GiMode::Radiosity if self.vpl_clamp => " gi=radiosity".into(),
+            GiMode::Radiosity => " gi=radiosity no-vpl-clamp".into(),
+        };
         format!(
-            "{}x{} spp={}{}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}{}{}",
+            "{}x{} spp={}{}{} light={:?} light_samples={} sampler={:?} model={:?} max_depth={} intersector={} seed={}{}{}{}{}",
             self.width,
             self.height,
             self.spp,
@@ -112,7 +127,8 @@ impl RenderSettings {
             } else {
                 ""
             },
-            if self.russian_roulette { " russian-roulette" } else { "" }
+            if self.russian_roulette { " russian-roulette" } else { "" },
+            gi
         )
         .to_lowercase()
     }

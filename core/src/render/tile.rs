@@ -251,6 +251,12 @@ fn render_tile_with<I: Intersector>(
             light_integrator: s.light_integrator,
             russian_roulette: s.russian_roulette && s.light_integrator == LightIntegrator::Sampled,
             signatures: s.adaptive(),
+            // GI is defined for the physical model only (the classic model stays the seed's).
+            gi: if s.model == crate::scene::ShadingModel::Physical {
+                s.gi
+            } else {
+                crate::scene::GiMode::Off
+            },
         },
     };
     let npx = (tile.w * tile.h) as usize;

@@ -238,6 +238,16 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
         for (j, t) in l.triangles.get_ref().iter().enumerate() {
             tris.push(triangle(&cx, t, &format!("{what} triangle #{}", j + 1))?);
         }
+        let albedo = match &l.albedo {
+            Some(a) => {
+                let v = color(&cx, a, &format!("{what} albedo"))?;
+                if v.max_element() > 1.0 {
+                    return Err(cx.at(a.span(), format!("{what} albedo must lie in [0, 1]")));
+                }
+                v
+            }
+            None => Vec3::ZERO,
+        };
         let color = color(&cx, &l.color, &format!("{what} color"))?;
         let radiance = match &l.radiance {
             Some(s) => nonneg(&cx, s, &format!("{what} radiance"))?,
@@ -248,6 +258,7 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
             color,
             radiance,
             from_mesh: None,
+            albedo,
         });
     }
 
@@ -300,6 +311,7 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
         max_depth: 4,
         model: ShadingModel::Classic,
         sampler: SamplerKind::Halton,
+        gi: GiMode::Off,
     };
     if let Some(r) = &raw.render {
         if let Some(l) = r.light {
@@ -310,6 +322,15 @@ pub fn parse_scene_in(text: &str, file: &str, dir: Option<&Path>) -> Result<Scen
         }
         if let Some(s) = r.sampler {
             defaults.sampler = s;
+        }
+        if let Some(g) = &r.gi {
+            if *g.get_ref() != GiMode::Off && defaults.model != ShadingModel::Physical {
+                return Err(cx.at(
+                    g.span(),
+                    "render.gi applies to the physical model only: add model = \"physical\"",
+                ));
+            }
+            defaults.gi = *g.get_ref();
         }
         if let Some(n) = &r.light_samples {
             defaults.light_samples = count(&cx, n, "render.light_samples", 1, 1 << 16)?;

@@ -157,6 +157,7 @@ pub(super) fn place(
                     color: m.emission,
                     radiance: 1.0,
                     from_mesh: Some(index),
+                    albedo: Vec3::ZERO,
                 });
                 dest.push(Dest::Light(area_lights.len() - 1));
             } else {

@@ -92,6 +92,10 @@ pub struct AreaLight {
     /// The mesh of [`Scene::meshes`] whose emissive triangles these are (None: an
     /// `[[area_lights]]` entry of the scene file).
     pub from_mesh: Option<u32>,
+    /// Diffuse albedo of the emitting side under global illumination (default 0: black, as
+    /// lights are). Only GI reads it: a reflective emitter makes the furnace test's closed
+    /// room, where every surface emits and reflects.
+    pub albedo: Vec3,
 }
 
 /// A `[[meshes]]` entry as the scene file gives it.
@@ -211,6 +215,20 @@ crate::named_enum! {
     }
 }
 
+crate::named_enum! {
+    /// Global illumination (physical model only).
+    #[derive(Default)]
+    pub enum GiMode: "global illumination" {
+        /// Direct light and mirror chains only (SPEC §3).
+        #[default]
+        Off = "off",
+        /// Unidirectional path tracing with next-event estimation.
+        Path = "path",
+        /// Instant radiosity: virtual point lights left by light paths.
+        Radiosity = "radiosity",
+    }
+}
+
 /// Render defaults stored in the scene file (`[render]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderDefaults {
@@ -226,6 +244,8 @@ pub struct RenderDefaults {
     pub model: ShadingModel,
     /// Light sampler.
     pub sampler: SamplerKind,
+    /// Global illumination (`[render] gi`; only with the physical model).
+    pub gi: GiMode,
 }
 
 /// A whole scene.

@@ -130,6 +130,7 @@ pub fn model_scene(path: &Path) -> Result<Scene, SceneError> {
         color: Vec3::ONE,
         radiance: LIGHT_RADIANCE,
         from_mesh: None,
+        albedo: Vec3::ZERO,
     });
     let point_lights = vec![PointLight {
         position: DVec3::new(centre.x, ly - 0.02 * radius, centre.z),
@@ -154,6 +155,7 @@ pub fn model_scene(path: &Path) -> Result<Scene, SceneError> {
             max_depth: 4,
             model: ShadingModel::Classic,
             sampler: SamplerKind::Halton,
+            gi: super::GiMode::Off,
         },
         warnings,
     })

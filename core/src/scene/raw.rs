@@ -1,7 +1,7 @@
 //! The scene file's TOML structure, read by [`super::load`] (with spans for line and column
 //! errors) and written by [`super::write`]: one definition of every key.
 
-use super::{LightMode, SamplerKind, Scene, ShadingModel};
+use super::{GiMode, LightMode, SamplerKind, Scene, ShadingModel};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use toml::Spanned;
@@ -149,6 +149,8 @@ pub(super) struct RawRender {
     pub(super) max_depth: Option<Spanned<i64>>,
     pub(super) model: Option<ShadingModel>,
     pub(super) sampler: Option<SamplerKind>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) gi: Option<Spanned<GiMode>>,
 }
 
 #[derive(Deserialize, Serialize)]
@@ -184,6 +186,8 @@ pub(super) struct RawAreaLight {
     pub(super) color: Spanned<V3<F32>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) radiance: Option<Spanned<F32>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) albedo: Option<Spanned<V3<F32>>>,
 }
 
 /// `[[meshes]]`: a model file placed in the scene.
@@ -253,6 +257,7 @@ impl RawScene {
                 max_depth: Some(sp(d.max_depth as i64)),
                 model: Some(d.model),
                 sampler: Some(d.sampler),
+                gi: (d.gi != GiMode::Off).then(|| sp(d.gi)),
             }),
             materials: scene
                 .materials
@@ -304,6 +309,7 @@ impl RawScene {
                         triangles: sp(l.triangles.iter().map(tri).collect()),
                         color: c3(l.color),
                         radiance: Some(sp(F32(l.radiance))),
+                        albedo: (l.albedo != glam::Vec3::ZERO).then(|| c3(l.albedo)),
                     })
                 })
                 .collect(),

@@ -321,6 +321,7 @@ fn sampled_error(
             light_integrator: li,
             russian_roulette: false,
             signatures: false,
+            gi: Default::default(),
             // Trace every shadow ray: this measures the samplers themselves.
             classify_shadows: false,
         },

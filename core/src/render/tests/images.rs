@@ -313,6 +313,7 @@ fn packet_paths_equal_paths_traced_alone() {
                 light_integrator: Default::default(),
                 russian_roulette: false,
                 signatures,
+                gi: Default::default(),
             },
         };
         let (w, h) = (80u32, 60u32);

@@ -42,6 +42,7 @@ pub(super) fn trace(scene: &Scene, o: glam::DVec3, d: Vec3) -> (Vec3, u64) {
             light_integrator: Default::default(),
             russian_roulette: false,
             signatures: true,
+            gi: Default::default(),
         },
     };
     let ray = crate::geometry::Ray::new(accel.to_local(o), d);

@@ -58,6 +58,7 @@ impl Builder {
                     max_depth: 4,
                     model: ShadingModel::Physical,
                     sampler: SamplerKind::Halton,
+                    gi: crate::scene::GiMode::Off,
                 },
                 warnings: Vec::new(),
             },
@@ -176,6 +177,7 @@ impl Builder {
             color: Vec3::from_array(color),
             radiance,
             from_mesh: None,
+            albedo: Vec3::ZERO,
         });
     }
 

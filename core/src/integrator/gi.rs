@@ -1,0 +1,357 @@
+//! Global illumination by unidirectional path tracing (`--gi path`, physical model).
+//!
+//! At each surface vertex: the direct light by the project's own estimators (next-event
+//! estimation: closed form where lit, shadow rays in penumbra, or exactly), then the two lobes
+//! of the BSDF `(1-ks)·diffuse + ks·perfect mirror`. Along the camera's mirror chain both lobes
+//! are followed (the mirror deterministically with weight `ks`, as without GI; the diffuse lobe
+//! by one cosine-weighted direction); after the first diffuse bounce one lobe is chosen with
+//! probability `ks` (mirror) or `1-ks` (diffuse), so a path stays a chain.
+//!
+//! Each path is counted once: emission that a sampled diffuse direction reaches is weighted
+//! against next-event estimation by the power heuristic where NEE sampled that light triangle
+//! (multi-sample weights for its `N` samples), and by 0 where NEE evaluated it in closed form,
+//! exactly, or through a light BVH; emission reached through a mirror counts fully (NEE cannot
+//! sample it).
+//!
+//! Depth: a vertex `D` bounces after the first hit is still shaded, and emission reached by the
+//! rays leaving it counts; these are the paths of Mitsuba 3's `path` with `max_depth = D + 2`.
+
+use super::path::{Path, SURFACE_WEIGHT, fold_surface, surface_key};
+use super::{Integrator, RayCounts, Scratch};
+use crate::bvh::Hit;
+use crate::geometry::lanes::reflect;
+use crate::geometry::{Intersector, Ray, ShadingPoint};
+use crate::lights::MAX_POLYGON;
+use crate::prepared::Prim;
+use crate::sampling::{PointSetKey, hash, sobol2};
+use crate::shading::MaterialParams;
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4};
+
+/// Bounces after which Russian roulette may end a path (on its throughput).
+pub const GI_RR_DEPTH: u32 = 3;
+
+/// What next-event estimation at the current vertex sampled, for the weight of the emission its
+/// sampled diffuse direction reaches.
+#[derive(Default)]
+pub(super) struct MisScratch {
+    /// Probability that the vertex samples its diffuse lobe; 0: no weights (not path
+    /// tracing, or no diffuse lobe), NEE stays unweighted.
+    pub pd: f32,
+    /// The sampling triangles (`area_triangle`'s `li`) that NEE sampled with shadow rays.
+    pub sampled: Vec<u32>,
+}
+
+/// The power heuristic's weight of a strategy with density `a` against one with density `b`
+/// (each already multiplied by its sample count).
+#[inline]
+pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+}
+
+/// A direction about `n` with density `cos θ / π`, from `u` in [0, 1)^2 by Shirley's concentric
+/// map (which keeps the Sobol points' stratification).
+pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
+    let (a, b) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
+    let (r, phi) = if a == 0.0 && b == 0.0 {
+        (0.0, 0.0)
+    } else if a.abs() > b.abs() {
+        (a, FRAC_PI_4 * (b / a))
+    } else {
+        (b, FRAC_PI_2 - FRAC_PI_4 * (a / b))
+    };
+    let (x, y) = (r * phi.cos(), r * phi.sin());
+    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    let (t, s) = n.any_orthonormal_pair();
+    (t * x + s * y + n * z).normalize()
+}
+
+/// A uniform number in [0, 1) from the top 24 bits of a hash.
+#[inline]
+fn unit_f32(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// Where a vertex lies in the path tree.
+#[derive(Clone, Copy)]
+struct Vertex {
+    /// Bounces since the first hit.
+    depth: u32,
+    /// Diffuse bounces among them.
+    diffuse: u32,
+    /// Still on the camera's mirror chain (no diffuse bounce yet).
+    chain: bool,
+    /// The mirror weight along the chain (for surface signatures).
+    chain_weight: f32,
+}
+
+impl Vertex {
+    /// The vertex's own sample stream: distinct for every vertex of one path (the camera
+    /// chain's vertices differ in depth; a chain after a diffuse bounce is one vertex per
+    /// depth), and above the streams of paths without GI (their depth, at most 64).
+    fn stream(&self) -> u64 {
+        65 + self.depth as u64 * 66 + self.diffuse as u64
+    }
+}
+
+impl Integrator<'_> {
+    /// Traces `path` (just started, its camera ray set) to its end with global illumination.
+    pub(super) fn trace_gi<I: Intersector>(
+        &self,
+        path: &mut Path,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) {
+        let ray = path.ray;
+        let hit = self.accel.bvh.closest::<I>(&ray, f32::INFINITY);
+        let v = Vertex {
+            depth: 0,
+            diffuse: 0,
+            chain: true,
+            chain_weight: 1.0,
+        };
+        path.radiance = self.gi_hit::<I>(path, &ray, hit, Vec3::ONE, 1.0, v, counts, scratch);
+        path.end();
+    }
+
+    /// The radiance `ray` brings back from `hit`, times the throughput `beta`, for a vertex `v`
+    /// there; `emit_w` weights the emission it reaches (its MIS weight).
+    #[allow(clippy::too_many_arguments)]
+    fn gi_hit<I: Intersector>(
+        &self,
+        p: &mut Path,
+        ray: &Ray,
+        hit: Option<Hit>,
+        beta: Vec3,
+        emit_w: f32,
+        v: Vertex,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let sign = self.settings.signatures && v.chain && v.chain_weight >= SURFACE_WEIGHT;
+        let Some(hit) = hit else {
+            if sign {
+                p.surfaces = fold_surface(p.surfaces, u64::MAX);
+            }
+            return Vec3::ZERO;
+        };
+        let bvh = &self.accel.bvh;
+        let tri = *bvh.triangle(hit.prim);
+        let prim = self.accel.prims[hit.prim as usize];
+        if sign {
+            let id = match prim {
+                Prim::Emitter(i) => 1 << 15 | i as u64,
+                Prim::Surface(m) => m as u64,
+            };
+            p.surfaces = fold_surface(p.surfaces, surface_key(&tri, id));
+        }
+        let mut l = Vec3::ZERO;
+        let mat = match prim {
+            Prim::Emitter(i) => {
+                // One-sided: emission from the front; black (nothing reflected) unless the
+                // light has an albedo.
+                let lt = &self.accel.lights.area_tris[i as usize];
+                if lt.tri.n.dot(ray.d) >= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let light = &self.accel.lights.areas[lt.light as usize];
+                if emit_w > 0.0 {
+                    l = beta * self.shade.emitted(light) * emit_w;
+                }
+                if light.albedo == Vec3::ZERO {
+                    return l;
+                }
+                MaterialParams {
+                    albedo: light.albedo,
+                    ks: 0.0,
+                }
+            }
+            Prim::Surface(m) => self.shade.materials[m as usize],
+        };
+        if v.depth > self.settings.max_depth {
+            return l; // beyond the last vertex only emission counts
+        }
+        let (b1, b2) = (hit.tri.b1, hit.tri.b2);
+        let sp = ShadingPoint::on(&tri, b1, b2, ray.d);
+        let up = sp.spawn(sp.n);
+        let kd = 1.0 - mat.ks;
+        // Probability of following the diffuse lobe: always on the camera chain (both lobes are
+        // followed there), else `1 - ks` against the mirror's `ks`.
+        let pd = if v.chain { 1.0 } else { kd };
+        let stream = v.stream();
+        let diffuse_on = kd > 0.0 && mat.albedo != Vec3::ZERO;
+        scratch.classes = 0;
+        scratch.mis.pd = if diffuse_on { pd } else { 0.0 };
+        scratch.mis.sampled.clear();
+        let direct = self.direct_from::<I>(
+            &sp,
+            up,
+            hit.prim,
+            Some((b1, b2)),
+            PointSetKey {
+                pixel: p.pixel,
+                sample: p.sample,
+                stream,
+            },
+            counts,
+            scratch,
+        );
+        scratch.mis.pd = 0.0;
+        if v.depth == 0 {
+            p.primary_class = scratch.classes;
+        }
+        if sign {
+            p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
+        }
+        // The physical model's diffuse term; GI replaces the ambient term (never added).
+        l += beta * mat.albedo * (kd * FRAC_1_PI) * direct;
+        let (take_d, take_m) = if v.chain {
+            (diffuse_on, mat.ks > 0.0)
+        } else {
+            let u = unit_f32(hash(&[p.pixel, p.sample, stream, 0x4C42]));
+            (u < kd && diffuse_on, u >= kd)
+        };
+        if take_d {
+            let u = sobol2(p.sample, hash(&[p.pixel, stream, 0x4749]));
+            let dir = cosine_hemisphere(u, sp.n);
+            let r = Ray::new(up, dir);
+            counts.indirect += 1;
+            let h = bvh.closest::<I>(&r, f32::INFINITY);
+            let w = self.bsdf_emission_weight(&sp, dir, h, pd, scratch);
+            // f cos / pdf of the diffuse lobe: (1-ks) albedo / pd.
+            let next = Vertex {
+                depth: v.depth + 1,
+                diffuse: v.diffuse + 1,
+                chain: false,
+                chain_weight: 0.0,
+            };
+            if let Some(b) = self.roulette(beta * mat.albedo * (kd / pd), next, p, 0) {
+                l += self.gi_hit::<I>(p, &r, h, b, w, next, counts, scratch);
+            }
+        }
+        if take_m {
+            let d = Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()));
+            let r = Ray::new(up, d);
+            counts.reflection += 1;
+            let h = bvh.closest::<I>(&r, f32::INFINITY);
+            let pm = if v.chain { 1.0 } else { mat.ks };
+            let next = Vertex {
+                depth: v.depth + 1,
+                chain_weight: v.chain_weight * mat.ks,
+                ..v
+            };
+            if let Some(b) = self.roulette(beta * (mat.ks / pm), next, p, 1) {
+                l += self.gi_hit::<I>(p, &r, h, b, 1.0, next, counts, scratch);
+            }
+        }
+        l
+    }
+
+    /// Russian roulette before vertex `next`: past [`GI_RR_DEPTH`] bounces a throughput below 1
+    /// survives with probability its largest component and is divided by it (unbiased).
+    fn roulette(&self, beta: Vec3, next: Vertex, p: &Path, branch: u64) -> Option<Vec3> {
+        let q = beta.max_element();
+        if q.is_nan() || q <= 0.0 {
+            return None;
+        }
+        if next.depth <= GI_RR_DEPTH || q >= 1.0 {
+            return Some(beta);
+        }
+        let u = unit_f32(hash(&[p.pixel, p.sample, next.stream(), 0x5252, branch]));
+        (u < q).then(|| beta / q)
+    }
+
+    /// The MIS weight of the emission that the diffuse direction `dir` from `sp` reaches at
+    /// `hit`, given what NEE at `sp` sampled (`scratch.mis.sampled`) and the probability `pd`
+    /// that the vertex samples its diffuse lobe: the power heuristic against NEE's `N` samples
+    /// where NEE sampled that triangle, else 0.
+    fn bsdf_emission_weight(
+        &self,
+        sp: &ShadingPoint,
+        dir: Vec3,
+        hit: Option<Hit>,
+        pd: f32,
+        scratch: &Scratch,
+    ) -> f32 {
+        let Some(hit) = hit else { return 0.0 };
+        let Prim::Emitter(i) = self.accel.prims[hit.prim as usize] else {
+            return 0.0;
+        };
+        let lights = &self.accel.lights;
+        let lt = &lights.area_tris[i as usize];
+        let y = lt.tri.point(hit.tri.b1, hit.tri.b2);
+        // The triangle NEE places samples on around `y`: the light's own, or its fan's.
+        let (li, area) = match lights.fans.get(lt.light as usize) {
+            Some(fan) if !fan.is_empty() => {
+                let k = (0..fan.len())
+                    .max_by(|&a, &b| {
+                        inside(&fan[a].tri, y).total_cmp(&inside(&fan[b].tri, y))
+                    })
+                    .unwrap_or(0);
+                (
+                    (lights.area_tris.len() + lt.light as usize * MAX_POLYGON + k) as u32,
+                    fan[k].area,
+                )
+            }
+            _ => (i, lt.area),
+        };
+        if !scratch.mis.sampled.contains(&li) {
+            return 0.0;
+        }
+        let w = y - sp.p;
+        let d2 = w.length_squared();
+        let cos_y = lt.tri.n.dot(-w) / d2.sqrt();
+        if !(cos_y > 0.0 && area > 0.0) {
+            return 0.0;
+        }
+        let n = self.settings.light_samples as f32;
+        let pb = pd * sp.n.dot(dir).max(0.0) * FRAC_1_PI;
+        let pl = n * d2 / (area * cos_y);
+        power_heuristic(pb, pl)
+    }
+}
+
+/// How far inside `tri` the point `y` of its plane lies: its smallest barycentric coordinate.
+fn inside(tri: &crate::geometry::Triangle, y: Vec3) -> f32 {
+    let [a, b, c] = tri.v;
+    let n = (b - a).cross(c - a);
+    let n2 = n.length_squared();
+    if n2 <= 0.0 {
+        return f32::NEG_INFINITY;
+    }
+    let w0 = (c - b).cross(y - b).dot(n) / n2;
+    let w1 = (a - c).cross(y - c).dot(n) / n2;
+    w0.min(w1).min(1.0 - w0 - w1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cosine_hemisphere_has_the_cosine_density() {
+        // E[cos θ] under cos θ / π is 2/3; E[cos² θ] is 1/2; every direction is above.
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let k = 1 << 14;
+        let (mut c1, mut c2) = (0.0f64, 0.0f64);
+        for i in 0..k {
+            let d = cosine_hemisphere(sobol2(i, 7), n);
+            let c = n.dot(d) as f64;
+            assert!(c >= -1e-6 && (d.length() - 1.0).abs() < 1e-5);
+            c1 += c;
+            c2 += c * c;
+        }
+        assert!((c1 / k as f64 - 2.0 / 3.0).abs() < 1e-3, "{}", c1 / k as f64);
+        assert!((c2 / k as f64 - 0.5).abs() < 1e-3, "{}", c2 / k as f64);
+    }
+
+    #[test]
+    fn power_heuristic_weights_add_to_one() {
+        for (a, b) in [(1.0, 2.0), (0.1, 30.0), (5.0, 0.0)] {
+            let s = power_heuristic(a, b) + power_heuristic(b, a);
+            assert!((s - 1.0).abs() < 1e-6);
+        }
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+    }
+}
