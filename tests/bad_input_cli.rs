@@ -197,6 +197,17 @@ fn export_to_a_missing_or_read_only_folder_fails_cleanly() {
     ];
     args.extend_from_slice(&small);
     fails_with(&penumbra(&args), 1, &["does not exist"]);
+    // An EXR name for the PNG output: refused, not written as a PNG under that name.
+    let exr_out = dir.path().join("o.exr");
+    let mut args = vec!["render", scene, "-o", exr_out.to_str().unwrap()];
+    args.extend_from_slice(&small);
+    fails_with(&penumbra(&args), 1, &["writes an 8-bit PNG", "--exr"]);
+    // GI: only with the physical model, and never with an ambient term.
+    let mut args = vec!["render", scene, "-o", png.to_str().unwrap(), "--gi", "path"];
+    args.extend_from_slice(&small);
+    fails_with(&penumbra(&args), 1, &["physical model only"]);
+    args.extend_from_slice(&["--model", "physical", "--ambient", "0.1"]);
+    fails_with(&penumbra(&args), 1, &["--ambient 0.1 with --gi"]);
     let mut left = files_in(dir.path());
     left.retain(|f| f != "ro");
     assert!(left.is_empty(), "{left:?}");

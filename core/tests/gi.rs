@@ -4,8 +4,8 @@
 
 use glam::{DVec3, Vec3};
 use penumbra_core::geometry::{Ray, ShadingPoint, WatertightIntersector};
-use penumbra_core::prepared::{PreparedScene, Prim};
 use penumbra_core::integrator::{GiMode, cosine_hemisphere};
+use penumbra_core::prepared::{PreparedScene, Prim};
 use penumbra_core::render::{RenderSettings, render_image};
 use penumbra_core::sampling::hash;
 use penumbra_core::scene::{LightMode, Scene, ShadingModel, parse_scene, seed_scene};
@@ -37,7 +37,12 @@ model = "physical"
                 p[(axis + 2) % 3] = v;
                 DVec3::from_array(p)
             };
-            let mut q = [corner(-1., -1.), corner(1., -1.), corner(1., 1.), corner(-1., 1.)];
+            let mut q = [
+                corner(-1., -1.),
+                corner(1., -1.),
+                corner(1., 1.),
+                corner(-1., 1.),
+            ];
             let n = (q[1] - q[0]).cross(q[2] - q[0]);
             if n.dot(-q[0]) < 0.0 {
                 q.reverse();
@@ -87,10 +92,17 @@ fn furnace_matches_the_geometric_series() {
     // Every vertex sees emission Le over its whole hemisphere: the first hit returns Le, and
     // each of the D + 1 shaded vertices (the first hit and D bounces) adds a^k Le by NEE, so
     // L = Le * sum_{k=0}^{D+1} a^k (Russian roulette, past 3 bounces, adds noise, no bias).
-    for (a, le, depth) in [(0.5f32, 1.0f32, 0u32), (0.5, 2.0, 2), (0.8, 1.0, 6), (0.3, 1.0, 9)] {
+    for (a, le, depth) in [
+        (0.5f32, 1.0f32, 0u32),
+        (0.5, 2.0, 2),
+        (0.8, 1.0, 6),
+        (0.3, 1.0, 9),
+    ] {
         let scene = furnace(a, le);
         let (mean, se) = pixel_stats(&scene, &gi_settings(&scene, depth, 8, 1));
-        let exact: f64 = (0..=depth + 1).map(|k| le as f64 * (a as f64).powi(k as i32)).sum();
+        let exact: f64 = (0..=depth + 1)
+            .map(|k| le as f64 * (a as f64).powi(k as i32))
+            .sum();
         assert!(
             (mean - exact).abs() <= 3.0 * se + 2e-5 * exact,
             "a {a}, Le {le}, depth {depth}: {mean} vs {exact} (se {se})"
@@ -105,7 +117,10 @@ fn albedo_one_conserves_energy_and_needs_depth() {
     for depth in [1u32, 4, 12] {
         let (mean, se) = pixel_stats(&scene, &gi_settings(&scene, depth, 2, 3));
         let exact = (depth + 2) as f64;
-        assert!((mean - exact).abs() <= 3.0 * se + 1e-4 * exact, "depth {depth}: {mean}");
+        assert!(
+            (mean - exact).abs() <= 3.0 * se + 1e-4 * exact,
+            "depth {depth}: {mean}"
+        );
     }
     // Albedo 0: direct emission only, whatever the depth.
     let scene = furnace(0.0, 1.5);
@@ -157,7 +172,10 @@ fn depth_zero_is_the_direct_light() {
     let (a, sa) = image_mean(&scene, &gi, 6);
     let (b, sb) = image_mean(&scene, &off, 6);
     let se = (sa * sa + sb * sb).sqrt();
-    assert!((a - b).abs() <= 3.0 * se + 1e-4 * b, "gi {a} ± {sa}, off {b} ± {sb}");
+    assert!(
+        (a - b).abs() <= 3.0 * se + 1e-4 * b,
+        "gi {a} ± {sa}, off {b} ± {sb}"
+    );
 }
 
 /// An independent path tracer: cosine-lobe directions only (no next-event estimation, no
@@ -181,7 +199,9 @@ fn brute_force(scene: &Scene, depth: u32, spp: u32, seed: u64) -> f64 {
                 let mut beta = Vec3::ONE;
                 let mut l = Vec3::ZERO;
                 for bounce in 0..=depth + 1 {
-                    let Some(hit) = accel.bvh.closest::<WatertightIntersector>(&ray, f32::INFINITY)
+                    let Some(hit) = accel
+                        .bvh
+                        .closest::<WatertightIntersector>(&ray, f32::INFINITY)
                     else {
                         break;
                     };
@@ -229,6 +249,110 @@ fn agrees_with_brute_force_path_tracing() {
     let sb = (batches.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
     let se = (sa * sa + sb * sb).sqrt();
     eprintln!("penumbra {a} ± {sa}, brute force {m} ± {sb}");
-    assert!((a - m).abs() <= 3.5 * se, "penumbra {a} ± {sa}, brute force {m} ± {sb}");
+    assert!(
+        (a - m).abs() <= 3.5 * se,
+        "penumbra {a} ± {sa}, brute force {m} ± {sb}"
+    );
     assert!(sb < 0.01 * m, "brute force too imprecise: {sb} of {m}");
+}
+
+/// Two facing plates a unit apart and a small light just under the upper one, shining down;
+/// the camera looks at the upper plate, which only the lower plate lights (one bounce).
+fn plates() -> Scene {
+    let text = r#"
+[camera]
+eye = [0.0, 0.2, 0.0]
+look_at = [0.6, 1.0, 0.0]
+vfov_deg = 50.0
+width = 24
+height = 16
+[materials.floor]
+albedo = [0.7, 0.6, 0.5]
+[materials.top]
+albedo = [0.5, 0.5, 0.5]
+[render]
+model = "physical"
+[[triangles]]
+material = "floor"
+v = [[-3.0, 0.0, -3.0], [-3.0, 0.0, 3.0], [3.0, 0.0, 3.0]]
+[[triangles]]
+material = "floor"
+v = [[-3.0, 0.0, -3.0], [3.0, 0.0, 3.0], [3.0, 0.0, -3.0]]
+[[triangles]]
+material = "top"
+v = [[-3.0, 1.0, -3.0], [3.0, 1.0, 3.0], [-3.0, 1.0, 3.0]]
+[[triangles]]
+material = "top"
+v = [[-3.0, 1.0, -3.0], [3.0, 1.0, -3.0], [3.0, 1.0, 3.0]]
+[[area_lights]]
+radiance = 200.0
+triangles = [[[-1.2, 0.9, -0.2], [-0.8, 0.9, -0.2], [-0.8, 0.9, 0.2]], [[-1.2, 0.9, -0.2], [-0.8, 0.9, 0.2], [-1.2, 0.9, 0.2]]]
+"#;
+    parse_scene(text, "plates.toml").expect("the plates scene parses")
+}
+
+#[test]
+fn unclamped_radiosity_converges_to_path_tracing() {
+    // Every VPL the upper plate gathers lies on the lower plate, a unit away: the estimator's
+    // variance is finite, so unclamped instant radiosity must agree with path tracing.
+    let scene = plates();
+    let path = gi_settings(&scene, 1, 16, 0);
+    let mut rad = path.clone();
+    rad.gi = GiMode::Radiosity;
+    rad.vpl_clamp = false;
+    let mut off = path.clone();
+    off.gi = GiMode::Off;
+    let (direct, _) = image_mean(&scene, &off, 1);
+    assert_eq!(direct, 0.0, "the light shines away from the upper plate");
+    let (a, sa) = image_mean(&scene, &path, 8);
+    let (b, sb) = image_mean(&scene, &rad, 8);
+    let se = (sa * sa + sb * sb).sqrt();
+    eprintln!("path {a} ± {sa}, radiosity {b} ± {sb}");
+    assert!(a > 1e-3, "the upper plate is lit: {a}");
+    assert!(
+        (a - b).abs() <= 3.0 * se,
+        "path {a} ± {sa}, radiosity {b} ± {sb}"
+    );
+    assert!(se < 0.02 * a, "too imprecise: {se} of {a}");
+}
+
+#[test]
+fn clamped_radiosity_is_close_to_path_tracing_on_the_seed_room() {
+    // The clamp removes light near corners: a bias, small over the whole image.
+    let scene = diffuse_seed(32, 24);
+    let path = gi_settings(&scene, 4, 32, 0);
+    let mut rad = path.clone();
+    rad.gi = GiMode::Radiosity;
+    rad.spp = 8;
+    let (a, sa) = image_mean(&scene, &path, 4);
+    let (b, sb) = image_mean(&scene, &rad, 4);
+    let mut off = path.clone();
+    off.gi = GiMode::Off;
+    let (direct, _) = image_mean(&scene, &off, 1);
+    eprintln!("direct {direct}, path {a} ± {sa}, radiosity {b} ± {sb}");
+    assert!(
+        a > 1.2 * direct,
+        "indirect light adds at least a fifth here"
+    );
+    assert!(
+        b <= a + 3.0 * (sa * sa + sb * sb).sqrt(),
+        "the clamp only removes light"
+    );
+    assert!(
+        (a - b).abs() < 0.05 * a,
+        "path {a} ± {sa}, radiosity {b} ± {sb}"
+    );
+}
+
+#[test]
+fn gi_renders_are_deterministic_and_finite() {
+    let scene = diffuse_seed(24, 18);
+    for gi in [GiMode::Path, GiMode::Radiosity] {
+        let mut s = gi_settings(&scene, 3, 4, 5);
+        s.gi = gi;
+        let a = render_image(&scene, &s, 2).mean();
+        let b = render_image(&scene, &s, 1).mean();
+        assert_eq!(a, b, "{gi:?}: same seed, same image (any thread count)");
+        assert!(a.iter().all(|c| c.is_finite() && c.min_element() >= 0.0));
+    }
 }

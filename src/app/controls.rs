@@ -5,7 +5,7 @@ use super::{Action, Model};
 use egui::Rgba;
 use penumbra_core::integrator::LightIntegrator;
 use penumbra_core::integrator::RR_WEIGHT;
-use penumbra_core::scene::{LightMode, SamplerKind, ShadingModel};
+use penumbra_core::scene::{GiMode, LightMode, SamplerKind, ShadingModel};
 
 /// Side-panel state that is not part of the model.
 #[derive(Default)]
@@ -212,11 +212,44 @@ impl ControlsPanel {
             });
             if m.settings.model != model_before {
                 m.scene.ambient = switched_model_ambient(m.settings.model, &m.original);
+                if m.settings.model != ShadingModel::Physical {
+                    m.settings.gi = GiMode::Off;
+                }
             }
+            let physical = m.settings.model == ShadingModel::Physical;
+            ui.add_enabled_ui(physical, |ui| {
+                ui.horizontal(|ui| {
+                    ui.label("Global illumination:");
+                    ui.selectable_value(&mut m.settings.gi, GiMode::Off, "Off")
+                        .on_hover_text("Direct light and mirror reflections only.");
+                    ui.selectable_value(&mut m.settings.gi, GiMode::Path, "Path")
+                        .on_hover_text(
+                            "Path tracing: light bounced between surfaces (color bleeding, a lit \
+                             ceiling), up to Max depth bounces. Noisy at first, converges pass \
+                             by pass.",
+                        );
+                    ui.selectable_value(&mut m.settings.gi, GiMode::Radiosity, "Radiosity")
+                        .on_hover_text(
+                            "Instant radiosity: light paths leave virtual point lights that every \
+                             pixel gathers. Smooth fast, slightly darker in corners (the clamp).",
+                        );
+                })
+            })
+            .response
+            .on_disabled_hover_text("Global illumination needs the Physical model.");
+            let gi = physical && m.settings.gi != GiMode::Off;
             ui.add(egui::Slider::new(&mut m.settings.max_depth, 0..=16).text("Max depth"))
-                .on_hover_text("Maximum number of mirror reflections per camera ray.");
-            ui.add(egui::Slider::new(&mut m.scene.ambient, 0.0..=1.0).text("Ambient"))
-                .on_hover_text("Ambient term added to every surface (albedo x ambient).");
+                .on_hover_text(if gi {
+                    "Maximum number of bounces (diffuse or mirror) after the first hit."
+                } else {
+                    "Maximum number of mirror reflections per camera ray."
+                });
+            ui.add_enabled(
+                !gi,
+                egui::Slider::new(&mut m.scene.ambient, 0.0..=1.0).text("Ambient"),
+            )
+            .on_hover_text("Ambient term added to every surface (albedo x ambient).")
+            .on_disabled_hover_text("Global illumination computes the light ambient stood for.");
             // In stops, as viewers show it; the model keeps the linear factor (`--exposure`).
             let mut stops = exposure_stops(m.exposure);
             if ui

@@ -89,6 +89,8 @@ fn what_changed(old: &JobKey, new: &JobKey) -> Option<String> {
         "the sampler changed"
     } else if a.light_integrator != b.light_integrator {
         "the light integrator changed"
+    } else if a.gi != b.gi {
+        "global illumination was switched"
     } else if a.max_depth != b.max_depth {
         "the reflection depth changed"
     } else if a.russian_roulette != b.russian_roulette {

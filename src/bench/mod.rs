@@ -7,6 +7,7 @@
 //! same primary (and mirror) rays.
 
 mod csv;
+pub mod gi;
 mod plot;
 pub mod scale;
 mod stats;
@@ -84,6 +85,14 @@ pub struct BenchRow {
     /// Rendered without skipping (every shadow ray through the BVH; `--naive`).
     #[serde(rename = "mode", default, with = "mode")]
     pub naive: bool,
+    /// Global illumination: `off` (the light-sampling bench), `path`, `radiosity` or
+    /// `radiosity-unclamped` ([`gi`]); absent in older CSVs.
+    #[serde(default = "gi_off")]
+    pub gi: String,
+}
+
+fn gi_off() -> String {
+    "off".into()
 }
 
 /// What the bench does.
@@ -278,6 +287,7 @@ pub fn run(
                         rel_rmse: all,
                         penumbra_rel_rmse: pen,
                         naive,
+                        gi: gi_off(),
                     };
                     progress(BenchEvent::Done(row.clone()));
                     rows.push(row);
@@ -320,6 +330,7 @@ pub(crate) mod tests {
             rel_rmse,
             penumbra_rel_rmse: f64::NAN,
             naive,
+            gi: gi_off(),
         }
     }
 

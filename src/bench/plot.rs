@@ -67,7 +67,11 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
             .y_label_formatter(&nice)
             .light_line_style(RGBColor(238, 238, 238))
             .x_desc("render time (s)")
-            .y_desc("relative RMSE vs exact")
+            .y_desc(if good.iter().any(|r| r.gi != "off") {
+                "relative RMSE vs reference"
+            } else {
+                "relative RMSE vs exact"
+            })
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()
@@ -77,6 +81,8 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
             RGBColor(214, 39, 40),
             RGBColor(44, 160, 44),
             RGBColor(148, 103, 189),
+            RGBColor(255, 127, 14),
+            RGBColor(23, 190, 207),
         ];
         let mut samplers: Vec<SamplerKind> = Vec::new();
         for r in &good {
@@ -85,15 +91,15 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
             }
         }
         // One line per sampler and mode (skipping, and naive when it was measured).
-        let mut series: Vec<(SamplerKind, bool)> = Vec::new();
+        let mut series: Vec<(SamplerKind, bool, &str)> = Vec::new();
         for r in &good {
-            if !series.contains(&(r.sampler, r.naive)) {
-                series.push((r.sampler, r.naive));
+            if !series.contains(&(r.sampler, r.naive, r.gi.as_str())) {
+                series.push((r.sampler, r.naive, r.gi.as_str()));
             }
         }
-        for (k, &(s, naive)) in series.iter().enumerate() {
+        for (k, &(s, naive, gi)) in series.iter().enumerate() {
             let c = colors[k % colors.len()];
-            let of = |r: &&&BenchRow| r.sampler == s && r.naive == naive;
+            let of = |r: &&&BenchRow| r.sampler == s && r.naive == naive && r.gi == gi;
             let main = if good
                 .iter()
                 .any(|r| of(&r) && r.intersector == IntersectorKind::Watertight)
@@ -114,7 +120,12 @@ pub fn plot(rows: &[BenchRow], title: &str) -> Result<Vec<u8>, String> {
                 .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
                 .map_err(e)?
                 .label(format!(
-                    "{} ({}{}): slope {:.2}",
+                    "{}{} ({}{}): slope {:.2}",
+                    if gi == "off" {
+                        String::new()
+                    } else {
+                        format!("{gi}, ")
+                    },
                     s.name(),
                     main.name(),
                     if naive { ", naive" } else { "" },

@@ -1,7 +1,7 @@
 //! `penumbra bench`: run time against error.
 
 use super::named::named;
-use super::options::{MAX_SAMPLES, SceneOptions, apply_options, prepare};
+use super::options::{MAX_SAMPLES, SceneOptions, apply_options, check_count, prepare};
 use super::outln;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
@@ -43,8 +43,134 @@ pub struct BenchArgs {
     /// writes DIR/scale.csv and DIR/scale.png. `--scale` alone: 10,1000,...,1000000.
     #[arg(long, value_delimiter = ',', num_args = 0.., value_name = "COUNTS")]
     pub scale: Option<Vec<usize>>,
+    /// With `--gi path|radiosity`: the ground truth as an EXR (a high-sample `path` render of the
+    /// same scene and settings); without it one is rendered and written to DIR/gi-reference.exr.
+    #[arg(long, value_name = "EXR")]
+    pub reference: Option<PathBuf>,
+    /// With `--gi`: samples per pixel of the rendered ground truth.
+    #[arg(long, default_value_t = 1024)]
+    pub reference_spp: u32,
     #[command(flatten)]
     pub opts: SceneOptions,
+}
+
+/// `penumbra bench --gi path|radiosity`: every sampler's `path` line and instant radiosity's
+/// (clamped and unclamped) against a high-sample `path` render.
+fn bench_gi(
+    a: &BenchArgs,
+    scene: &penumbra_core::scene::Scene,
+    settings: &penumbra_core::render::RenderSettings,
+) -> Result<()> {
+    use penumbra::bench::gi;
+    use penumbra_core::prepared::PreparedScene;
+    use std::sync::Arc;
+    check_count("--reference-spp", a.reference_spp)?;
+    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
+        bail!("--ladder: sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    let accel = Arc::new(PreparedScene::new(scene, settings.light));
+    let quiet = &mut |_: BenchEvent| {};
+    outln!(
+        "bench --gi: {} ({}x{}, max depth {}, {} light samples), budget {} s",
+        scene.name,
+        settings.width,
+        settings.height,
+        settings.max_depth,
+        settings.light_samples,
+        a.budget
+    );
+    let truth = match &a.reference {
+        Some(p) => {
+            let (w, h, px) = image_io::read_exr(p).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            if (w, h) != (settings.width, settings.height) {
+                bail!(
+                    "{}: the reference is {w}x{h}, the bench renders {}x{}",
+                    p.display(),
+                    settings.width,
+                    settings.height
+                );
+            }
+            outln!("reference: {}", p.display());
+            px
+        }
+        None => {
+            let (px, secs) =
+                gi::reference(scene, settings, &accel, a.reference_spp, a.threads, quiet);
+            let p = a.out.join("gi-reference.exr");
+            image_io::write_exr(&p, settings.width, settings.height, &px)
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            outln!(
+                "reference: path, {} spp, {secs:.1} s; wrote {}",
+                a.reference_spp,
+                p.display()
+            );
+            px
+        }
+    };
+    let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
+        SamplerKind::ALL.to_vec()
+    } else {
+        a.samplers.clone()
+    };
+    let ladder: Vec<u32> = if a.ladder.is_empty() {
+        (0..=8).map(|k| 1u32 << k).collect()
+    } else {
+        let mut l = a.ladder.clone();
+        l.sort_unstable();
+        l.dedup();
+        l
+    };
+    let lines = samplers.len() + 2;
+    let cfg = gi::GiBenchConfig {
+        samplers: samplers.clone(),
+        ladder,
+        budget_per_line: a.budget / lines as f64,
+        threads: a.threads,
+        radiosity: true,
+    };
+    let rows = gi::run(scene, settings, &accel, &truth, &cfg, &mut |ev| {
+        if let BenchEvent::Done(r) = ev {
+            outln!(
+                "  {:<20} {:<10} spp {:>4}: {:>8.3} s, rel RMSE {:.4}",
+                r.gi,
+                r.sampler.name(),
+                r.spp,
+                r.seconds,
+                r.rel_rmse
+            );
+        }
+    });
+    outln!("time to a relative RMSE (interpolated; - not reached):");
+    let mut keys: Vec<(String, SamplerKind)> = Vec::new();
+    for r in &rows {
+        if !keys.contains(&(r.gi.clone(), r.sampler)) {
+            keys.push((r.gi.clone(), r.sampler));
+        }
+    }
+    for (g, s) in &keys {
+        let f = |t: f64| gi::time_to(&rows, g, *s, t).map_or("-".into(), |x| format!("{x:.2} s"));
+        outln!(
+            "  {:<20} {:<10} 5 %: {:>9}   1 %: {:>9}",
+            g,
+            s.name(),
+            f(0.05),
+            f(0.01)
+        );
+    }
+    let title = format!(
+        "{}: gi, {}x{}, depth {}",
+        scene.name, settings.width, settings.height, settings.max_depth
+    )
+    .to_lowercase();
+    penumbra::bench::write_outputs(&a.out, &rows, &title).map_err(|e| anyhow!("{e}"))?;
+    outln!(
+        "wrote {} and {}",
+        a.out.join("bench.csv").display(),
+        a.out.join("bench.png").display()
+    );
+    Ok(())
 }
 
 /// `penumbra bench --scale`.
@@ -98,6 +224,12 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             "--budget must be a finite number of seconds >= 0, got {}",
             a.budget
         );
+    }
+    if a.out.exists() && !a.out.is_dir() {
+        bail!("{}: exists and is not a folder", a.out.display());
+    }
+    if settings.gi != penumbra_core::scene::GiMode::Off && a.replot.is_none() {
+        return bench_gi(a, &scene, &settings);
     }
     if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
         bail!("--ladder: light-sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");

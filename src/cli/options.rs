@@ -214,7 +214,10 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
     }
     if let Some(g) = o.gi {
         if g != GiMode::Off && s.model != ShadingModel::Physical {
-            bail!("--gi {} applies to the physical model only: add --model physical", g.name());
+            bail!(
+                "--gi {} applies to the physical model only: add --model physical",
+                g.name()
+            );
         }
         s.gi = g;
     } else if s.model != ShadingModel::Physical {
@@ -223,7 +226,9 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
     }
     if s.gi != GiMode::Off {
         if let Some(a) = o.ambient.filter(|a| *a != 0.0) {
-            bail!("--ambient {a} with --gi: global illumination replaces the ambient term (it is 0 under GI)");
+            bail!(
+                "--ambient {a} with --gi: global illumination replaces the ambient term (it is 0 under GI)"
+            );
         }
         scene.ambient = 0.0;
     }
@@ -251,7 +256,7 @@ fn check_unit(what: &str, k: f32) -> Result<()> {
     Ok(())
 }
 
-fn check_count(what: &str, n: u32) -> Result<()> {
+pub fn check_count(what: &str, n: u32) -> Result<()> {
     if n == 0 || n > MAX_SAMPLES {
         bail!("{what} must be between 1 and {MAX_SAMPLES}, got {n}");
     }

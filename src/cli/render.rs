@@ -60,6 +60,16 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         );
     }
     check_output(&a.output, &[&a.scene])?;
+    let ext = |p: &std::path::Path, e: &str| {
+        p.extension()
+            .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case(e))
+    };
+    if ext(&a.output, "exr") {
+        bail!(
+            "{}: --output writes an 8-bit PNG; give the EXR with --exr (and a .png for -o)",
+            a.output.display()
+        );
+    }
     if let Some(e) = &a.exr {
         check_output(e, &[&a.scene, &a.output])?;
     }

@@ -26,7 +26,7 @@ use crate::prepared::Prim;
 use crate::sampling::{PointSetKey, hash, sobol2};
 use crate::shading::MaterialParams;
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
 
 /// Bounces after which Russian roulette may end a path (on its throughput).
 pub const GI_RR_DEPTH: u32 = 3;
@@ -54,17 +54,28 @@ pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
 /// map (which keeps the Sobol points' stratification).
 pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
     let (a, b) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
-    let (r, phi) = if a == 0.0 && b == 0.0 {
-        (0.0, 0.0)
+    // The concentric map's angle is `theta` (|theta| <= pi/4) from the x axis, or from the y
+    // axis the other way: cosine and sine of `theta` by their Taylor series, whose error there
+    // is below 4e-7 (libm's sincosf cost a tenth of a path vertex).
+    let (r, theta, x_axis) = if a == 0.0 && b == 0.0 {
+        (0.0, 0.0, true)
     } else if a.abs() > b.abs() {
-        (a, FRAC_PI_4 * (b / a))
+        (a, FRAC_PI_4 * (b / a), true)
     } else {
-        (b, FRAC_PI_2 - FRAC_PI_4 * (a / b))
+        (b, FRAC_PI_4 * (a / b), false)
     };
-    let (x, y) = (r * phi.cos(), r * phi.sin());
+    let t2 = theta * theta;
+    let sin = theta * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0)));
+    let cos = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)));
+    let (x, y) = if x_axis {
+        (r * cos, r * sin)
+    } else {
+        (r * sin, r * cos)
+    };
     let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    // `t`, `s` and `n` are orthonormal, so the direction is a unit vector (to rounding).
     let (t, s) = n.any_orthonormal_pair();
-    (t * x + s * y + n * z).normalize()
+    t * x + s * y + n * z
 }
 
 /// A uniform number in [0, 1) from the top 24 bits of a hash.
@@ -206,8 +217,8 @@ impl Integrator<'_> {
         }
         // The physical model's diffuse term; GI replaces the ambient term (never added).
         l += beta * mat.albedo * (kd * FRAC_1_PI) * direct;
-        let (take_d, take_m) = if v.chain {
-            (diffuse_on, mat.ks > 0.0)
+        let (take_d, take_m) = if v.chain || mat.ks <= 0.0 {
+            (diffuse_on, v.chain && mat.ks > 0.0)
         } else {
             let u = unit_f32(hash(&[p.pixel, p.sample, stream, 0x4C42]));
             (u < kd && diffuse_on, u >= kd)
@@ -285,9 +296,7 @@ impl Integrator<'_> {
         let (li, area) = match lights.fans.get(lt.light as usize) {
             Some(fan) if !fan.is_empty() => {
                 let k = (0..fan.len())
-                    .max_by(|&a, &b| {
-                        inside(&fan[a].tri, y).total_cmp(&inside(&fan[b].tri, y))
-                    })
+                    .max_by(|&a, &b| inside(&fan[a].tri, y).total_cmp(&inside(&fan[b].tri, y)))
                     .unwrap_or(0);
                 (
                     (lights.area_tris.len() + lt.light as usize * MAX_POLYGON + k) as u32,
@@ -338,11 +347,15 @@ mod tests {
         for i in 0..k {
             let d = cosine_hemisphere(sobol2(i, 7), n);
             let c = n.dot(d) as f64;
-            assert!(c >= -1e-6 && (d.length() - 1.0).abs() < 1e-5);
+            assert!(c >= -1e-6 && (d.length() - 1.0).abs() < 2e-6);
             c1 += c;
             c2 += c * c;
         }
-        assert!((c1 / k as f64 - 2.0 / 3.0).abs() < 1e-3, "{}", c1 / k as f64);
+        assert!(
+            (c1 / k as f64 - 2.0 / 3.0).abs() < 1e-3,
+            "{}",
+            c1 / k as f64
+        );
         assert!((c2 / k as f64 - 0.5).abs() < 1e-3, "{}", c2 / k as f64);
     }
 

@@ -11,11 +11,13 @@ mod gi;
 mod group;
 mod packets;
 mod path;
+mod radiosity;
 mod record;
 
 pub use counts::RayCounts;
 pub use gi::{GI_RR_DEPTH, cosine_hemisphere};
 pub use path::{Path, SURFACE_WEIGHT};
+pub use radiosity::{VPL_CLAMP, VPL_PATHS, Vpl, VplSets, trace_vpls};
 pub use record::{DeepLayout, MAX_SLOTTED_LIGHTS, Recorder, Term, light_factors};
 
 use crate::geometry::fan::{Fan, Segments};
@@ -125,4 +127,6 @@ pub struct Scratch {
     exact: ExactScratch,
     live: Vec<u32>,
     mis: gi::MisScratch,
+    /// Instant radiosity's VPL sets for the pixel samples being traced (`--gi radiosity`).
+    pub vpls: VplSets,
 }

@@ -45,6 +45,7 @@ impl Integrator<'_> {
             && self.settings.classify_shadows
             && !self.settings.signatures
             && !self.settings.russian_roulette
+            && self.settings.gi == super::GiMode::Off
             && scratch.record.is_none();
         while !live.is_empty() {
             for group in live.chunks(LANES) {

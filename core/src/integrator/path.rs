@@ -190,6 +190,14 @@ impl Integrator<'_> {
                     counts,
                     scratch,
                 );
+                // Instant radiosity: the indirect light from the VPLs that stand for at most
+                // the bounces left.
+                let direct = if self.settings.gi == super::GiMode::Radiosity {
+                    let left = self.settings.max_depth - depth;
+                    direct + self.vpl_irradiance::<I>(&sp, up, p.sample, left, counts, scratch)
+                } else {
+                    direct
+                };
                 if depth == 0 {
                     p.primary_class = scratch.classes;
                 }

@@ -53,6 +53,9 @@ pub struct PreparedScene {
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
+    /// The triangles that can stand between two points of the scene ([`Occluders::interior`]),
+    /// for instant radiosity's shadow rays; built on first use.
+    interior_occluders: std::sync::OnceLock<Occluders>,
 }
 
 impl PreparedScene {
@@ -145,6 +148,7 @@ impl PreparedScene {
         PreparedScene {
             origin,
             all_occluders: std::sync::OnceLock::new(),
+            interior_occluders: std::sync::OnceLock::new(),
             bvh,
             prims,
             lights,
@@ -176,6 +180,13 @@ impl PreparedScene {
     pub fn all_occluders(&self) -> &Occluders {
         self.all_occluders
             .get_or_init(|| Occluders::everything(&self.bvh))
+    }
+
+    /// The triangles that can block a segment between two points of the scene (the walls of
+    /// a room cannot); built on first use.
+    pub fn interior_occluders(&self) -> &Occluders {
+        self.interior_occluders
+            .get_or_init(|| Occluders::interior(&self.bvh, &self.bvh.bounds()))
     }
 
     /// Bytes the prepared scene holds on the heap (the BVH, primitive kinds, occluder sets and

@@ -105,9 +105,15 @@ impl RenderContext {
             settings.height,
             accel.origin,
         );
+        let mut shade = ShadeParams::from_scene(scene, settings.model);
+        if settings.gi != crate::scene::GiMode::Off
+            && settings.model == crate::scene::ShadingModel::Physical
+        {
+            shade.ambient = 0.0; // global illumination replaces the ambient term
+        }
         RenderContext {
             accel,
-            shade: ShadeParams::from_scene(scene, settings.model),
+            shade,
             settings: settings.clone(),
             camera,
             deep: None,
@@ -118,6 +124,11 @@ impl RenderContext {
     /// This context with the deep framebuffer's terms recorded, if the scene allows (the error
     /// says why not).
     pub fn with_deep(mut self) -> Result<Self, String> {
+        if self.settings.gi != crate::scene::GiMode::Off
+            && self.settings.model == crate::scene::ShadingModel::Physical
+        {
+            return Err("global illumination's indirect light is not kept per term".into());
+        }
         let layout = DeepLayout::new(
             &self.accel.lights,
             self.shade.materials.len(),
@@ -280,6 +291,19 @@ fn render_tile_with<I: Intersector>(
         deep: None,
     };
     let mut scratch = Scratch::default();
+    if integrator.settings.gi == crate::scene::GiMode::Radiosity {
+        // The VPL sets of this pass's pixel samples (each a function of the seed and the
+        // sample only, so every tile traces the same ones).
+        scratch.vpls = crate::integrator::VplSets::trace::<I>(
+            &ctx.accel,
+            &ctx.shade,
+            s.max_depth,
+            s.seed,
+            samples.start as u64..samples.end as u64,
+            s.vpl_clamp,
+            &mut out.rays,
+        );
+    }
     // Deep terms: per pixel of the current row, then the tile's.
     let slots = record.map_or(0, |l| l.slots());
     // (Shared by the flush closure and the row loop.)

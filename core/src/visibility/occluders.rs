@@ -118,6 +118,58 @@ impl Occluders {
             }
         }
         let light_box = Bounds3::of_points(light_points.iter().copied());
+        Self::from_mask(scene, &keep, kept, &light_box, mag, share_min)
+    }
+
+    /// The triangles that can stand between two points of the scene's bounding box
+    /// `scene_box`: those whose plane has part of the box strictly on each side. A wall on the
+    /// box's face cannot (instant radiosity's shadow rays run between two surface points).
+    pub fn interior(scene: &Bvh, scene_box: &Bounds3) -> Occluders {
+        let (lo, hi) = scene_box.as_dvec3();
+        let corners: Vec<DVec3> = (0..8)
+            .map(|i| {
+                DVec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let mag = corners
+            .iter()
+            .fold(0.0f64, |m, c| m.max(c.abs().max_element()));
+        let tol = 1e-9 * mag.max(1e-30);
+        let n = scene.len();
+        let keep: Vec<bool> = (0..n as u32)
+            .map(|i| {
+                let v = scene.triangle(i).v.map(|v| v.as_dvec3());
+                let nrm = (v[1] - v[0]).cross(v[2] - v[0]);
+                let len = nrm.length();
+                if len.is_nan() || len <= 0.0 {
+                    return false; // degenerate: blocks nothing
+                }
+                let nrm = nrm / len;
+                let d = nrm.dot(v[0]);
+                let below = corners.iter().any(|c| nrm.dot(*c) - d < -tol);
+                let above = corners.iter().any(|c| nrm.dot(*c) - d > tol);
+                below && above
+            })
+            .collect();
+        let kept = keep.iter().filter(|k| **k).count();
+        Self::from_mask(scene, &keep, kept, &Bounds3::EMPTY, mag, SHARE_MIN)
+    }
+
+    /// The set of the `kept` triangles that `keep` marks, isolated from `light_box` if no
+    /// triangle comes near it (`mag`: the scene's size).
+    fn from_mask(
+        scene: &Bvh,
+        keep: &[bool],
+        kept: usize,
+        light_box: &Bounds3,
+        mag: f64,
+        share_min: usize,
+    ) -> Occluders {
+        let n = scene.len();
         let margin = 1e-4 * mag as f32;
         let mut bounds = Bounds3::EMPTY;
         let mut isolated = true;

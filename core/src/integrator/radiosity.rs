@@ -1,0 +1,325 @@
+//! Instant radiosity (Keller 1997; `--gi radiosity`, physical model): light paths traced from
+//! the lights leave a virtual point light (VPL) at every surface they reach; camera paths take
+//! the direct light from the usual estimators and the indirect light from the VPLs, one shadow
+//! ray each, as from point lights with a cosine lobe.
+//!
+//! Pixel sample `k` of every pixel gathers from the same set of [`VPL_PATHS`] light paths (set
+//! `k`, a function of the seed and `k` only), so a pass's VPLs are shared by the whole image and
+//! each pass brings a fresh set. A VPL reached after `j` surface hits stands for paths with `j`
+//! bounces between the light and the gathering point, so a camera vertex `k` mirror bounces
+//! deep gathers the VPLs with `j <= max_depth - k`: the paths of `--gi path` at the same depth,
+//! except those that reach a light through a mirror after a diffuse vertex (a VPL cannot
+//! reflect specularly).
+//!
+//! A VPL's `1/d²` makes the estimator's variance unbounded near surfaces; with the clamp on, the
+//! geometric term `cos·cos/d²` is bounded by `1 / (VPL_CLAMP · r)²` (`r` the scene's bounding
+//! radius), which removes energy near corners (bias, reported by the bench against `path`).
+
+use super::gi::cosine_hemisphere;
+use super::{Integrator, RayCounts, Scratch};
+use crate::geometry::lanes::reflect;
+use crate::geometry::{Intersector, Ray, SHADOW_T_MAX, ShadingPoint, gamma};
+use crate::prepared::{PreparedScene, Prim};
+use crate::sampling::{hash, sobol2, square_to_triangle};
+use crate::shading::ShadeParams;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Light paths per VPL set (per pixel sample).
+pub const VPL_PATHS: u32 = 64;
+
+/// The clamp's distance as a fraction of the scene's bounding radius.
+pub const VPL_CLAMP: f32 = 0.1;
+
+/// A virtual point light.
+#[derive(Clone, Copy, Debug)]
+pub struct Vpl {
+    /// Position.
+    pub p: Vec3,
+    /// `p` pushed off its surface past its rounding error, to the side of `n`: the far end of
+    /// every shadow segment to it (the side every receiver lies on).
+    pub p_off: Vec3,
+    /// Unit normal on the side the light arrived from (the VPL shines into that side).
+    pub n: Vec3,
+    /// Flux times the surface's diffuse BRDF `(1-ks)·albedo/π`, over the set's path count:
+    /// the irradiance it gives a point at distance `d` is `weight · cos_y · cos_x / d²`.
+    pub weight: Vec3,
+    /// Surface hits of its light path up to it (1: the first surface the light reached).
+    pub bounces: u32,
+    /// It lies on one of the scene's interior occluders ([`PreparedScene::interior_occluders`]).
+    pub on_occluder: bool,
+}
+
+/// The VPLs of one set: [`VPL_PATHS`] light paths of at most `max_bounces` surface hits,
+/// quasi-random (Owen-scrambled Sobol per dimension pair) under `seed` and `set`.
+pub fn trace_vpls<I: Intersector>(
+    accel: &PreparedScene,
+    shade: &ShadeParams,
+    max_bounces: u32,
+    seed: u64,
+    set: u64,
+    counts: &mut RayCounts,
+) -> Vec<Vpl> {
+    let lights = &accel.lights;
+    let mut out = Vec::new();
+    // Light selection by power: area triangles (pi * area * radiance) and point lights
+    // (4 pi * intensity), by luminance.
+    let lum = |c: Vec3| c.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+    let mut cdf: Vec<f32> = Vec::with_capacity(lights.area_tris.len() + lights.points.len());
+    let mut total = 0.0f32;
+    for lt in &lights.area_tris {
+        total += PI * lt.area * lum(lights.areas[lt.light as usize].radiance);
+        cdf.push(total);
+    }
+    for p in &lights.points {
+        total += 4.0 * PI * lum(p.intensity);
+        cdf.push(total);
+    }
+    if max_bounces == 0 || total.is_nan() || total <= 0.0 {
+        return out;
+    }
+    let m = VPL_PATHS as u64;
+    let bvh = &accel.bvh;
+    for i in 0..m {
+        let index = set * m + i;
+        let dim = |d: u64| sobol2(index, hash(&[seed, d, 0x5650]));
+        // Pick a light, a point on it and a direction.
+        let u0 = dim(0);
+        let pick = u0.x * total;
+        let k = cdf.partition_point(|c| *c <= pick).min(cdf.len() - 1);
+        let p_sel = (cdf[k] - if k == 0 { 0.0 } else { cdf[k - 1] }) / total;
+        if p_sel.is_nan() || p_sel <= 0.0 {
+            continue;
+        }
+        let (mut ray, mut beta) = if k < lights.area_tris.len() {
+            let lt = &lights.area_tris[k];
+            let b = square_to_triangle(u0.y, dim(1).x);
+            let y = lt.tri.point(b[1], b[2]);
+            let err = crate::geometry::point_error(&lt.tri.v, b[0], b[1], b[2]);
+            let n = lt.tri.n;
+            let d = cosine_hemisphere(dim(2), n);
+            let o = crate::geometry::offset_ray_origin(y, err, n, d);
+            // Le cos / (p_sel / A * cos / pi).
+            let le = lights.areas[lt.light as usize].radiance;
+            (Ray::new(o, d), le * (PI * lt.area / p_sel))
+        } else {
+            let pl = &lights.points[k - lights.area_tris.len()];
+            let u = dim(2);
+            let z = 1.0 - 2.0 * u.x;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = 2.0 * PI * u.y;
+            let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+            // I / (p_sel / (4 pi)).
+            (Ray::new(pl.p, d), pl.intensity * (4.0 * PI / p_sel))
+        };
+        let beta0 = beta.max_element();
+        for bounce in 1..=max_bounces {
+            counts.indirect += 1;
+            let Some(hit) = bvh.closest::<I>(&ray, f32::INFINITY) else {
+                break;
+            };
+            let Prim::Surface(mi) = accel.prims[hit.prim as usize] else {
+                break; // lights are black
+            };
+            let mat = &shade.materials[mi as usize];
+            let tri = bvh.triangle(hit.prim);
+            let sp = ShadingPoint::on(tri, hit.tri.b1, hit.tri.b2, ray.d);
+            let kd = 1.0 - mat.ks;
+            if kd > 0.0 && mat.albedo != Vec3::ZERO {
+                out.push(Vpl {
+                    p: sp.p,
+                    p_off: crate::geometry::offset_ray_origin(sp.p, sp.err, sp.n, sp.n),
+                    n: sp.n,
+                    weight: beta * mat.albedo * (kd / (PI * m as f32)),
+                    bounces: bounce,
+                    on_occluder: accel.interior_occluders().contains(hit.prim),
+                });
+            }
+            if bounce == max_bounces {
+                break;
+            }
+            // Continue by one lobe: mirror with probability ks (weight 1), else diffuse
+            // (weight albedo), then Russian roulette past a few bounces.
+            let u = dim(3 + bounce as u64);
+            let up = sp.spawn(sp.n);
+            let d = if u.x < mat.ks {
+                Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()))
+            } else {
+                beta *= mat.albedo;
+                cosine_hemisphere(Vec2::new(u.y, dim(40 + bounce as u64).x), sp.n)
+            };
+            if bounce >= super::GI_RR_DEPTH {
+                // Russian roulette on the throughput relative to the light's.
+                let q = (beta.max_element() / beta0).min(1.0);
+                if dim(80 + bounce as u64).y >= q {
+                    break;
+                }
+                beta /= q;
+            }
+            ray = Ray::new(up, d);
+        }
+    }
+    out
+}
+
+/// The VPL sets of a run of pixel samples (a tile's pass), with the clamp bound.
+#[derive(Default)]
+pub struct VplSets {
+    /// Set `first + i` is `sets[i]`.
+    pub sets: Vec<Vec<Vpl>>,
+    /// The pixel sample of `sets[0]`.
+    pub first: u64,
+    /// Bound of the geometric term `cos·cos/d²` (infinite: no clamp).
+    pub clamp: f32,
+    /// The interior occluders when few enough for the shared-origin fan.
+    pub fan_candidates: Option<Vec<u32>>,
+    /// Scratch: the VPLs whose segments go to the fan.
+    picked: Vec<u32>,
+}
+
+impl VplSets {
+    /// The sets of pixel samples `samples` under `seed`, with light paths of at most
+    /// `max_bounces` surface hits.
+    #[allow(clippy::too_many_arguments)]
+    pub fn trace<I: Intersector>(
+        accel: &PreparedScene,
+        shade: &ShadeParams,
+        max_bounces: u32,
+        seed: u64,
+        samples: std::ops::Range<u64>,
+        clamp: bool,
+        counts: &mut RayCounts,
+    ) -> VplSets {
+        VplSets {
+            first: samples.start,
+            sets: samples
+                .map(|k| trace_vpls::<I>(accel, shade, max_bounces, seed, k, counts))
+                .collect(),
+            clamp: if clamp {
+                clamp_bound(accel)
+            } else {
+                f32::INFINITY
+            },
+            fan_candidates: {
+                let occ = accel.interior_occluders();
+                (occ.len() <= super::FAN_CANDIDATES).then(|| occ.prims(&accel.bvh).collect())
+            },
+            picked: Vec::new(),
+        }
+    }
+
+    /// The set of pixel sample `sample` (empty if not traced).
+    pub fn set(&self, sample: u64) -> &[Vpl] {
+        sample
+            .checked_sub(self.first)
+            .and_then(|i| self.sets.get(i as usize))
+            .map_or(&[], |s| s.as_slice())
+    }
+}
+
+/// Clamp bound of the geometric term for `accel`'s scene (see [`VPL_CLAMP`]).
+pub fn clamp_bound(accel: &PreparedScene) -> f32 {
+    let b = accel.bvh.bounds();
+    let r = 0.5 * (b.max - b.min).length() * VPL_CLAMP;
+    if r > 0.0 {
+        1.0 / (r * r)
+    } else {
+        f32::INFINITY
+    }
+}
+
+impl Integrator<'_> {
+    /// The irradiance at `sp` (shadow rays leaving from `up`) from the VPLs of pixel sample
+    /// `sample`'s set (in `scratch.vpls`) with at most `max_bounces` bounces, one shadow
+    /// segment each: against the scene's few interior occluders all at once in the
+    /// shared-origin [`crate::geometry::fan::Fan`] where the VPL lies on none of them (nothing
+    /// can then sit at the segment's far end), else ray by ray.
+    pub(super) fn vpl_irradiance<I: Intersector>(
+        &self,
+        sp: &ShadingPoint,
+        up: Vec3,
+        sample: u64,
+        max_bounces: u32,
+        counts: &mut RayCounts,
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        let bvh = &self.accel.bvh;
+        let Scratch {
+            vpls,
+            fan,
+            segments,
+            blocked,
+            weights,
+            ..
+        } = scratch;
+        let occ = self.accel.interior_occluders();
+        let use_fan = I::WATERTIGHT && vpls.fan_candidates.is_some();
+        segments.clear();
+        weights.clear();
+        let mut e = Vec3::ZERO;
+        // Facing VPLs: those for the fan become segments (their index in `weights`' place),
+        // the others are tested now.
+        let mut picked: Vec<u32> = std::mem::take(&mut vpls.picked);
+        picked.clear();
+        let set = vpls.set(sample);
+        for (k, v) in set.iter().enumerate() {
+            if v.bounces > max_bounces {
+                continue;
+            }
+            let w = v.p - sp.p;
+            let d2 = w.length_squared();
+            let cos_x = sp.n.dot(w);
+            let cos_y = -v.n.dot(w);
+            if cos_x <= 0.0 || cos_y <= 0.0 || d2.is_nan() || d2 <= 0.0 {
+                continue;
+            }
+            let g = (cos_x * cos_y / (d2 * d2)).min(vpls.clamp);
+            // `spawn_ray_to(up, sp.n, v.p, err, v.n)` with the far end's offset made once per
+            // VPL: the segment must clearly leave one plane and approach the other.
+            let d = v.p_off - up;
+            let l1 = d.abs().element_sum();
+            let (leave, arrive) = (sp.n.dot(d), -v.n.dot(d));
+            if !(leave > gamma(5) * l1 && arrive > gamma(5) * l1) {
+                continue;
+            }
+            let t_max = if arrive * 8.0 >= l1 {
+                SHADOW_T_MAX
+            } else {
+                SHADOW_T_MAX - gamma(2) * l1 / arrive
+            };
+            let ray = Ray::new(up, d);
+            if occ.is_empty() {
+                counts.shadow_skipped += 1;
+                e += v.weight * g;
+            } else if use_fan && !v.on_occluder {
+                segments.push(ray.d, t_max);
+                weights.push(g);
+                picked.push(k as u32);
+            } else {
+                counts.shadow += 1;
+                if !occ.any_hit::<I>(bvh, &ray, t_max) {
+                    e += v.weight * g;
+                }
+            }
+        }
+        if !picked.is_empty()
+            && let Some(cands) = &vpls.fan_candidates
+        {
+            counts.shadow += picked.len() as u64;
+            fan.reset(up);
+            for &c in cands {
+                fan.push(bvh.triangle(c));
+            }
+            blocked.clear();
+            blocked.resize(picked.len(), false);
+            fan.occlude(segments, blocked);
+            for ((&k, &g), &b) in picked.iter().zip(weights.iter()).zip(blocked.iter()) {
+                if !b {
+                    e += set[k as usize].weight * g;
+                }
+            }
+        }
+        vpls.picked = picked;
+        e
+    }
+}
