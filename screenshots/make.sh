@@ -78,5 +78,7 @@ shot previewer-spp 900 PENUMBRA_VIEW=samples
 shot previewer-class 900 PENUMBRA_SPP=4 PENUMBRA_VIEW=class
 # The ACES tone curve (display only), camera bookmarks in the Camera section, a render region.
 shot previewer-aces 900 PENUMBRA_SPP=4 PENUMBRA_TONE=aces
+shot previewer-gi 900 PENUMBRA_SPP=32 PENUMBRA_GI=path
+shot previewer-radiosity 900 PENUMBRA_SPP=8 PENUMBRA_GI=radiosity
 shot previewer-views 900 PENUMBRA_SPP=4 PENUMBRA_VIEWS=start,overview
 shot previewer-region 900 PENUMBRA_SPP=16 PENUMBRA_REGION=250,190,150,120

@@ -64,6 +64,18 @@ impl PenumbraApp {
             }
             Err(_) => {}
         }
+        if let Ok(name) = std::env::var("PENUMBRA_GI") {
+            use penumbra_core::names::Named;
+            match penumbra_core::scene::GiMode::from_name(&name) {
+                Some(g) => {
+                    // GI is the physical model's, without ambient.
+                    self.model.settings.model = penumbra_core::scene::ShadingModel::Physical;
+                    self.model.scene.ambient = 0.0;
+                    self.model.settings.gi = g;
+                }
+                None => self.error = Some(format!("PENUMBRA_GI: no mode \"{name}\"")),
+            }
+        }
         if let Ok(name) = std::env::var("PENUMBRA_TONE") {
             match penumbra_core::image_io::ToneCurve::parse(&name) {
                 Some(t) => self.model.tone = t,

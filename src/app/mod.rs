@@ -10,7 +10,8 @@
 //! `PENUMBRA_NOISE_THRESHOLD=T` sets the noise threshold (0: off),
 //! `PENUMBRA_VIEW=image|samples|class` picks the view mode, `PENUMBRA_TONE=clip|aces` the tone
 //! curve, `PENUMBRA_VIEWS=A,B` adds camera bookmarks of the start camera (Camera section open),
-//! `PENUMBRA_REGION=X,Y,W,H` sets a render region, `PENUMBRA_MAX_PASSES=N` stops after
+//! `PENUMBRA_REGION=X,Y,W,H` sets a render region, `PENUMBRA_GI=path|radiosity`
+//! global illumination, `PENUMBRA_MAX_PASSES=N` stops after
 //! N passes (a mid-convergence state), `PENUMBRA_FRESH=1` ignores and does not write the saved
 //! state, `PENUMBRA_THREADS=N` sets the tracing threads,
 //! `PENUMBRA_TRACE_TIMING=1` logs frame times and latencies to stderr, `PENUMBRA_TIMING_SCRIPT=1`
@@ -39,7 +40,6 @@ pub use model::{Action, Model, PREVIEW_NOISE_THRESHOLD};
 use bridge::Bridge;
 use files::{Files, Purpose};
 use hooks::{env_flag, env_u32};
-use penumbra_core::integrator::DeepLayout;
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::render::{PassPlan, RenderContext, RenderSettings, Reshade, pass_plan};
 use penumbra_core::scene::{self, LightMode, Material, Scene};
@@ -579,8 +579,8 @@ impl PenumbraApp {
         ctx.region = self.model.region;
         if scale == 1 {
             // Full-resolution jobs keep the deep framebuffer, so color edits re-shade.
-            ctx.deep =
-                DeepLayout::new(&ctx.accel.lights, ctx.shade.materials.len(), s.max_depth).ok();
+            // (Not under global illumination: a color change then retraces.)
+            ctx.deep = ctx.deep_layout().ok();
         }
         let generation = self.bridge.start(Arc::new(ctx), plan, scale, full);
         self.bridge.stats.retrace = retrace_reason;

@@ -124,18 +124,26 @@ impl RenderContext {
     /// This context with the deep framebuffer's terms recorded, if the scene allows (the error
     /// says why not).
     pub fn with_deep(mut self) -> Result<Self, String> {
+        self.deep = Some(self.deep_layout()?);
+        Ok(self)
+    }
+
+    /// The deep framebuffer's layout for this context, if the scene and settings allow one
+    /// (the error says why not).
+    pub fn deep_layout(&self) -> Result<DeepLayout, String> {
         if self.settings.gi != crate::scene::GiMode::Off
             && self.settings.model == crate::scene::ShadingModel::Physical
         {
-            return Err("global illumination's indirect light is not kept per term".into());
+            return Err(
+                "global illumination's bounced light is not kept per term (a color change retraces)"
+                    .into(),
+            );
         }
-        let layout = DeepLayout::new(
+        DeepLayout::new(
             &self.accel.lights,
             self.shade.materials.len(),
             self.settings.max_depth,
-        )?;
-        self.deep = Some(layout);
-        Ok(self)
+        )
     }
 
     /// An empty film for this context's renders (with a deep framebuffer when it records one).
