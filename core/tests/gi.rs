@@ -73,6 +73,14 @@ fn gi_settings(scene: &Scene, depth: u32, spp: u32, seed: u64) -> RenderSettings
     s
 }
 
+/// Mean and standard error of the mean of `v`.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
 /// Mean and standard error of the pixels' red channel.
 fn pixel_stats(scene: &Scene, s: &RenderSettings) -> (f64, f64) {
     let film = render_image(scene, s, 2);
@@ -81,10 +89,7 @@ fn pixel_stats(scene: &Scene, s: &RenderSettings) -> (f64, f64) {
         .map(|(x, y)| film.pixel(x, y).x as f64)
         .collect();
     assert!(v.iter().all(|x| x.is_finite()));
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    mean_se(&v)
 }
 
 #[test]
@@ -154,10 +159,7 @@ fn image_mean(scene: &Scene, s: &RenderSettings, seeds: u64) -> (f64, f64) {
                 / (s.width * s.height) as f64
         })
         .collect();
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    mean_se(&v)
 }
 
 #[test]
@@ -244,9 +246,7 @@ fn agrees_with_brute_force_path_tracing() {
     let scene = diffuse_seed(32, 24);
     let (a, sa) = image_mean(&scene, &gi_settings(&scene, 2, 16, 0), 4);
     let batches: Vec<f64> = (0..8).map(|b| brute_force(&scene, 2, 1024, b)).collect();
-    let n = batches.len() as f64;
-    let m = batches.iter().sum::<f64>() / n;
-    let sb = (batches.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let (m, sb) = mean_se(&batches);
     let se = (sa * sa + sb * sb).sqrt();
     eprintln!("penumbra {a} ± {sa}, brute force {m} ± {sb}");
     assert!(
@@ -307,7 +307,6 @@ fn unclamped_radiosity_converges_to_path_tracing() {
     let (a, sa) = image_mean(&scene, &path, 8);
     let (b, sb) = image_mean(&scene, &rad, 8);
     let se = (sa * sa + sb * sb).sqrt();
-    eprintln!("path {a} ± {sa}, radiosity {b} ± {sb}");
     assert!(a > 1e-3, "the upper plate is lit: {a}");
     assert!(
         (a - b).abs() <= 3.0 * se,
@@ -355,4 +354,35 @@ fn gi_renders_are_deterministic_and_finite() {
         assert_eq!(a, b, "{gi:?}: same seed, same image (any thread count)");
         assert!(a.iter().all(|c| c.is_finite() && c.min_element() >= 0.0));
     }
+}
+
+#[test]
+fn interior_occluders_block_every_segment_the_scene_blocks() {
+    // Radiosity's shadow segments run between points of the scene; only triangles whose plane
+    // cuts the bounding box can block those. Brute force: random segments inside the seed
+    // room's box meet a triangle exactly when they meet an interior occluder.
+    let scene = seed_scene();
+    let accel = PreparedScene::new(&scene, LightMode::Area);
+    let occ = accel.interior_occluders();
+    assert!(
+        !occ.is_empty() && occ.len() < accel.bvh.len(),
+        "{} of {}",
+        occ.len(),
+        accel.bvh.len()
+    );
+    let b = accel.bvh.bounds();
+    let at = |h: u64| {
+        let u = |i: u64| (hash(&[h, i]) >> 40) as f32 / (1u64 << 24) as f32;
+        b.min + (b.max - b.min) * Vec3::new(u(0), u(1), u(2))
+    };
+    let mut blocked = 0;
+    for k in 0..20_000u64 {
+        let (p, q) = (at(2 * k), at(2 * k + 1));
+        let ray = Ray::new(p, q - p);
+        let all = accel.bvh.any_hit::<WatertightIntersector>(&ray, 1.0);
+        let inner = occ.any_hit::<WatertightIntersector>(&accel.bvh, &ray, 1.0);
+        assert_eq!(all, inner, "segment {k}: {p} -> {q}");
+        blocked += all as u32;
+    }
+    assert!(blocked > 100, "the test must meet occluders: {blocked}");
 }

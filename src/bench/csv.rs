@@ -35,7 +35,7 @@ mod tests {
         rows[0].penumbra_rel_rmse = 0.25;
         let text = csv(&rows).expect("writes");
         assert!(text.starts_with(
-            "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse,penumbra_rel_rmse,mode\n"
+            "scene,model,sampler,intersector,spp,light_samples,seconds,rays,rel_rmse,penumbra_rel_rmse,mode,gi\n"
         ));
         let back = parse_csv(&text).expect("reads");
         assert_eq!(back[0], rows[0]);

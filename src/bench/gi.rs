@@ -167,8 +167,15 @@ mod tests {
             // More samples, less error (radiosity's bias aside, which is far below 1 spp's noise).
             assert!(l[2].rel_rmse < l[0].rel_rmse, "{l:?}");
         }
+        // The CSV keeps every value (the penumbra column is NaN here, which no row equals).
         let csv = super::super::csv(&rows).expect("writes");
-        assert_eq!(super::super::parse_csv(&csv).expect("reads"), rows);
+        let back = super::super::parse_csv(&csv).expect("reads");
+        assert_eq!(super::super::csv(&back).expect("writes"), csv);
+        assert!(
+            back.iter()
+                .zip(&rows)
+                .all(|(a, b)| a.rel_rmse == b.rel_rmse && a.gi == b.gi)
+        );
         assert!(time_to(&rows, "path", SamplerKind::Sobol, 10.0).is_some());
     }
 }

@@ -90,6 +90,19 @@ impl Bounds3 {
     pub fn as_dvec3(&self) -> (DVec3, DVec3) {
         (self.min.as_dvec3(), self.max.as_dvec3())
     }
+
+    /// The eight corners in `f64`, corner `i` taking `max` on the axes of `i`'s set bits
+    /// (x: 1, y: 2, z: 4).
+    pub fn corners_f64(&self) -> [DVec3; 8] {
+        let (lo, hi) = self.as_dvec3();
+        std::array::from_fn(|i| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+    }
 }
 
 #[cfg(test)]

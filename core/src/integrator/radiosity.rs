@@ -162,19 +162,48 @@ pub fn trace_vpls<I: Intersector>(
     out
 }
 
+/// One VPL set as a structure of arrays, so that the gather's loop over it runs in vector lanes.
+#[derive(Clone, Debug, Default)]
+pub struct VplSet {
+    /// The VPLs.
+    pub vpls: Vec<Vpl>,
+    /// Per VPL: position, normal and offset far end, by component.
+    p: [Vec<f32>; 3],
+    n: [Vec<f32>; 3],
+    off: [Vec<f32>; 3],
+    /// Per VPL: its bounces.
+    bounces: Vec<u32>,
+}
+
+impl VplSet {
+    /// The set of `vpls`.
+    pub fn new(vpls: Vec<Vpl>) -> VplSet {
+        let col = |f: &dyn Fn(&Vpl) -> f32| vpls.iter().map(f).collect::<Vec<f32>>();
+        VplSet {
+            p: [col(&|v| v.p.x), col(&|v| v.p.y), col(&|v| v.p.z)],
+            n: [col(&|v| v.n.x), col(&|v| v.n.y), col(&|v| v.n.z)],
+            off: [
+                col(&|v| v.p_off.x),
+                col(&|v| v.p_off.y),
+                col(&|v| v.p_off.z),
+            ],
+            bounces: vpls.iter().map(|v| v.bounces).collect(),
+            vpls,
+        }
+    }
+}
+
 /// The VPL sets of a run of pixel samples (a tile's pass), with the clamp bound.
 #[derive(Default)]
 pub struct VplSets {
     /// Set `first + i` is `sets[i]`.
-    pub sets: Vec<Vec<Vpl>>,
+    pub sets: Vec<VplSet>,
     /// The pixel sample of `sets[0]`.
     pub first: u64,
     /// Bound of the geometric term `cos·cos/d²` (infinite: no clamp).
     pub clamp: f32,
     /// The interior occluders when few enough for the shared-origin fan.
     pub fan_candidates: Option<Vec<u32>>,
-    /// Scratch: the VPLs whose segments go to the fan.
-    picked: Vec<u32>,
 }
 
 impl VplSets {
@@ -193,7 +222,7 @@ impl VplSets {
         VplSets {
             first: samples.start,
             sets: samples
-                .map(|k| trace_vpls::<I>(accel, shade, max_bounces, seed, k, counts))
+                .map(|k| VplSet::new(trace_vpls::<I>(accel, shade, max_bounces, seed, k, counts)))
                 .collect(),
             clamp: if clamp {
                 clamp_bound(accel)
@@ -204,16 +233,14 @@ impl VplSets {
                 let occ = accel.interior_occluders();
                 (occ.len() <= super::FAN_CANDIDATES).then(|| occ.prims(&accel.bvh).collect())
             },
-            picked: Vec::new(),
         }
     }
 
     /// The set of pixel sample `sample` (empty if not traced).
-    pub fn set(&self, sample: u64) -> &[Vpl] {
+    pub fn set(&self, sample: u64) -> Option<&VplSet> {
         sample
             .checked_sub(self.first)
             .and_then(|i| self.sets.get(i as usize))
-            .map_or(&[], |s| s.as_slice())
     }
 }
 
@@ -231,9 +258,11 @@ pub fn clamp_bound(accel: &PreparedScene) -> f32 {
 impl Integrator<'_> {
     /// The irradiance at `sp` (shadow rays leaving from `up`) from the VPLs of pixel sample
     /// `sample`'s set (in `scratch.vpls`) with at most `max_bounces` bounces, one shadow
-    /// segment each: against the scene's few interior occluders all at once in the
-    /// shared-origin [`crate::geometry::fan::Fan`] where the VPL lies on none of them (nothing
-    /// can then sit at the segment's far end), else ray by ray.
+    /// segment each. The segments are set up for the whole set at once, branch-free in vector
+    /// lanes, and tested against the scene's interior occluders together in the shared-origin
+    /// [`crate::geometry::fan::Fan`] where the VPL lies on none of them (nothing can then sit
+    /// at the segment's far end); the others, and every segment where the occluders are too
+    /// many for the fan, ray by ray.
     pub(super) fn vpl_irradiance<I: Intersector>(
         &self,
         sp: &ShadingPoint,
@@ -250,76 +279,106 @@ impl Integrator<'_> {
             segments,
             blocked,
             weights,
+            candidates,
             ..
         } = scratch;
+        let Some(set) = vpls.set(sample) else {
+            return Vec3::ZERO;
+        };
         let occ = self.accel.interior_occluders();
-        let use_fan = I::WATERTIGHT && vpls.fan_candidates.is_some();
-        segments.clear();
-        weights.clear();
-        let mut e = Vec3::ZERO;
-        // Facing VPLs: those for the fan become segments (their index in `weights`' place),
-        // the others are tested now.
-        let mut picked: Vec<u32> = std::mem::take(&mut vpls.picked);
-        picked.clear();
-        let set = vpls.set(sample);
-        for (k, v) in set.iter().enumerate() {
-            if v.bounces > max_bounces {
-                continue;
-            }
-            let w = v.p - sp.p;
-            let d2 = w.length_squared();
-            let cos_x = sp.n.dot(w);
-            let cos_y = -v.n.dot(w);
-            if cos_x <= 0.0 || cos_y <= 0.0 || d2.is_nan() || d2 <= 0.0 {
-                continue;
-            }
-            let g = (cos_x * cos_y / (d2 * d2)).min(vpls.clamp);
-            // `spawn_ray_to(up, sp.n, v.p, err, v.n)` with the far end's offset made once per
-            // VPL: the segment must clearly leave one plane and approach the other.
-            let d = v.p_off - up;
-            let l1 = d.abs().element_sum();
-            let (leave, arrive) = (sp.n.dot(d), -v.n.dot(d));
-            if !(leave > gamma(5) * l1 && arrive > gamma(5) * l1) {
-                continue;
-            }
+        let m = set.vpls.len();
+        weights.resize(m, 0.0);
+        let (sx, sy, sz, st) = segments.lanes_mut(m);
+        let (sx, sy, sz, st, ws) = (
+            &mut sx[..m],
+            &mut sy[..m],
+            &mut sz[..m],
+            &mut st[..m],
+            &mut weights[..m],
+        );
+        let ([px, py, pz], [nx, ny, nz], [ox, oy, oz]) = (&set.p, &set.n, &set.off);
+        let (px, py, pz, nx, ny, nz) = (&px[..m], &py[..m], &pz[..m], &nx[..m], &ny[..m], &nz[..m]);
+        let (ox, oy, oz, bounces) = (&ox[..m], &oy[..m], &oz[..m], &set.bounces[..m]);
+        let (g5, g2, clamp) = (gamma(5), gamma(2), vpls.clamp);
+        for j in 0..m {
+            // The geometric term between the exact points, clamped.
+            let (wx, wy, wz) = (px[j] - sp.p.x, py[j] - sp.p.y, pz[j] - sp.p.z);
+            let d2 = wx * wx + wy * wy + wz * wz;
+            let cos_x = sp.n.x * wx + sp.n.y * wy + sp.n.z * wz;
+            let cos_y = -(nx[j] * wx + ny[j] * wy + nz[j] * wz);
+            let g = (cos_x * cos_y / (d2 * d2)).min(clamp);
+            // `spawn_ray_to(up, sp.n, p, err, n)`, the far end's offset made once per VPL:
+            // the segment must clearly leave one plane and approach the other.
+            let (dx, dy, dz) = (ox[j] - up.x, oy[j] - up.y, oz[j] - up.z);
+            let l1 = dx.abs() + dy.abs() + dz.abs();
+            let leave = sp.n.x * dx + sp.n.y * dy + sp.n.z * dz;
+            let arrive = -(nx[j] * dx + ny[j] * dy + nz[j] * dz);
+            let ok = (cos_x > 0.0)
+                & (cos_y > 0.0)
+                & (d2 > 0.0)
+                & (leave > g5 * l1)
+                & (arrive > g5 * l1)
+                & (bounces[j] <= max_bounces);
             let t_max = if arrive * 8.0 >= l1 {
                 SHADOW_T_MAX
             } else {
-                SHADOW_T_MAX - gamma(2) * l1 / arrive
+                SHADOW_T_MAX - g2 * l1 / arrive
             };
-            let ray = Ray::new(up, d);
-            if occ.is_empty() {
-                counts.shadow_skipped += 1;
-                e += v.weight * g;
-            } else if use_fan && !v.on_occluder {
-                segments.push(ray.d, t_max);
-                weights.push(g);
-                picked.push(k as u32);
-            } else {
-                counts.shadow += 1;
-                if !occ.any_hit::<I>(bvh, &ray, t_max) {
-                    e += v.weight * g;
-                }
+            (sx[j], sy[j], sz[j]) = (dx, dy, dz);
+            st[j] = if ok { t_max } else { 0.0 };
+            ws[j] = if ok { g } else { 0.0 };
+        }
+        // Keep the segments that count, in order, at the front.
+        let idx = candidates;
+        idx.clear();
+        for j in 0..m {
+            if ws[j] > 0.0 {
+                let k = idx.len();
+                (sx[k], sy[k], sz[k], st[k], ws[k]) = (sx[j], sy[j], sz[j], st[j], ws[j]);
+                idx.push(j as u32);
             }
         }
-        if !picked.is_empty()
-            && let Some(cands) = &vpls.fan_candidates
-        {
-            counts.shadow += picked.len() as u64;
+        let k = idx.len();
+        let mut e = Vec3::ZERO;
+        if occ.is_empty() {
+            // Nothing inside the scene can block: no segment is tested.
+            counts.shadow_skipped += k as u64;
+            for (&j, &g) in idx.iter().zip(weights.iter()) {
+                e += set.vpls[j as usize].weight * g;
+            }
+            return e;
+        }
+        for v in [
+            &mut segments.x,
+            &mut segments.y,
+            &mut segments.z,
+            &mut segments.t_max,
+        ] {
+            v.truncate(k);
+        }
+        blocked.clear();
+        blocked.resize(k, false);
+        let fan_cands = vpls.fan_candidates.as_ref().filter(|_| I::WATERTIGHT);
+        if let Some(cands) = fan_cands {
             fan.reset(up);
             for &c in cands {
                 fan.push(bvh.triangle(c));
             }
-            blocked.clear();
-            blocked.resize(picked.len(), false);
             fan.occlude(segments, blocked);
-            for ((&k, &g), &b) in picked.iter().zip(weights.iter()).zip(blocked.iter()) {
-                if !b {
-                    e += set[k as usize].weight * g;
-                }
+        }
+        counts.shadow += k as u64;
+        for (i, &j) in idx.iter().enumerate() {
+            let v = &set.vpls[j as usize];
+            let hit = if fan_cands.is_some() && !v.on_occluder {
+                blocked[i]
+            } else {
+                let d = Vec3::new(segments.x[i], segments.y[i], segments.z[i]);
+                occ.any_hit::<I>(bvh, &Ray::new(up, d), segments.t_max[i])
+            };
+            if !hit {
+                e += v.weight * weights[i];
             }
         }
-        vpls.picked = picked;
         e
     }
 }

@@ -69,22 +69,11 @@ impl Occluders {
         own: std::ops::Range<usize>,
         share_min: usize,
     ) -> Occluders {
-        let (lo, hi) = scene_box.as_dvec3();
-        let corners = |lo: DVec3, hi: DVec3| -> Vec<DVec3> {
-            (0..8)
-                .map(|i| {
-                    DVec3::new(
-                        if i & 1 == 0 { lo.x } else { hi.x },
-                        if i & 2 == 0 { lo.y } else { hi.y },
-                        if i & 4 == 0 { lo.z } else { hi.z },
-                    )
-                })
-                .collect()
-        };
-        let box_corners = corners(lo, hi);
+        let box_corners = scene_box.corners_f64();
         let light: Vec<DVec3> = if light_points.len() > MAX_LIGHT_POINTS {
-            let (l, h) = Bounds3::of_points(light_points.iter().copied()).as_dvec3();
-            corners(l, h)
+            Bounds3::of_points(light_points.iter().copied())
+                .corners_f64()
+                .to_vec()
         } else {
             light_points.iter().map(|p| p.as_dvec3()).collect()
         };
@@ -125,16 +114,7 @@ impl Occluders {
     /// `scene_box`: those whose plane has part of the box strictly on each side. A wall on the
     /// box's face cannot (instant radiosity's shadow rays run between two surface points).
     pub fn interior(scene: &Bvh, scene_box: &Bounds3) -> Occluders {
-        let (lo, hi) = scene_box.as_dvec3();
-        let corners: Vec<DVec3> = (0..8)
-            .map(|i| {
-                DVec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
+        let corners = scene_box.corners_f64();
         let mag = corners
             .iter()
             .fold(0.0f64, |m, c| m.max(c.abs().max_element()));

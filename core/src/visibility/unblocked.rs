@@ -199,16 +199,9 @@ pub fn unblocked_surfaces(
     // A light of many vertices by its box's corners (a convex superset of it), as the occluder
     // sets take it: each hull test is a pass over the points.
     if light_pts.len() > MAX_LIGHT_POINTS {
-        let (lo, hi) = Bounds3::of_points(light.iter().copied()).as_dvec3();
-        light_pts = (0..8)
-            .map(|i| {
-                DVec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
+        light_pts = Bounds3::of_points(light.iter().copied())
+            .corners_f64()
+            .to_vec();
         // A flat box's corners coincide in pairs.
         let mut kept: Vec<DVec3> = Vec::with_capacity(8);
         for p in light_pts {
