@@ -3,7 +3,7 @@
 use glam::{DVec3, Vec3};
 use penumbra_core::geometry::IntersectorKind;
 use penumbra_core::render::{RenderSettings, render_image};
-use penumbra_core::scene::{LightMode, Scene, ShadingModel, seed_scene};
+use penumbra_core::scene::{GiMode, LightMode, Scene, ShadingModel, seed_scene};
 
 /// The transformations the seed scene is rendered under: (label, scale, translation).
 pub(crate) const TRANSFORMS: [(&str, f64, DVec3); 4] = [
@@ -42,7 +42,7 @@ fn settings(scene: &Scene, kind: IntersectorKind, model: ShadingModel, w: u32) -
 }
 
 /// Renders the seed scene (area light; classic and physical models, where both are
-/// scale-invariant) at pixel centres with a fixed seed, and again under each of [`TRANSFORMS`];
+/// scale-invariant, and the physical one with path-traced global illumination) at pixel centres with a fixed seed, and again under each of [`TRANSFORMS`];
 /// returns `(label, relative RMSE)` for each model and transform.
 pub(crate) fn scale_invariance(
     kind: IntersectorKind,
@@ -50,15 +50,17 @@ pub(crate) fn scale_invariance(
     threads: usize,
 ) -> Vec<(String, f64)> {
     let mut out = Vec::new();
-    for (mname, model) in [
-        ("classic", ShadingModel::Classic),
-        ("physical", ShadingModel::Physical),
+    for (mname, model, gi) in [
+        ("classic", ShadingModel::Classic, GiMode::Off),
+        ("physical", ShadingModel::Physical, GiMode::Off),
+        ("physical gi", ShadingModel::Physical, GiMode::Path),
     ] {
         let mut base = seed_scene();
         if model == ShadingModel::Physical {
             base.ambient = 0.0;
         }
-        let st = settings(&base, kind, model, width);
+        let mut st = settings(&base, kind, model, width);
+        st.gi = gi;
         let reference = render_image(&base, &st, threads).mean();
         for (label, scale, offset) in TRANSFORMS {
             let scene = base.transformed(scale, offset);
