@@ -1,7 +1,8 @@
 //! Global illumination by unidirectional path tracing (`--gi path`, physical model).
 //!
 //! At each surface vertex: the direct light by the project's own estimators (next-event
-//! estimation: closed form where lit, shadow rays in penumbra, or exactly), then the two lobes
+//! estimation: closed form where lit, shadow rays in penumbra, or exactly; `--light-samples`
+//! shadow rays a light triangle at the camera's vertices, one after a diffuse bounce), then the two lobes
 //! of the BSDF `(1-ks)·diffuse + ks·perfect mirror`. Along the camera's mirror chain both lobes
 //! are followed (the mirror deterministically with weight `ks`, as without GI; the diffuse lobe
 //! by one cosine-weighted direction); after the first diffuse bounce one lobe is chosen with
@@ -195,7 +196,22 @@ impl Integrator<'_> {
         scratch.classes = 0;
         scratch.mis.pd = if diffuse_on { pd } else { 0.0 };
         scratch.mis.sampled.clear();
-        let direct = self.direct_from::<I>(
+        // `--light-samples` at the camera's vertices; after a diffuse bounce one sample a light
+        // triangle, whose noise the pixel's many paths average anyway.
+        let light_samples = if v.diffuse > 0 {
+            1
+        } else {
+            self.settings.light_samples
+        };
+        let nee = Integrator {
+            accel: self.accel,
+            shade: self.shade,
+            settings: super::SampleSettings {
+                light_samples,
+                ..self.settings
+            },
+        };
+        let direct = nee.direct_from::<I>(
             &sp,
             up,
             hit.prim,
@@ -229,7 +245,7 @@ impl Integrator<'_> {
             let r = Ray::new(up, dir);
             counts.indirect += 1;
             let h = bvh.closest::<I>(&r, f32::INFINITY);
-            let w = self.bsdf_emission_weight(&sp, dir, h, pd, scratch);
+            let w = self.bsdf_emission_weight(&sp, dir, h, pd, light_samples, scratch);
             // f cos / pdf of the diffuse lobe: (1-ks) albedo / pd.
             let next = Vertex {
                 depth: v.depth + 1,
@@ -274,15 +290,16 @@ impl Integrator<'_> {
     }
 
     /// The MIS weight of the emission that the diffuse direction `dir` from `sp` reaches at
-    /// `hit`, given what NEE at `sp` sampled (`scratch.mis.sampled`) and the probability `pd`
-    /// that the vertex samples its diffuse lobe: the power heuristic against NEE's `N` samples
-    /// where NEE sampled that triangle, else 0.
+    /// `hit`, given what NEE at `sp` sampled (`scratch.mis.sampled`, `n` samples a triangle)
+    /// and the probability `pd` that the vertex samples its diffuse lobe: the power heuristic
+    /// against NEE's `n` samples where NEE sampled that triangle, else 0.
     fn bsdf_emission_weight(
         &self,
         sp: &ShadingPoint,
         dir: Vec3,
         hit: Option<Hit>,
         pd: f32,
+        n: u32,
         scratch: &Scratch,
     ) -> f32 {
         let Some(hit) = hit else { return 0.0 };
@@ -314,7 +331,7 @@ impl Integrator<'_> {
         if !(cos_y > 0.0 && area > 0.0) {
             return 0.0;
         }
-        let n = self.settings.light_samples as f32;
+        let n = n as f32;
         let pb = pd * sp.n.dot(dir).max(0.0) * FRAC_1_PI;
         let pl = n * d2 / (area * cos_y);
         power_heuristic(pb, pl)
