@@ -140,18 +140,21 @@ pub fn trace_vpls<I: Intersector>(
             }
             // Continue by one lobe: mirror with probability ks (weight 1), else diffuse
             // (weight albedo), then Russian roulette past a few bounces.
-            let u = dim(3 + bounce as u64);
+            // Three dimension pairs a bounce, each its own (no two decisions of a path share
+            // one, at any depth).
+            let b = 3 * bounce as u64;
+            let u = dim(b);
             let up = sp.spawn(sp.n);
             let d = if u.x < mat.ks {
                 Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()))
             } else {
                 beta *= mat.albedo;
-                cosine_hemisphere(Vec2::new(u.y, dim(40 + bounce as u64).x), sp.n)
+                cosine_hemisphere(Vec2::new(u.y, dim(b + 1).x), sp.n)
             };
             if bounce >= super::GI_RR_DEPTH {
                 // Russian roulette on the throughput relative to the light's.
                 let q = (beta.max_element() / beta0).min(1.0);
-                if dim(80 + bounce as u64).y >= q {
+                if dim(b + 2).y >= q {
                     break;
                 }
                 beta /= q;
