@@ -92,9 +92,9 @@ pub struct AreaLight {
     /// The mesh of [`Scene::meshes`] whose emissive triangles these are (None: an
     /// `[[area_lights]]` entry of the scene file).
     pub from_mesh: Option<u32>,
-    /// Diffuse albedo of the emitting side under global illumination (default 0: black, as
-    /// lights are). Only GI reads it: a reflective emitter makes the furnace test's closed
-    /// room, where every surface emits and reflects.
+    /// Diffuse albedo of the emitting side under path-traced global illumination (default 0:
+    /// black, as lights are). Only `--gi path` reads it: a reflective emitter makes the furnace
+    /// test's closed room, where every surface emits and reflects.
     pub albedo: Vec3,
 }
 
