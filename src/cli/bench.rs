@@ -234,9 +234,6 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
         bail!("--ladder: light-sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
     }
-    if a.out.exists() && !a.out.is_dir() {
-        bail!("{}: exists and is not a folder", a.out.display());
-    }
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
     if let Some(csv) = &a.replot {

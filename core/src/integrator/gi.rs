@@ -57,7 +57,7 @@ pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
     let (a, b) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
     // The concentric map's angle is `theta` (|theta| <= pi/4) from the x axis, or from the y
     // axis the other way: cosine and sine of `theta` by their Taylor series, whose error there
-    // is below 4e-7 (libm's sincosf cost a tenth of a path vertex).
+    // is below 4e-7 (exact enough for a direction, and no libm call).
     let (r, theta, x_axis) = if a == 0.0 && b == 0.0 {
         (0.0, 0.0, true)
     } else if a.abs() > b.abs() {
