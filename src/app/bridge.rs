@@ -537,7 +537,7 @@ mod tests {
             sum_lum2: vec![value * value; 4],
             n: vec![1; 4],
             class: vec![0; 4],
-            surfaces: vec![0; 4],
+            geo: Vec::new(),
             rays: Default::default(),
             nonfinite: 0,
             deep: None,

@@ -30,6 +30,10 @@ pub struct SceneOptions {
     /// Shoot every pixel sample through the pixel centre.
     #[arg(long)]
     pub pixel_center: bool,
+    /// Place pixel samples uniformly at random instead of by the scrambled Sobol sequence (a
+    /// ground truth by a different estimator).
+    #[arg(long, conflicts_with = "pixel_center")]
+    pub random_pixels: bool,
     /// Which lights are on.
     #[arg(long, value_parser = named::<LightMode>())]
     pub light: Option<LightMode>,
@@ -163,6 +167,7 @@ pub fn apply_options(scene: &mut Scene, o: &SceneOptions) -> Result<RenderSettin
         );
     }
     s.pixel_center = o.pixel_center;
+    s.random_pixels = o.random_pixels;
     s.spp = o.spp.unwrap_or(if o.pixel_center { 1 } else { s.spp });
     check_count("--spp", s.spp)?;
     if let Some(l) = o.light {

@@ -94,6 +94,7 @@ impl Integrator<'_> {
             }
             ShadowClass::Penumbra => {}
         }
+        scratch.noisy = true;
         // Only samples above the horizon are traced, so every shadow ray leaves on the side
         // of the normal: one origin (`up`) serves them all.
         let o = up;

@@ -169,6 +169,12 @@ impl Integrator<'_> {
                         &mut scratch.exact,
                     );
                     total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
+                    scratch.classes |= match scratch.exact.class {
+                        Some(ShadowClass::Lit) => class_bits::LIT,
+                        Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
+                        Some(ShadowClass::Umbra) => class_bits::UMBRA,
+                        None => 0,
+                    };
                     continue;
                 }
                 let class = if self.settings.classify_shadows

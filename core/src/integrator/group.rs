@@ -44,6 +44,8 @@ impl Integrator<'_> {
             stream: hash(&[key.stream, 0x4C47, g as u64]),
             ..key
         };
+        // Every light-BVH estimate is a sampled one, occluded or not.
+        scratch.noisy = true;
         let Scratch {
             points,
             weights: select,

@@ -16,7 +16,7 @@ mod record;
 
 pub use counts::RayCounts;
 pub use gi::{GI_RR_DEPTH, cosine_hemisphere};
-pub use path::{Path, SURFACE_WEIGHT};
+pub use path::{GEO_VERTICES, GeoPoint, Path, SURFACE_WEIGHT};
 pub use radiosity::{VPL_CLAMP, VPL_PATHS, Vpl, VplSets, trace_vpls};
 pub use record::{DeepLayout, MAX_SLOTTED_LIGHTS, Recorder, Term, light_factors};
 
@@ -117,6 +117,9 @@ pub struct Scratch {
     /// With [`Self::record`] per light: each light's term at the last shading point.
     light_terms: Vec<(u32, glam::Vec3)>,
     classes: u8,
+    /// Whether a light term at the current shading point came from random samples (shadow
+    /// rays in penumbra, a light BVH's picks): reset with [`Self::classes`].
+    noisy: bool,
     points: Vec<Vec2>,
     candidates: Vec<u32>,
     segments: Segments,

@@ -33,6 +33,22 @@ pub(super) fn surface_key(tri: &Triangle, id: u64) -> u64 {
         ^ (((tri.plane_d + 0.0).to_bits() as u64) << 31)
 }
 
+/// A surface vertex of a camera path, for the continuity tests of adaptive sampling
+/// (`render::adaptive`): where it lies, its facing normal and the path's length to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GeoPoint {
+    /// The point (the scene's camera-relative frame).
+    pub p: Vec3,
+    /// Its normal, facing the incoming ray.
+    pub n: Vec3,
+    /// Length of the path from the camera to it; 0: no such vertex.
+    pub dist: f32,
+}
+
+/// Vertices of a path whose position [`Path::geo`] keeps (the first hit and its mirror image);
+/// deeper vertices count by their plane in [`Path::surfaces`].
+pub const GEO_VERTICES: usize = 2;
+
 /// A camera path in flight: the ray it traces next and what it has gathered so far. The
 /// integrator advances it one hit at a time ([`Integrator::step`]), so many paths can trace
 /// their rays together as packets ([`Integrator::radiance_packets`]).
@@ -48,6 +64,13 @@ pub struct Path {
     /// Once done: a hash of the surfaces met while the weight was at least [`SURFACE_WEIGHT`]
     /// (never 0), as [`Scratch::surfaces`]; 1 unless [`SampleSettings::signatures`].
     pub surfaces: u64,
+    /// Once done, with signatures: the first [`GEO_VERTICES`] surface vertices met while the
+    /// weight was at least [`SURFACE_WEIGHT`] (where [`Path::surfaces`] holds only their
+    /// materials, so that a curved mesh's triangles are one surface).
+    pub geo: [GeoPoint; GEO_VERTICES],
+    /// Once done: whether some light term along the path came from random samples (so its
+    /// pixel's mean carries sampling noise besides the pixel footprint's).
+    pub noisy: bool,
     /// Whether the path has ended.
     pub done: bool,
     pub(super) weight: f32,
@@ -109,6 +132,8 @@ impl Integrator<'_> {
             radiance: Vec3::ZERO,
             primary_class: 0,
             surfaces: 1,
+            geo: [GeoPoint::default(); GEO_VERTICES],
+            noisy: false,
             done: false,
             weight: 1.0,
             depth: 0,
@@ -147,7 +172,25 @@ impl Integrator<'_> {
                 Prim::Emitter(i) => 1 << 15 | i as u64,
                 Prim::Surface(m) => m as u64,
             };
-            p.surfaces = fold_surface(p.surfaces, surface_key(&tri, id));
+            let d = depth as usize;
+            let key = match prim {
+                // Where the vertex lies is kept whole; the signature takes its material.
+                Prim::Surface(_) if d < GEO_VERTICES => {
+                    let before = if d == 0 { 0.0 } else { p.geo[d - 1].dist };
+                    p.geo[d] = GeoPoint {
+                        p: ray.at(hit.tri.t),
+                        n: if tri.n.dot(ray.d) > 0.0 {
+                            -tri.n
+                        } else {
+                            tri.n
+                        },
+                        dist: before + hit.tri.t * ray.d.length(),
+                    };
+                    id
+                }
+                _ => surface_key(&tri, id),
+            };
+            p.surfaces = fold_surface(p.surfaces, key);
         }
         match prim {
             Prim::Emitter(i) => {
@@ -174,6 +217,7 @@ impl Integrator<'_> {
                 let mat = &self.shade.materials[m as usize];
                 let sp = ShadingPoint::on(&tri, hit.tri.b1, hit.tri.b2, ray.d);
                 scratch.classes = 0;
+                scratch.noisy = false;
                 // Shadow rays (to lights above the horizon) and the mirror ray all leave on the
                 // normal's side: one spawned origin serves them all.
                 let up = sp.spawn(sp.n);
@@ -201,6 +245,7 @@ impl Integrator<'_> {
                 if depth == 0 {
                     p.primary_class = scratch.classes;
                 }
+                p.noisy |= scratch.noisy;
                 if sign && p.weight >= SURFACE_WEIGHT {
                     // A shadow's edge is an edge too.
                     p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);

@@ -1,10 +1,87 @@
-//! Adaptive supersampling: per-pixel running statistics and, between passes, which pixels
-//! still need samples.
+//! Adaptive supersampling: per-pixel running statistics, what the first samples saw, and,
+//! between passes, which pixels still need samples.
 
 use super::RenderSettings;
-use super::tile::{MIXED, Tile};
+use super::tile::Tile;
+use crate::integrator::{GEO_VERTICES, GeoPoint, Path};
 use rayon::prelude::*;
 use std::sync::Mutex;
+
+/// Samples after which a pixel that lies inside one smooth surface with one shadow class and
+/// no sampling noise, in a neighbourhood of the same, stops: one antithetic pair
+/// ([`crate::sampling::pixel_samples4`]'s adaptive positions), whose mean is exact for an
+/// integrand linear over the pixel.
+pub const SMOOTH_SPP: u32 = 2;
+
+/// Normals closer than this (cosine, about 8 degrees) belong to one smooth surface: a fine
+/// mesh's neighbouring facets do, a crease or a coarse facet's edge does not.
+const SMOOTH_COS: f32 = 0.99;
+
+/// A point farther than this from the other's plane, relative to the path length, is a depth
+/// jump (a silhouette, or a mirror image's).
+const DEPTH_JUMP: f32 = 0.01;
+
+/// What a pixel's samples saw: the first sample's surface vertices and signature, and whether
+/// any later sample saw something discontinuous with them, or any carried sampling noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelGeo {
+    /// The first sample's signature ([`Path::surfaces`]; materials and shadow classes); 0:
+    /// no sample yet.
+    pub surfaces: u64,
+    /// The first sample's vertices ([`Path::geo`]).
+    pub geo: [GeoPoint; GEO_VERTICES],
+    /// Some sample was discontinuous with the first ([`continuous`]).
+    pub mixed: bool,
+    /// Some sample's light came from random samples ([`Path::noisy`]).
+    pub noisy: bool,
+}
+
+/// Whether two vertices lie on one smooth surface: both absent, or normals within
+/// [`SMOOTH_COS`] and each point within [`DEPTH_JUMP`] of the other's tangent plane.
+fn same_surface(a: &GeoPoint, b: &GeoPoint) -> bool {
+    if a.dist == 0.0 || b.dist == 0.0 {
+        return a.dist == b.dist;
+    }
+    let tol = DEPTH_JUMP * a.dist.max(b.dist);
+    let d = b.p - a.p;
+    a.n.dot(b.n) >= SMOOTH_COS && a.n.dot(d).abs() <= tol && b.n.dot(d).abs() <= tol
+}
+
+impl PixelGeo {
+    /// Of one sample.
+    pub fn of(path: &Path) -> Self {
+        PixelGeo {
+            surfaces: path.surfaces.max(1),
+            geo: path.geo,
+            mixed: false,
+            noisy: path.noisy,
+        }
+    }
+
+    /// Whether the two saw one smooth surface (the same materials and shadow classes, their
+    /// vertices on one smooth surface each): no edge between them.
+    pub fn continuous(&self, other: &PixelGeo) -> bool {
+        self.surfaces == other.surfaces
+            && self
+                .geo
+                .iter()
+                .zip(&other.geo)
+                .all(|(a, b)| same_surface(a, b))
+    }
+
+    /// Adds what `other` (more samples of the same pixel) saw.
+    pub fn merge(&mut self, other: &PixelGeo) {
+        if other.surfaces == 0 {
+            return;
+        }
+        if self.surfaces == 0 {
+            *self = *other;
+            return;
+        }
+        self.mixed |= other.mixed || !self.continuous(other);
+        self.noisy |= other.noisy;
+    }
+}
 
 /// Running luminance statistics of one pixel, for adaptive supersampling.
 #[derive(Clone, Copy, Debug, Default)]
@@ -15,8 +92,8 @@ pub struct PixelStats {
     pub sum: f64,
     /// Sum of their squares.
     pub sum2: f64,
-    /// The surface signature its samples share ([`super::tile::TileResult::surfaces`]).
-    pub surfaces: u64,
+    /// What the samples saw ([`super::tile::TileResult::geo`]).
+    pub geo: PixelGeo,
 }
 
 impl PixelStats {
@@ -32,149 +109,124 @@ impl PixelStats {
         let var = ((self.sum2 - n * mean * mean) / (n - 1.0)).max(0.0);
         (var / n).sqrt() / mean.abs().max(1e-3)
     }
-
-    /// Whether the pixel still needs samples.
-    pub fn active(&self, min_spp: u32, threshold: f32) -> bool {
-        self.n < min_spp || self.relative_error() > threshold as f64
-    }
 }
 
-/// Per pixel of the image (row-major), whether it still needs samples: its own statistics say
-/// so ([`PixelStats::active`]), or a neighbour's do (Cycles' filtered convergence: an edge pixel
-/// whose first samples all happened to land on one side must not stop while the pixel next to
-/// it, which saw both, goes on).
+/// The 8 neighbours of `(x, y)` in ring order (each next to the one before), those inside
+/// the `w` x `h` image.
+fn ring(x: usize, y: usize, w: usize, h: usize) -> impl Iterator<Item = Option<usize>> {
+    const RING: [(i64, i64); 8] = [
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+    ];
+    RING.iter().map(move |&(dx, dy)| {
+        let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+        (xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64)
+            .then(|| yy as usize * w + xx as usize)
+    })
+}
+
+/// Per pixel of the image (row-major), whether it still needs samples.
 ///
-/// An edge that no pixel has seen both sides of yet (one nearly along a row or column, where
-/// every sample of one row lands on one surface and every sample of the next on the other)
-/// gives no pixel any variance. So a pixel whose `n` samples all saw one set of surfaces
-/// ([`TileResult::surfaces`]) while a 4-neighbour's all saw another also goes on while the
-/// error such an edge could still cause, a sliver its samples missed (coverage about `1 / n`)
-/// of the two sides' difference `delta`, exceeds the threshold: `delta / (n mean) > T`, the
-/// mean floored as in [`PixelStats::relative_error`]. It stops sooner if its own samples find
-/// the edge (they then differ, and its variance decides). Neighbours of one color (a
-/// uniform scene) never trigger this, and neither do pixels sampled at their centre only.
+/// A pixel's own samples never decide its own count: only its 8 neighbours' do, whose samples
+/// are independent of its own, so stopping does not bias its mean toward what its first
+/// samples happened to show. (What remains is second order: a neighbour's count depends on
+/// this pixel's samples.) A pixel goes on while it has fewer than `min(min_spp,`
+/// [`SMOOTH_SPP`]`)` samples, and then:
+/// - **smooth** (no neighbour's samples saw a discontinuity among themselves, no two
+///   neighbours next to each other are discontinuous ([`PixelGeo::continuous`]: depth or
+///   normal jumps, other materials or shadow classes, also in the mirror image), and no
+///   neighbour's light was sampled): it stops. Its integrand is smooth over the pixel and its
+///   antithetic pair integrates the linear part exactly. An edge through the pixel, or next to
+///   it, splits its ring of neighbours into two arcs, so it is never smooth.
+/// - otherwise it gets at least `min_spp` samples, and goes on while some neighbour's
+///   estimated relative error ([`PixelStats::relative_error`]) exceeds the threshold
+///   (Cycles' filtered convergence without the pixel itself: the neighbours' errors pool
+///   eight estimates of what is, on a smooth noise field or along an edge, the same).
+///
+/// With `pixel_center` (no antialiasing) and under global illumination (every sample noisy)
+/// the smooth rule is off and only the variance rule decides.
 pub(super) fn active_mask(
     tiles: &[Tile],
     stats: &[Mutex<Vec<PixelStats>>],
     s: &RenderSettings,
 ) -> Vec<bool> {
     let (w, h) = (s.width as usize, s.height as usize);
-    // Per tile in parallel (the driver runs this between passes while the tracers wait).
-    let per_tile: Vec<Vec<(bool, u64, f64, u32)>> = stats
-        .par_iter()
-        .map(|st| {
-            let st = match st.lock() {
-                Ok(g) => g,
-                Err(p) => p.into_inner(),
-            };
-            st.iter()
-                .map(|p| {
-                    let mean = if p.n > 0 { p.sum / p.n as f64 } else { 0.0 };
-                    (
-                        p.active(s.min_spp, s.noise_threshold),
-                        p.surfaces,
-                        mean,
-                        p.n,
-                    )
-                })
-                .collect()
-        })
-        .collect();
-    let mut own = vec![false; w * h];
-    let mut surfaces = vec![0u64; w * h];
-    let mut mean = vec![0.0f64; w * h];
-    let mut n = vec![0u32; w * h];
-    for (t, px) in tiles.iter().zip(&per_tile) {
+    let mut all = vec![PixelStats::default(); w * h];
+    for (t, st) in tiles.iter().zip(stats) {
+        let st = match st.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
         for ty in 0..t.h as usize {
             let row = (t.y0 as usize + ty) * w + t.x0 as usize;
-            for (tx, &(a, sig, m, k)) in px[ty * t.w as usize..][..t.w as usize].iter().enumerate()
-            {
-                (
-                    own[row + tx],
-                    surfaces[row + tx],
-                    mean[row + tx],
-                    n[row + tx],
-                ) = (a, sig, m, k);
-            }
+            all[row..row + t.w as usize].copy_from_slice(&st[ty * t.w as usize..][..t.w as usize]);
         }
     }
     let tau = s.noise_threshold as f64;
-    let edge = !s.pixel_center;
-    let mut out = own.clone();
+    let pilot = s.min_spp.min(SMOOTH_SPP);
+    let smooth_rule = !s.pixel_center && s.gi == crate::scene::GiMode::Off;
+    let unconverged: Vec<bool> = all.par_iter().map(|p| p.relative_error() > tau).collect();
+    let mut out = vec![false; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        if !edge {
-            return;
-        }
         for (x, o) in row.iter_mut().enumerate() {
             let i = y * w + x;
-            let sig = surfaces[i];
-            if *o || sig == 0 || sig == MIXED {
+            let n = all[i].n;
+            if n < pilot {
+                *o = true;
                 continue;
             }
-            let limit = tau * n[i] as f64 * mean[i].abs().max(1e-3);
-            let differs = |j: usize| {
-                surfaces[j] != sig
-                    && surfaces[j] != MIXED
-                    && surfaces[j] != 0
-                    && (mean[j] - mean[i]).abs() > limit
+            let mut smooth = smooth_rule;
+            let mut prev: Option<usize> = None;
+            let mut first: Option<usize> = None;
+            let mut needs = false;
+            // The largest difference of means across an edge between two neighbours, and
+            // the neighbours' mean luminance.
+            let (mut delta, mut level, mut count) = (0.0f64, 0.0f64, 0u32);
+            let mean = |j: usize| all[j].sum / all[j].n.max(1) as f64;
+            let mut across = |a: usize, b: usize, smooth: &mut bool| {
+                if !all[a].geo.continuous(&all[b].geo) {
+                    *smooth = false;
+                    delta = delta.max((mean(a) - mean(b)).abs());
+                }
             };
-            *o = (x > 0 && differs(i - 1))
-                || (x + 1 < w && differs(i + 1))
-                || (y > 0 && differs(i - w))
-                || (y + 1 < h && differs(i + w));
-        }
-    });
-    dilate(&out, w, h)
-}
-
-/// `mask` grown by one pixel in each direction (3 x 3), as a horizontal and a vertical pass
-/// (rows in parallel).
-fn dilate(mask: &[bool], w: usize, h: usize) -> Vec<bool> {
-    let mut rows = vec![false; w * h];
-    rows.par_chunks_mut(w).enumerate().for_each(|(y, r)| {
-        let m = &mask[y * w..(y + 1) * w];
-        for (x, v) in r.iter_mut().enumerate() {
-            *v = m[x] || (x > 0 && m[x - 1]) || (x + 1 < w && m[x + 1]);
-        }
-    });
-    let mut out = vec![false; w * h];
-    out.par_chunks_mut(w).enumerate().for_each(|(y, o)| {
-        for (x, v) in o.iter_mut().enumerate() {
-            let i = y * w + x;
-            *v = rows[i] || (y > 0 && rows[i - w]) || (y + 1 < h && rows[i + w]);
+            for j in ring(x, y, w, h) {
+                let Some(j) = j else {
+                    prev = None;
+                    continue;
+                };
+                let g = &all[j].geo;
+                needs |= unconverged[j];
+                smooth &= !g.mixed && !g.noisy;
+                if let Some(k) = prev {
+                    across(k, j, &mut smooth);
+                }
+                level += mean(j);
+                count += 1;
+                first.get_or_insert(j);
+                prev = Some(j);
+            }
+            // The ring closes: its last neighbour is next to its first (both inside).
+            if let (Some(a), Some(b)) = (first, prev)
+                && x > 0
+                && y > 0
+            {
+                across(b, a, &mut smooth);
+            }
+            let smooth = smooth && smooth_rule;
+            // An edge between neighbours whose samples all fell on one side of it each (an
+            // edge along a row or column) shows no variance anywhere; a sliver of the other
+            // side that this pixel's `n` samples missed (coverage about 1 / n) could still
+            // cost `delta / n`.
+            let level = (level / count.max(1) as f64).abs().max(1e-3);
+            let sliver = !s.pixel_center && delta / (n as f64 * level) > tau;
+            *o = !smooth && (n < s.min_spp || needs || sliver);
         }
     });
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::dilate;
-
-    /// Dilation equals the brute-force 3 x 3 neighbourhood test, edges included.
-    #[test]
-    fn dilation_is_the_three_by_three_neighbourhood() {
-        let (w, h) = (7usize, 5usize);
-        for seed in 0..200u64 {
-            let mask: Vec<bool> = (0..w * h)
-                .map(|i| crate::sampling::hash(&[seed, i as u64]).is_multiple_of(9))
-                .collect();
-            let got = dilate(&mask, w, h);
-            for y in 0..h as i64 {
-                for x in 0..w as i64 {
-                    let want = (-1..=1).any(|dy| {
-                        (-1..=1).any(|dx| {
-                            let (xx, yy) = (x + dx, y + dy);
-                            xx >= 0
-                                && yy >= 0
-                                && xx < w as i64
-                                && yy < h as i64
-                                && mask[(yy * w as i64 + xx) as usize]
-                        })
-                    });
-                    assert_eq!(got[(y * w as i64 + x) as usize], want, "({x}, {y})");
-                }
-            }
-        }
-    }
 }

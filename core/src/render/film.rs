@@ -503,7 +503,7 @@ mod tests {
             sum_lum2: (0..npx).map(|_| v()).collect(),
             n: (0..npx).map(|_| (r.uniform() * 3.0) as u32 + 1).collect(),
             class: (0..npx).map(|_| 1 << (r.uniform() * 8.0) as u32).collect(),
-            surfaces: Vec::new(),
+            geo: Vec::new(),
             rays: Default::default(),
             nonfinite: 2,
             deep: None,

@@ -5,7 +5,7 @@
 
 use super::adaptive::{PixelStats, active_mask};
 use super::plan::PassPlan;
-use super::tile::{RenderContext, Tile, TileResult, merge_surfaces, render_tile, tiles};
+use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::color::luminance;
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
@@ -251,8 +251,8 @@ fn run(
         };
         let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
         // Which pixels still need samples, decided from every pass before this one.
-        // (Before `min_spp` every pixel is active.)
-        let mask = (adaptive && pass.samples.start >= s.min_spp)
+        // (Before the pilot's samples every pixel is active.)
+        let mask = (adaptive && pass.samples.start >= s.min_spp.min(super::SMOOTH_SPP))
             .then(|| pool.install(|| active_mask(&all, &stats, s)));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
@@ -302,7 +302,7 @@ fn run(
                             p.n += r.n[k];
                             p.sum += luminance(r.sum[k]) as f64;
                             p.sum2 += r.sum_lum2[k] as f64;
-                            p.surfaces = merge_surfaces(p.surfaces, r.surfaces[k]);
+                            p.geo.merge(&r.geo[k]);
                         }
                     }
                     match result {

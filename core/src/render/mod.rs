@@ -10,16 +10,14 @@ mod plan;
 mod settings;
 mod tile;
 
-pub use adaptive::PixelStats;
+pub use adaptive::{PixelGeo, PixelStats, SMOOTH_SPP};
 pub use camera::{PinholeCamera, back_face_share};
 pub use deep::{DeepFilm, DeepTile, Exactness, Reshade};
 pub use film::Film;
 pub use job::{RenderEvent, Renderer, Waker, run_to_film, run_to_film_until};
 pub use plan::{PREVIEW_SCALE, PassPlan, final_plan, pass_plan};
 pub use settings::{DEFAULT_MIN_SPP, RenderSettings};
-pub use tile::{
-    MIXED, RenderContext, TILE_SIZE, Tile, TileResult, merge_surfaces, render_tile, tiles,
-};
+pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
 use crate::scene::Scene;
 

@@ -83,9 +83,12 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
 /// done; with adaptive supersampling one pass also ends at exactly `min_spp`, where the first
 /// pixels may stop.
 fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
+    let pilot = settings.min_spp.min(super::SMOOTH_SPP);
     passes(settings, |done| {
         let end = done + if done >= 2 { done } else { 1 };
-        if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
+        if settings.adaptive() && done < pilot && end > pilot {
+            pilot
+        } else if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
             settings.min_spp
         } else {
             end
@@ -94,12 +97,16 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
 }
 
 /// Adaptive passes of a final render, where nobody watches them: every pixel's first
-/// `min_spp` samples in one pass (no pixel can stop before), then passes that grow the samples
-/// by about half each, so that a pixel stops within about a third of its samples of where its
-/// error crossed the threshold (doubling overshoots by up to half).
+/// samples up to the pilot ([`super::SMOOTH_SPP`], where smooth pixels stop), then up to
+/// `min_spp` (no other pixel can stop before), then passes that grow the samples by about
+/// half each, so that a pixel stops within about a third of its samples of where its error
+/// crossed the threshold (doubling overshoots by up to half).
 fn adaptive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
+    let pilot = settings.min_spp.min(super::SMOOTH_SPP);
     passes(settings, |done| {
-        if done == 0 {
+        if done < pilot {
+            pilot
+        } else if done < settings.min_spp {
             settings.min_spp
         } else {
             done + (done / 2).max(1)

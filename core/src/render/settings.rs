@@ -15,6 +15,10 @@ pub struct RenderSettings {
     pub spp: u32,
     /// Shoot every pixel sample through the pixel centre instead of spreading them.
     pub pixel_center: bool,
+    /// Place pixel samples uniformly at random (independent points) instead of by the
+    /// Owen-scrambled Sobol sequence: a ground truth made by a different estimator.
+    #[serde(default)]
+    pub random_pixels: bool,
     /// Which lights are on.
     pub light: LightMode,
     /// Shadow samples per light triangle.
@@ -78,6 +82,7 @@ impl RenderSettings {
             height: scene.camera.height,
             spp: d.spp,
             pixel_center: false,
+            random_pixels: false,
             light: d.light,
             light_samples: d.light_samples,
             sampler: d.sampler,
@@ -108,7 +113,13 @@ impl RenderSettings {
             self.width,
             self.height,
             self.spp,
-            if self.pixel_center { " pixel-center" } else { "" },
+            if self.pixel_center {
+                " pixel-center"
+            } else if self.random_pixels {
+                " random-pixels"
+            } else {
+                ""
+            },
             if self.adaptive() {
                 format!(" noise-threshold={} min-spp={}", self.noise_threshold, self.min_spp)
             } else {

@@ -1,6 +1,7 @@
 //! Tiles: the rectangles of the image that workers render, what one tile's pass returns, and
 //! the rendering of one tile (its rows' samples traced together as packets).
 
+use super::adaptive::PixelGeo;
 use super::deep::{DeepTile, PixelTerms};
 use super::{PinholeCamera, RenderSettings};
 use crate::geometry::{Intersector, IntersectorKind, ProjectedIntersector, WatertightIntersector};
@@ -178,30 +179,15 @@ pub struct TileResult {
     pub n: Vec<u32>,
     /// Per pixel: the [`crate::integrator::class_bits`] of its samples' first hits, or-ed.
     pub class: Vec<u8>,
-    /// Per pixel: the surface signature ([`crate::integrator::Scratch::surfaces`]) its samples
-    /// share, [`MIXED`] if they differ, 0 without samples; empty unless the render is adaptive.
-    pub surfaces: Vec<u64>,
+    /// Per pixel: what its samples saw, for adaptive sampling's smoothness test; empty unless
+    /// the render is adaptive.
+    pub geo: Vec<PixelGeo>,
     /// Rays traced.
     pub rays: RayCounts,
     /// Samples dropped because they were not finite (the framebuffer guard).
     pub nonfinite: u64,
     /// The samples' deep framebuffer terms, when recorded (those of dropped samples left out).
     pub deep: Option<Box<DeepTile>>,
-}
-
-/// [`TileResult::surfaces`] of a pixel whose samples saw different surfaces.
-pub const MIXED: u64 = u64::MAX;
-
-/// Merges two [`TileResult::surfaces`] values of one pixel.
-#[inline]
-pub fn merge_surfaces(a: u64, b: u64) -> u64 {
-    if a == 0 || a == b {
-        b
-    } else if b == 0 {
-        a
-    } else {
-        MIXED
-    }
 }
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
@@ -289,8 +275,8 @@ fn render_tile_with<I: Intersector>(
         n: written(npx, 0),
         class: written(npx, 0),
         // Only adaptive sampling reads signatures (and only then are they computed).
-        surfaces: if s.adaptive() {
-            vec![0; npx]
+        geo: if s.adaptive() {
+            vec![PixelGeo::default(); npx]
         } else {
             Vec::new()
         },
@@ -326,6 +312,7 @@ fn render_tile_with<I: Intersector>(
         deep.offsets.push(0);
     }
     let (fw, fh) = (ctx.camera.width, ctx.camera.height);
+    let antithetic = s.adaptive();
     let (w, h) = (fw as f32, fh as f32);
     // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`), at
     // most `BATCH` at a time, so memory stays small at any sample count.
@@ -356,8 +343,8 @@ fn render_tile_with<I: Intersector>(
             out.sum_lum2[k] += l * l;
             out.n[k] += 1;
             out.class[k] |= p.primary_class;
-            if let Some(sig) = out.surfaces.get_mut(k) {
-                *sig = merge_surfaces(*sig, p.surfaces.min(MIXED - 1));
+            if let Some(g) = out.geo.get_mut(k) {
+                g.merge(&PixelGeo::of(p));
             }
         }
         paths.clear();
@@ -377,6 +364,31 @@ fn render_tile_with<I: Intersector>(
         }
         let offs = if s.pixel_center {
             [glam::Vec2::splat(0.5); 4]
+        } else if s.random_pixels {
+            std::array::from_fn(|l| {
+                let (pixel, sample) = pending.get(l).map_or((0, 0), |p| (p.1, p.2));
+                let h = hash(&[pixel, sample, 0x5049_5845_4c53]);
+                // 24 random bits each: exactly representable, in [0, 1).
+                glam::Vec2::new(
+                    (h >> 40) as f32 * (1.0 / 16_777_216.0),
+                    ((h >> 8) & 0xFF_FFFF) as f32 * (1.0 / 16_777_216.0),
+                )
+            })
+        } else if antithetic {
+            // Adaptive: samples 2k and 2k + 1 are point k of the pixel's sequence and its
+            // reflection through the pixel's centre (each uniform, so unbiased; a pair's mean
+            // is exact for an integrand linear over the pixel, see `adaptive::SMOOTH_SPP`).
+            let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
+            let mut o = pixel_samples4(
+                std::array::from_fn(|l| lane(l).0),
+                std::array::from_fn(|l| lane(l).1 >> 1),
+            );
+            for (l, o) in o.iter_mut().enumerate() {
+                if lane(l).1 & 1 == 1 {
+                    *o = glam::Vec2::ONE - *o;
+                }
+            }
+            o
         } else {
             let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
             pixel_samples4(

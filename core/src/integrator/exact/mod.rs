@@ -25,6 +25,9 @@ use i_overlay::float::single::SingleFloatOverlay;
 pub struct ExactScratch {
     candidates: Vec<u32>,
     occluders: Vec<Vec<[f64; 2]>>,
+    /// The shadow class [`visible`] found last (`None` where the light faces away or lies
+    /// below the horizon, so no class applies).
+    pub class: Option<ShadowClass>,
 }
 
 /// The part of a light triangle that a shading point sees, as rings relative to the point.
@@ -59,6 +62,7 @@ pub fn visible(
 ) -> Visible {
     let p = sp.p.as_dvec3();
     let n = sp.n.as_dvec3();
+    scratch.class = None;
     let Some((l, ln, hp)) = light_frame(p, light) else {
         return Visible::None;
     };
@@ -75,7 +79,9 @@ pub fn visible(
         light,
         &mut scratch.candidates,
     );
-    match class_of(&accel.bvh, sp.p, &light.v, &scratch.candidates) {
+    let class = class_of(&accel.bvh, sp.p, &light.v, &scratch.candidates);
+    scratch.class = Some(class);
+    match class {
         ShadowClass::Lit => return Visible::Full(base),
         ShadowClass::Umbra => return Visible::None,
         ShadowClass::Penumbra => {}

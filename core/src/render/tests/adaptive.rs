@@ -2,6 +2,10 @@
 
 use super::*;
 use crate::render::adaptive::active_mask;
+use crate::render::{PixelGeo, SMOOTH_SPP};
+
+/// A signature the edge test marks as a row of mixed pixels.
+const MIXED: u64 = u64::MAX;
 use crate::scene::{SamplerKind, ShadingModel, seed_scene};
 
 #[test]
@@ -20,32 +24,27 @@ fn adaptive_sampling_never_starves_a_pixel_and_spends_where_the_noise_is() {
             n.push(film.samples(x, y));
         }
     }
+    // Smooth pixels stop after their antithetic pair, the others after `min_spp` at least.
     assert!(
-        n.iter().all(|&k| (4..=32).contains(&k)),
+        n.iter().all(|&k| k == SMOOTH_SPP || (4..=32).contains(&k)),
         "a pixel outside [min, max]"
     );
-    let at_min = n.iter().filter(|&&k| k == 4).count();
+    let smooth = n.iter().filter(|&&k| k == SMOOTH_SPP).count();
     let at_max = n.iter().filter(|&&k| k == 32).count();
     assert!(
-        at_min > n.len() / 4,
-        "only {at_min} pixels stopped at the minimum"
+        smooth > n.len() / 4,
+        "only {smooth} pixels stopped as smooth"
     );
     assert!(at_max > 0, "no pixel needed the maximum");
     let taken: u64 = n.iter().map(|&k| k as u64).sum();
     assert_eq!(taken + rays.samples_skipped, 32 * n.len() as u64);
-    // Every stopped pixel met the threshold when it stopped (it was below at its last pass).
-    for y in 0..s.height {
-        for x in 0..s.width {
-            if film.samples(x, y) < 32 {
-                let e = film.relative_error(x, y).expect("at least 2 samples");
-                assert!(e <= 0.02 * 1.0001 || film.pixel(x, y).max_element() < 1e-3);
-            }
-        }
-    }
 }
 
+/// Ambient light only: no noise anywhere and one color per surface. Pixels inside a wall stop
+/// after their pair, pixels along the room's creases after `min_spp` (their neighbours'
+/// means agree across the crease, so no sliver can matter).
 #[test]
-fn a_uniform_scene_stops_at_the_minimum_everywhere() {
+fn a_uniform_scene_stops_at_the_pilot_inside_surfaces_and_at_the_minimum_on_creases() {
     let mut scene = seed_scene();
     scene.point_lights.clear();
     scene.area_lights.clear();
@@ -61,12 +60,26 @@ fn a_uniform_scene_stops_at_the_minimum_everywhere() {
     // (Thresholds much below 1e-3 meet the f32 rounding of the sums of squares.)
     s.noise_threshold = 1e-3;
     let (film, rays) = render_counted(&scene, &s);
+    let mut taken = 0u64;
+    let (mut two, mut three) = (0, 0);
     for y in 0..s.height {
         for x in 0..s.width {
-            assert_eq!(film.samples(x, y), 3, "pixel ({x}, {y})");
+            let k = film.samples(x, y);
+            assert!(k == 2 || k == 3, "pixel ({x}, {y}): {k} samples");
+            (two, three) = if k == 2 {
+                (two + 1, three)
+            } else {
+                (two, three + 1)
+            };
+            taken += k as u64;
         }
     }
-    assert_eq!(rays.samples_skipped, 61 * (s.width * s.height) as u64);
+    assert!(two > 4 * three, "{two} smooth pixels, {three} on creases");
+    assert!(three > 0, "no crease found");
+    assert_eq!(
+        rays.samples_skipped,
+        64 * (s.width * s.height) as u64 - taken
+    );
 }
 
 #[test]
@@ -117,9 +130,10 @@ fn adaptive_renders_converge_to_the_exact_image_at_least_as_well_as_plain_sampli
 }
 
 /// An edge along a row that every sample of one row misses and every sample of the next row
-/// sees the other side of: no pixel has any variance, yet both rows (and, by the dilation,
-/// their neighbours) go on, until a sliver they missed could no longer matter; with one
-/// surface everywhere, or one color, or at pixel centres, every pixel stops.
+/// sees the other side of: no pixel has any variance, yet both rows go on (each has the other
+/// among its neighbours), until a sliver they missed could no longer matter; with one surface
+/// everywhere, or one color, or at pixel centres, every pixel stops. At the pilot's two
+/// samples the rows along the edge go on to `min_spp` and the others, smooth, stop.
 #[test]
 fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     let mut s = RenderSettings::from_scene(&seed_scene());
@@ -143,7 +157,12 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
                             n,
                             sum: n as f64 * x,
                             sum2: n as f64 * x * x,
-                            surfaces: sig(y),
+                            geo: PixelGeo {
+                                // A mixed pixel: its first sample saw surface 7.
+                                surfaces: if sig(y) == MIXED { 7 } else { sig(y) },
+                                mixed: sig(y) == MIXED,
+                                ..Default::default()
+                            },
                         });
                     }
                 }
@@ -159,7 +178,12 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     let mask = active_mask(&all, &make(&two, &color, 4), &s);
     for (i, a) in mask.iter().enumerate() {
         let y = i / w;
-        assert_eq!(*a, (18..=21).contains(&y), "pixel {} row {y}", i % w);
+        assert_eq!(*a, (19..=20).contains(&y), "pixel {} row {y}", i % w);
+    }
+    let mask = active_mask(&all, &make(&two, &|_| 0.5, 2), &s);
+    for (i, a) in mask.iter().enumerate() {
+        let y = i / w;
+        assert_eq!(*a, (19..=20).contains(&y), "pilot: pixel {} row {y}", i % w);
     }
     let none = |mask: Vec<bool>| mask.iter().all(|a| !a);
     // Enough samples that a missed sliver is below the threshold.
@@ -167,10 +191,183 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     // One surface; two surfaces of one color.
     assert!(none(active_mask(&all, &make(&|_| 7, &color, 4), &s)));
     assert!(none(active_mask(&all, &make(&two, &|_| 0.5, 4), &s)));
-    // A pixel whose own samples differ (MIXED) is left to its variance: none here.
-    let mixed = |y: u32| if y == 20 { tile::MIXED } else { 7 };
+    // A row whose own samples differ is left to its neighbours' variance: none here.
+    let mixed = |y: u32| if y == 20 { MIXED } else { 7 };
     assert!(none(active_mask(&all, &make(&mixed, &color, 4), &s)));
     // At pixel centres every sample takes the same path: nothing more to find.
     s.pixel_center = true;
     assert!(none(active_mask(&all, &make(&two, &color, 4), &s)));
+}
+
+/// The physical seed room, direct light only, by the exact light integrator: no sampling noise,
+/// so a pixel's samples differ only by where they land in it.
+fn exact_room(w: u32, h: u32) -> (Scene, RenderSettings) {
+    let mut scene = seed_scene();
+    scene.ambient = 0.0;
+    let mut s = RenderSettings::from_scene(&scene);
+    (s.width, s.height) = (w, h);
+    s.model = ShadingModel::Physical;
+    s.max_depth = 0;
+    s.light_integrator = crate::integrator::LightIntegrator::Exact;
+    (scene, s)
+}
+
+/// Where the samples go, against a brute-force map of each pixel: a 4 x 4 grid of camera rays
+/// per pixel, each keyed by the plane and material it hits and the shadow class there. A pixel
+/// whose 3 x 3 block of grids sees one key lies inside one smooth surface with one shadow
+/// class: it stops after its antithetic pair. A pixel whose own grid sees two keys holds an
+/// edge (a silhouette, a crease, a shadow's boundary): it gets many more.
+#[test]
+fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
+    use crate::integrator::*;
+    let (scene, mut s) = exact_room(64, 48);
+    s.spp = 16;
+    s.min_spp = 4;
+    s.noise_threshold = 0.01;
+    let (film, _) = render_counted(&scene, &s);
+    let ctx = RenderContext::new(&scene, &s);
+    let integ = Integrator {
+        accel: &ctx.accel,
+        shade: &ctx.shade,
+        settings: SampleSettings {
+            light_samples: 1,
+            sampler: SamplerKind::Sobol,
+            max_depth: 0,
+            classify_shadows: true,
+            light_integrator: LightIntegrator::Exact,
+            russian_roulette: false,
+            signatures: false,
+            gi: Default::default(),
+        },
+    };
+    let (w, h) = (s.width as usize, s.height as usize);
+    let mut scratch = Scratch::default();
+    let mut counts = RayCounts::default();
+    let keys: Vec<Vec<(u32, u32, u32, u8)>> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32, (i / w) as f32);
+            (0..16)
+                .map(|k| {
+                    let (u, v) = ((k % 4) as f32 + 0.5, (k / 4) as f32 + 0.5);
+                    let ray = ctx
+                        .camera
+                        .ray((x + u / 4.0) / w as f32, (y + v / 4.0) / h as f32);
+                    let hit = ctx
+                        .accel
+                        .bvh
+                        .closest::<crate::geometry::WatertightIntersector>(&ray, f32::INFINITY);
+                    integ.radiance::<crate::geometry::WatertightIntersector>(
+                        ray,
+                        1,
+                        0,
+                        &mut counts,
+                        &mut scratch,
+                    );
+                    hit.map_or((u32::MAX, 0, 0, 0), |hit| {
+                        let t = ctx.accel.bvh.triangle(hit.prim);
+                        let n = t.n + Vec3::ZERO;
+                        let m = match ctx.accel.prims[hit.prim as usize] {
+                            crate::prepared::Prim::Surface(m) => m,
+                            crate::prepared::Prim::Emitter(e) => 1000 + e,
+                        };
+                        let plane = (n.x + 2.0 * n.y + 4.0 * n.z).to_bits() ^ t.plane_d.to_bits();
+                        (m, plane, 0, scratch.primary_class)
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let uniform = |i: usize| keys[i].iter().all(|k| *k == keys[i][0]);
+    let (mut inside, mut inside_pair, mut edges, mut edges_many) = (0, 0, 0, 0);
+    let (mut inside_spp, mut edge_spp) = (0u64, 0u64);
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            let k = film.samples(x as u32, y as u32);
+            let block = (0..9).all(|b| {
+                let j = (y + b / 3 - 1) * w + x + b % 3 - 1;
+                uniform(j) && keys[j][0] == keys[i][0]
+            });
+            if block {
+                inside += 1;
+                inside_pair += (k == SMOOTH_SPP) as u32;
+                inside_spp += k as u64;
+            } else if !uniform(i) {
+                edges += 1;
+                edges_many += (k >= s.min_spp) as u32;
+                edge_spp += k as u64;
+            }
+        }
+    }
+    assert!(
+        inside > 1000 && edges > 100,
+        "{inside} inside, {edges} edges"
+    );
+    assert!(
+        inside_pair as f64 >= 0.97 * inside as f64,
+        "{inside_pair} of {inside} smooth pixels stopped at their pair"
+    );
+    assert!(
+        edges_many as f64 >= 0.95 * edges as f64,
+        "{edges_many} of {edges} edge pixels got {} samples or more",
+        s.min_spp
+    );
+    let (mi, me) = (
+        inside_spp as f64 / inside as f64,
+        edge_spp as f64 / edges as f64,
+    );
+    assert!(me > 4.0 * mi, "{me} samples per edge pixel, {mi} inside");
+}
+
+/// Adaptive sampling's mean image equals brute-force uniform sampling's, within their
+/// standard errors: the stopping rule does not bias the pixels (exact light, so only where
+/// the samples land varies; 16 seeds of each).
+#[test]
+fn adaptive_sampling_is_unbiased_against_uniform_random_pixel_sampling() {
+    let (scene, mut s) = exact_room(24, 18);
+    let runs = 16u64;
+    let stats = |s: &RenderSettings| {
+        let n = (s.width * s.height) as usize;
+        let (mut sum, mut sum2) = (vec![0.0f64; n], vec![0.0f64; n]);
+        let mut spp = 0.0;
+        for seed in 0..runs {
+            let mut s = s.clone();
+            s.seed = 1000 + seed;
+            let (film, rays) = render_counted(&scene, &s);
+            spp += (s.spp as u64 * n as u64 - rays.samples_skipped) as f64 / n as f64;
+            for (i, c) in film.mean().iter().enumerate() {
+                let l = crate::color::luminance(*c) as f64;
+                sum[i] += l;
+                sum2[i] += l * l;
+            }
+        }
+        let k = runs as f64;
+        let mean: Vec<f64> = sum.iter().map(|v| v / k).collect();
+        let var: Vec<f64> = (0..n)
+            .map(|i| ((sum2[i] - k * mean[i] * mean[i]) / (k - 1.0)).max(0.0) / k)
+            .collect();
+        (mean, var, spp / k)
+    };
+    s.spp = 16;
+    s.min_spp = 4;
+    s.noise_threshold = 0.005;
+    let (a, va, spp) = stats(&s);
+    let mut b = s.clone();
+    b.noise_threshold = 0.0;
+    b.random_pixels = true;
+    b.spp = 32;
+    let (u, vu, _) = stats(&b);
+    let level = u.iter().sum::<f64>() / u.len() as f64;
+    // z-scores, with a floor on the variance for pixels both sample alike everywhere.
+    let z2: Vec<f64> = (0..a.len())
+        .map(|i| (a[i] - u[i]).powi(2) / (va[i] + vu[i] + (1e-5 * level).powi(2)))
+        .collect();
+    let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
+    assert!(mean_z2 < 1.5, "mean squared z-score {mean_z2}");
+    // The whole image's mean, where a bias of every edge pixel toward one side would add up.
+    let diff: f64 = (0..a.len()).map(|i| a[i] - u[i]).sum::<f64>();
+    let se = (0..a.len()).map(|i| va[i] + vu[i]).sum::<f64>().sqrt();
+    assert!(diff.abs() < 4.0 * se, "image mean off by {diff} (se {se})");
+    // (A small image is mostly edges.)
+    assert!(spp < 13.0, "adaptive took {spp} samples per pixel");
 }
