@@ -36,6 +36,10 @@ pub struct RenderArgs {
     /// Also write the deep framebuffer (for `penumbra recolor`).
     #[arg(long, value_name = "OUT.pdeep")]
     pub deep: Option<PathBuf>,
+    /// Also write the samples each pixel took as a gray PNG (black 0, white --spp): where
+    /// adaptive sampling spent them.
+    #[arg(long, value_name = "OUT.png")]
+    pub spp_map: Option<PathBuf>,
     #[command(flatten)]
     pub opts: SceneOptions,
 }
@@ -124,6 +128,33 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     )?;
     if let Some(e) = &a.exr {
         image_io::write_exr(e, settings.width, settings.height, &mean)?;
+    }
+    if let Some(p) = &a.spp_map {
+        // Samples per pixel as gray: black 0, white `--spp` (linear in the count, written
+        // without the sRGB curve's distortion by passing the sRGB-decoded level).
+        let spp = settings.spp.max(1) as f32;
+        let levels: Vec<glam::Vec3> = (0..settings.height)
+            .flat_map(|y| (0..settings.width).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let v = film.samples(x, y) as f32 / spp;
+                let v = v.min(1.0);
+                let linear = if v <= 0.04045 {
+                    v / 12.92
+                } else {
+                    ((v + 0.055) / 1.055).powf(2.4)
+                };
+                glam::Vec3::splat(linear)
+            })
+            .collect();
+        image_io::write_png_toned(
+            p,
+            settings.width,
+            settings.height,
+            &levels,
+            1.0,
+            image_io::ToneCurve::Clip,
+            &text,
+        )?;
     }
     if let Some(path) = &a.deep {
         let meta = DeepMeta {

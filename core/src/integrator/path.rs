@@ -12,7 +12,7 @@ use glam::Vec3;
 
 /// Path weights from which the surfaces met count in [`Scratch::surfaces`]: the first hit and
 /// mirror images that still contribute at least 4 % of it.
-pub const SURFACE_WEIGHT: f32 = 0.04;
+pub const SURFACE_WEIGHT: f32 = 0.01;
 
 /// Folds surface `key` into a path signature.
 #[inline]
@@ -167,7 +167,18 @@ impl Integrator<'_> {
         let ray = p.ray;
         let tri = *bvh.triangle(hit.prim);
         let prim = self.accel.prims[hit.prim as usize];
-        if sign && p.weight >= SURFACE_WEIGHT {
+        // An emitter seen in a dim mirror image is still a bright edge (lights outshine what
+        // they light several times over): it counts by its radiance at the path's weight,
+        // eight times over, surfaces by the weight alone.
+        let seen = match prim {
+            Prim::Emitter(i) if sign => {
+                let lt = &self.accel.lights.area_tris[i as usize];
+                let light = &self.accel.lights.areas[lt.light as usize];
+                8.0 * p.weight * self.shade.emitted(light).max_element()
+            }
+            _ => p.weight,
+        };
+        if sign && seen >= SURFACE_WEIGHT {
             let id = match prim {
                 Prim::Emitter(i) => 1 << 15 | i as u64,
                 Prim::Surface(m) => m as u64,

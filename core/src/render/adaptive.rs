@@ -2,15 +2,16 @@
 //! between passes, which pixels still need samples.
 
 use super::RenderSettings;
-use super::tile::Tile;
+use super::tile::{PixelTake, Tile};
 use crate::integrator::{GEO_VERTICES, GeoPoint, Path};
 use rayon::prelude::*;
 use std::sync::Mutex;
 
 /// Samples after which a pixel that lies inside one smooth surface with one shadow class and
-/// no sampling noise, in a neighbourhood of the same, stops: one antithetic pair
-/// ([`crate::sampling::pixel_samples4`]'s adaptive positions), whose mean is exact for an
-/// integrand linear over the pixel.
+/// no sampling noise, in a neighbourhood of the same, stops: its first sample and that
+/// sample's reflection through the pixel's centre ([`PixelTake::Pair`]), whose mean is exact
+/// for an integrand linear over the pixel. Every other pixel's samples are the plain
+/// render's, so an edge pixel keeps the sequence's strata whole.
 pub const SMOOTH_SPP: u32 = 2;
 
 /// Normals closer than this (cosine, about 8 degrees) belong to one smooth surface: a fine
@@ -131,23 +132,25 @@ fn ring(x: usize, y: usize, w: usize, h: usize) -> impl Iterator<Item = Option<u
     })
 }
 
-/// Per pixel of the image (row-major), whether it still needs samples.
+/// Per pixel of the image (row-major), what it takes in the next pass.
 ///
-/// A pixel's own samples never decide its own count: only its 8 neighbours' do, whose samples
-/// are independent of its own, so stopping does not bias its mean toward what its first
-/// samples happened to show. (What remains is second order: a neighbour's count depends on
-/// this pixel's samples.) A pixel goes on while it has fewer than `min(min_spp,`
-/// [`SMOOTH_SPP`]`)` samples, and then:
-/// - **smooth** (no neighbour's samples saw a discontinuity among themselves, no two
+/// The first pass gives every pixel one sample. After it, a pixel's own samples never decide
+/// its own count: only its 8 neighbours' do, whose samples are independent of its own, so
+/// stopping does not bias its mean toward what its first samples happened to show. (What
+/// remains is second order: a neighbour's count depends on this pixel's samples.) Then a
+/// pixel is
+/// - **smooth** if no neighbour's samples saw a discontinuity among themselves, no two
 ///   neighbours next to each other are discontinuous ([`PixelGeo::continuous`]: depth or
 ///   normal jumps, other materials or shadow classes, also in the mirror image), and no
-///   neighbour's light was sampled): it stops. Its integrand is smooth over the pixel and its
-///   antithetic pair integrates the linear part exactly. An edge through the pixel, or next to
+///   neighbour's light was sampled. It completes its antithetic pair ([`PixelTake::Pair`])
+///   and stops: its integrand is smooth over the pixel. An edge through the pixel, or next to
 ///   it, splits its ring of neighbours into two arcs, so it is never smooth.
 /// - otherwise it gets at least `min_spp` samples, and goes on while some neighbour's
 ///   estimated relative error ([`PixelStats::relative_error`]) exceeds the threshold
 ///   (Cycles' filtered convergence without the pixel itself: the neighbours' errors pool
-///   eight estimates of what is, on a smooth noise field or along an edge, the same).
+///   eight estimates of what is, on a smooth noise field or along an edge, the same), or
+///   while a sliver of an edge between two neighbours that its samples might have missed
+///   could cost more than the threshold.
 ///
 /// With `pixel_center` (no antialiasing) and under global illumination (every sample noisy)
 /// the smooth rule is off and only the variance rule decides.
@@ -155,7 +158,7 @@ pub(super) fn active_mask(
     tiles: &[Tile],
     stats: &[Mutex<Vec<PixelStats>>],
     s: &RenderSettings,
-) -> Vec<bool> {
+) -> Vec<PixelTake> {
     let (w, h) = (s.width as usize, s.height as usize);
     let mut all = vec![PixelStats::default(); w * h];
     for (t, st) in tiles.iter().zip(stats) {
@@ -169,16 +172,15 @@ pub(super) fn active_mask(
         }
     }
     let tau = s.noise_threshold as f64;
-    let pilot = s.min_spp.min(SMOOTH_SPP);
     let smooth_rule = !s.pixel_center && s.gi == crate::scene::GiMode::Off;
     let unconverged: Vec<bool> = all.par_iter().map(|p| p.relative_error() > tau).collect();
-    let mut out = vec![false; w * h];
+    let mut out = vec![PixelTake::Skip; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let i = y * w + x;
             let n = all[i].n;
-            if n < pilot {
-                *o = true;
+            if n == 0 {
+                *o = PixelTake::All;
                 continue;
             }
             let mut smooth = smooth_rule;
@@ -225,7 +227,17 @@ pub(super) fn active_mask(
             // cost `delta / n`.
             let level = (level / count.max(1) as f64).abs().max(1e-3);
             let sliver = !s.pixel_center && delta / (n as f64 * level) > tau;
-            *o = !smooth && (n < s.min_spp || needs || sliver);
+            *o = if smooth {
+                if n < SMOOTH_SPP {
+                    PixelTake::Pair
+                } else {
+                    PixelTake::Skip
+                }
+            } else if n < s.min_spp || needs || sliver {
+                PixelTake::All
+            } else {
+                PixelTake::Skip
+            };
         }
     });
     out

@@ -251,8 +251,8 @@ fn run(
         };
         let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
         // Which pixels still need samples, decided from every pass before this one.
-        // (Before the pilot's samples every pixel is active.)
-        let mask = (adaptive && pass.samples.start >= s.min_spp.min(super::SMOOTH_SPP))
+        // (Every pixel takes the first sample.)
+        let mask = (adaptive && pass.samples.start >= 1)
             .then(|| pool.install(|| active_mask(&all, &stats, s)));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
@@ -276,7 +276,7 @@ fn run(
                         Ok(g) => g,
                         Err(p) => p.into_inner(),
                     });
-                    let active: Option<Vec<bool>> = mask.as_ref().map(|m| {
+                    let takes: Option<Vec<super::PixelTake>> = mask.as_ref().map(|m| {
                         let w = s.width as usize;
                         (0..tile.h as usize)
                             .flat_map(|ty| {
@@ -292,7 +292,7 @@ fn run(
                         pass.samples.clone(),
                         pass.light_samples,
                         scale,
-                        active.as_deref(),
+                        takes.as_deref(),
                         !pass.preview,
                         &cancelled,
                     );

@@ -17,7 +17,7 @@ pub use film::Film;
 pub use job::{RenderEvent, Renderer, Waker, run_to_film, run_to_film_until};
 pub use plan::{PREVIEW_SCALE, PassPlan, final_plan, pass_plan};
 pub use settings::{DEFAULT_MIN_SPP, RenderSettings};
-pub use tile::{RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
+pub use tile::{PixelTake, RenderContext, TILE_SIZE, Tile, TileResult, render_tile, tiles};
 
 use crate::scene::Scene;
 

@@ -83,12 +83,9 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
 /// done; with adaptive supersampling one pass also ends at exactly `min_spp`, where the first
 /// pixels may stop.
 fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
-    let pilot = settings.min_spp.min(super::SMOOTH_SPP);
     passes(settings, |done| {
         let end = done + if done >= 2 { done } else { 1 };
-        if settings.adaptive() && done < pilot && end > pilot {
-            pilot
-        } else if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
+        if settings.adaptive() && done < settings.min_spp && end > settings.min_spp {
             settings.min_spp
         } else {
             end
@@ -96,16 +93,15 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
     })
 }
 
-/// Adaptive passes of a final render, where nobody watches them: every pixel's first
-/// samples up to the pilot ([`super::SMOOTH_SPP`], where smooth pixels stop), then up to
-/// `min_spp` (no other pixel can stop before), then passes that grow the samples by about
-/// half each, so that a pixel stops within about a third of its samples of where its error
-/// crossed the threshold (doubling overshoots by up to half).
+/// Adaptive passes of a final render, where nobody watches them: every pixel's first sample
+/// (from which smooth pixels are found: they complete their pair in the next pass and stop),
+/// then up to `min_spp` (no other pixel can stop before), then passes that grow the samples
+/// by about half each, so that a pixel stops within about a third of its samples of where its
+/// error crossed the threshold (doubling overshoots by up to half).
 fn adaptive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
-    let pilot = settings.min_spp.min(super::SMOOTH_SPP);
     passes(settings, |done| {
-        if done < pilot {
-            pilot
+        if done == 0 {
+            1
         } else if done < settings.min_spp {
             settings.min_spp
         } else {

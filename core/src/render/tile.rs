@@ -10,7 +10,7 @@ use crate::integrator::{
     DeepLayout, Integrator, Path, RayCounts, Recorder, SampleSettings, Scratch,
 };
 use crate::prepared::PreparedScene;
-use crate::sampling::{hash, pixel_samples4};
+use crate::sampling::{hash, pixel_sample, pixel_samples4};
 use crate::scene::Scene;
 use crate::shading::ShadeParams;
 use glam::Vec3;
@@ -190,8 +190,22 @@ pub struct TileResult {
     pub deep: Option<Box<DeepTile>>,
 }
 
+/// What a pixel takes in one pass of an adaptive render ([`render_tile`]'s `takes`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelTake {
+    /// Nothing.
+    Skip,
+    /// Every sample of the pass.
+    All,
+    /// Only sample 1 (if the pass holds it), placed at sample 0's reflection through the
+    /// pixel's centre: it ends a smooth pixel's antithetic pair (see
+    /// [`super::adaptive::SMOOTH_SPP`]). Each of the two is uniform over the pixel, so the
+    /// pair is unbiased, and its mean is exact for an integrand linear over the pixel.
+    Pair,
+}
+
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
-/// triangle; with `active` (one flag per pixel of the tile, row-major) only the active pixels.
+/// triangle; with `takes` (one per pixel of the tile, row-major) only what each pixel takes.
 /// At `scale` > 1 the tile is one of the image reduced by `scale` (rounded up): each of its
 /// pixels is one `scale`-square block of the image, sampled over the block.
 /// `cancelled` is polled once per row; a cancelled tile returns `None`. With `record` (and
@@ -203,13 +217,13 @@ pub fn render_tile(
     samples: std::ops::Range<u32>,
     light_samples: u32,
     scale: u32,
-    active: Option<&[bool]>,
+    takes: Option<&[PixelTake]>,
     record: bool,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let scale = scale.max(1);
     let record = ctx.deep.filter(|_| record && scale == 1);
-    let args = (tile, samples, light_samples, scale, active, record);
+    let args = (tile, samples, light_samples, scale, takes, record);
     match ctx.settings.intersector {
         IntersectorKind::Projected => {
             render_tile_with::<ProjectedIntersector>(ctx, args, cancelled)
@@ -235,13 +249,13 @@ type TileArgs<'a> = (
     std::ops::Range<u32>,
     u32,
     u32,
-    Option<&'a [bool]>,
+    Option<&'a [PixelTake]>,
     Option<DeepLayout>,
 );
 
 fn render_tile_with<I: Intersector>(
     ctx: &RenderContext,
-    (tile, samples, light_samples, scale, active, record): TileArgs,
+    (tile, samples, light_samples, scale, takes, record): TileArgs,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let s = &ctx.settings;
@@ -312,7 +326,6 @@ fn render_tile_with<I: Intersector>(
         deep.offsets.push(0);
     }
     let (fw, fh) = (ctx.camera.width, ctx.camera.height);
-    let antithetic = s.adaptive();
     let (w, h) = (fw as f32, fh as f32);
     // A row's samples trace together (as ray packets, see `Integrator::radiance_packets`), at
     // most `BATCH` at a time, so memory stays small at any sample count.
@@ -352,9 +365,9 @@ fn render_tile_with<I: Intersector>(
     };
     // Pixel samples wait here in fours for their positions, which are computed four at a time
     // (`pixel_samples4`); paths are pushed in the same order as one at a time.
-    let mut pending: Vec<(u32, u64, u64, [f32; 4])> = Vec::with_capacity(4);
+    let mut pending: Vec<(u32, u64, u64, [f32; 4], bool)> = Vec::with_capacity(4);
     type Flush<'f> = dyn FnMut(&mut Vec<Path>, &mut Vec<u32>, &mut TileResult) + 'f;
-    let push_pending = |pending: &mut Vec<(u32, u64, u64, [f32; 4])>,
+    let push_pending = |pending: &mut Vec<(u32, u64, u64, [f32; 4], bool)>,
                         paths: &mut Vec<Path>,
                         owner: &mut Vec<u32>,
                         out: &mut TileResult,
@@ -374,21 +387,6 @@ fn render_tile_with<I: Intersector>(
                     ((h >> 8) & 0xFF_FFFF) as f32 * (1.0 / 16_777_216.0),
                 )
             })
-        } else if antithetic {
-            // Adaptive: samples 2k and 2k + 1 are point k of the pixel's sequence and its
-            // reflection through the pixel's centre (each uniform, so unbiased; a pair's mean
-            // is exact for an integrand linear over the pixel, see `adaptive::SMOOTH_SPP`).
-            let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
-            let mut o = pixel_samples4(
-                std::array::from_fn(|l| lane(l).0),
-                std::array::from_fn(|l| lane(l).1 >> 1),
-            );
-            for (l, o) in o.iter_mut().enumerate() {
-                if lane(l).1 & 1 == 1 {
-                    *o = glam::Vec2::ONE - *o;
-                }
-            }
-            o
         } else {
             let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
             pixel_samples4(
@@ -396,7 +394,14 @@ fn render_tile_with<I: Intersector>(
                 std::array::from_fn(|l| lane(l).1),
             )
         };
-        for (&(k, pixel, sample, [bx, by, bw, bh]), off) in pending.iter().zip(offs) {
+        // A pair's second sample: the reflection of sample 0.
+        let mut offs = offs;
+        for (o, p) in offs.iter_mut().zip(pending.iter()) {
+            if p.4 {
+                *o = glam::Vec2::ONE - pixel_sample(p.1, 0);
+            }
+        }
+        for (&(k, pixel, sample, [bx, by, bw, bh], _), off) in pending.iter().zip(offs) {
             let ray = ctx.camera.ray((bx + off.x * bw) / w, (by + off.y * bh) / h);
             let mut path = integrator.start(ray, pixel, sample, &mut out.rays);
             path.slot = paths.len() as u32;
@@ -425,13 +430,17 @@ fn render_tile_with<I: Intersector>(
                 hash(&[s.seed, px as u64, py as u64, scale as u64])
             };
             let k = (ty * tile.w + tx) as usize;
-            if active.is_some_and(|a| !a[k]) {
-                out.rays.samples_skipped += samples.len() as u64;
-                continue;
-            }
-            for sample in samples.clone() {
+            let take = takes.map_or(PixelTake::All, |a| a[k]);
+            let mine = match take {
+                PixelTake::Skip => 0..0,
+                PixelTake::All => samples.clone(),
+                PixelTake::Pair => samples.start.max(1)..samples.end.min(2),
+            };
+            out.rays.samples_skipped += (samples.len() - mine.len()) as u64;
+            let pair = take == PixelTake::Pair && !s.pixel_center && !s.random_pixels;
+            for sample in mine {
                 let block = [bx as f32, by as f32, bw, bh];
-                pending.push((k as u32, pixel, sample as u64, block));
+                pending.push((k as u32, pixel, sample as u64, block, pair));
                 if pending.len() == 4 {
                     push_pending(&mut pending, &mut paths, &mut owner, &mut out, &mut flush);
                 }

@@ -3,7 +3,9 @@
 
 use super::*;
 use crate::integrator::LightIntegrator;
-use crate::render::{Film, RenderContext, RenderSettings, final_plan, render_tile, run_to_film};
+use crate::render::{
+    Film, PixelTake, RenderContext, RenderSettings, final_plan, render_tile, run_to_film,
+};
 use crate::sampling::Rng;
 use crate::scene::{LightMode, Scene, ShadingModel, seed_scene};
 use glam::Vec3;
@@ -183,17 +185,32 @@ fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
     let scene = seed_scene();
     let mut s = settings(&scene, LightMode::Area, ShadingModel::Classic, 3);
     s.spp = 12;
-    s.min_spp = 2;
+    // (The second pass, samples 1 and 2, tells a pixel that took the pass from one that
+    // completed its pair.)
+    s.min_spp = 3;
     s.noise_threshold = 0.05;
     let ctx = RenderContext::new(&scene, &s)
         .with_deep()
         .expect("deep layout");
     let plan = final_plan(&s);
     // Per pass, per tile: which pixels took samples.
-    let mut took: Vec<(u32, crate::render::Tile, Vec<bool>)> = Vec::new();
+    let mut took: Vec<(u32, crate::render::Tile, Vec<PixelTake>)> = Vec::new();
     let (mut film, _) = run_to_film(Arc::new(ctx), plan.clone(), 2, |ev| {
         if let crate::render::RenderEvent::Tile(t) = ev {
-            took.push((t.pass, t.tile, t.n.iter().map(|&n| n > 0).collect()));
+            // What each pixel took: nothing, the pass, or (one sample of a longer pass) the
+            // second of its antithetic pair.
+            let len = plan[t.pass as usize].samples.len() as u32;
+            took.push((
+                t.pass,
+                t.tile,
+                t.n.iter()
+                    .map(|&n| match n {
+                        0 => PixelTake::Skip,
+                        n if n == len => PixelTake::All,
+                        _ => PixelTake::Pair,
+                    })
+                    .collect::<Vec<_>>(),
+            ));
         }
     });
     let counts: Vec<u32> = (0..s.height)

@@ -1,6 +1,7 @@
 //! Adaptive supersampling: where samples go, and that the image converges.
 
 use super::*;
+use crate::render::PixelTake::{self, All, Pair, Skip};
 use crate::render::adaptive::active_mask;
 use crate::render::{PixelGeo, SMOOTH_SPP};
 
@@ -132,8 +133,7 @@ fn adaptive_renders_converge_to_the_exact_image_at_least_as_well_as_plain_sampli
 /// An edge along a row that every sample of one row misses and every sample of the next row
 /// sees the other side of: no pixel has any variance, yet both rows go on (each has the other
 /// among its neighbours), until a sliver they missed could no longer matter; with one surface
-/// everywhere, or one color, or at pixel centres, every pixel stops. At the pilot's two
-/// samples the rows along the edge go on to `min_spp` and the others, smooth, stop.
+/// everywhere, or one color, or at pixel centres, every pixel stops.
 #[test]
 fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     let mut s = RenderSettings::from_scene(&seed_scene());
@@ -178,14 +178,20 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     let mask = active_mask(&all, &make(&two, &color, 4), &s);
     for (i, a) in mask.iter().enumerate() {
         let y = i / w;
-        assert_eq!(*a, (19..=20).contains(&y), "pixel {} row {y}", i % w);
+        let want = if (19..=20).contains(&y) { All } else { Skip };
+        assert_eq!(*a, want, "pixel {} row {y}", i % w);
     }
-    let mask = active_mask(&all, &make(&two, &|_| 0.5, 2), &s);
-    for (i, a) in mask.iter().enumerate() {
-        let y = i / w;
-        assert_eq!(*a, (19..=20).contains(&y), "pilot: pixel {} row {y}", i % w);
+    // After the first sample the rows along the edge go on, the others complete their pairs;
+    // after the pairs those stop.
+    for (n, smooth) in [(1, Pair), (2, Skip)] {
+        let mask = active_mask(&all, &make(&two, &|_| 0.5, n), &s);
+        for (i, a) in mask.iter().enumerate() {
+            let y = i / w;
+            let want = if (19..=20).contains(&y) { All } else { smooth };
+            assert_eq!(*a, want, "{n} samples: pixel {} row {y}", i % w);
+        }
     }
-    let none = |mask: Vec<bool>| mask.iter().all(|a| !a);
+    let none = |mask: Vec<PixelTake>| mask.iter().all(|a| *a == Skip);
     // Enough samples that a missed sliver is below the threshold.
     assert!(none(active_mask(&all, &make(&two, &color, 80), &s)));
     // One surface; two surfaces of one color.
