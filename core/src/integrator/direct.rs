@@ -148,33 +148,15 @@ impl Integrator<'_> {
         }
         let occ = &self.accel.area_occluders[light];
         let (tris, first) = lights.sampling_triangles(light, range.clone());
+        if exact {
+            return self.exact_light_term(sp, self_prim, bary, light, tris, scratch);
+        }
         let poly = self.accel.area_polygons[light]
             .as_ref()
             .filter(|_| self.settings.classify_shadows && !exact);
         let Some(poly) = poly else {
             for (k, lt) in tris.iter().enumerate() {
                 if !faces(&lt.tri) {
-                    continue;
-                }
-                // Exact hook: the visible polygons replace the shadow rays (SPEC §3's
-                // integral itself).
-                if exact {
-                    let m = super::exact::light_mean(
-                        self.accel,
-                        occ,
-                        sp,
-                        self_prim,
-                        &lt.tri,
-                        self.shade.model,
-                        &mut scratch.exact,
-                    );
-                    total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
-                    scratch.classes |= match scratch.exact.class {
-                        Some(ShadowClass::Lit) => class_bits::LIT,
-                        Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
-                        Some(ShadowClass::Umbra) => class_bits::UMBRA,
-                        None => 0,
-                    };
                     continue;
                 }
                 let class = if self.settings.classify_shadows
@@ -242,6 +224,93 @@ impl Integrator<'_> {
                     .extend_from_slice(&scratch.poly_candidates);
             }
             total += self.area_triangle::<I>(sp, up, lt, first + k, class, key, counts, scratch);
+        }
+        total
+    }
+
+    /// The exact light term of area light `light` (its triangles `tris`) at `sp`: the
+    /// visible polygons replace the shadow rays (SPEC §3's integral itself). Where the light
+    /// is known unblocked from `sp`'s triangle no occluder is looked for; a flat light is
+    /// classified once as a whole (lit: every triangle whole; umbra: nothing), and in
+    /// penumbra its candidates serve each triangle.
+    fn exact_light_term(
+        &self,
+        sp: &ShadingPoint,
+        self_prim: u32,
+        bary: Option<(f32, f32)>,
+        light: usize,
+        tris: &[crate::lights::LightTriangle],
+        scratch: &mut Scratch,
+    ) -> Vec3 {
+        use super::exact::Known;
+        let lights = &self.accel.lights;
+        let occ = &self.accel.area_occluders[light];
+        let classify = self.settings.classify_shadows;
+        let faces = |tri: &Triangle| {
+            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
+        };
+        if !tris.iter().any(|lt| faces(&lt.tri)) {
+            return Vec3::ZERO;
+        }
+        let class = if classify && self.accel.unblocked(light, self_prim, bary) {
+            Some(ShadowClass::Lit)
+        } else if classify && let Some(poly) = self.accel.area_polygons[light].as_ref() {
+            Some(visibility::classify_polygon(
+                &self.accel.bvh,
+                occ,
+                sp,
+                self_prim,
+                poly,
+                &mut scratch.poly_candidates,
+            ))
+        } else {
+            None
+        };
+        if class == Some(ShadowClass::Umbra) {
+            scratch.classes |= class_bits::UMBRA;
+            return Vec3::ZERO;
+        }
+        // A whole flat light seen unblocked (physical): Lambert's formula once over its
+        // polygon, which its triangles tile, in f64 as the per-triangle terms it adds up to.
+        if class == Some(ShadowClass::Lit)
+            && self.shade.model == ShadingModel::Physical
+            && let Some(poly) = self.accel.area_polygons[light].as_ref()
+        {
+            let p = sp.p.as_dvec3();
+            let n = sp.n.as_dvec3();
+            let ring: Vec<glam::DVec3> = poly.verts.iter().map(|v| v.as_dvec3() - p).collect();
+            let ring = crate::radiometry::clip_to_half_space(&ring, n);
+            scratch.classes |= class_bits::LIT;
+            let e = crate::radiometry::lambert(&ring, n);
+            return lights.areas[light].radiance * e as f32;
+        }
+        let mut total = Vec3::ZERO;
+        for lt in tris {
+            if !faces(&lt.tri) {
+                continue;
+            }
+            let known = match class {
+                Some(ShadowClass::Lit) => Known::Lit,
+                Some(_) => Known::Among(&scratch.poly_candidates),
+                None => Known::Nothing,
+            };
+            let m = super::exact::light_mean_known(
+                self.accel,
+                occ,
+                sp,
+                self_prim,
+                &lt.tri,
+                self.shade.model,
+                known,
+                &mut scratch.exact,
+            );
+            total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
+            scratch.classes |= match scratch.exact.class {
+                Some(ShadowClass::Lit) => class_bits::LIT,
+                Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
+                Some(ShadowClass::Umbra) => class_bits::UMBRA,
+                None => 0,
+            };
         }
         total
     }

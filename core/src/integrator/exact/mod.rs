@@ -50,6 +50,18 @@ fn light_frame(p: DVec3, light: &Triangle) -> Option<([DVec3; 3], DVec3, f64)> {
     (hp > 0.0 && hp.is_finite()).then_some((l, ln, hp))
 }
 
+/// What is already known of a light triangle's occluders at a shading point.
+#[derive(Clone, Copy, Debug)]
+pub enum Known<'a> {
+    /// Nothing: gather the candidates from the BVH.
+    Nothing,
+    /// Nothing blocks it (e.g. [`PreparedScene::unblocked`], or a whole flat light found lit).
+    Lit,
+    /// Every occluder is among these (e.g. a flat light's candidates, found once for all its
+    /// triangles).
+    Among(&'a [u32]),
+}
+
 /// The visible region of `light` from `sp` (which lies on triangle `self_prim`), with the
 /// occluders `occ` (those of the light, or every triangle of the scene).
 pub fn visible(
@@ -58,6 +70,19 @@ pub fn visible(
     sp: &ShadingPoint,
     self_prim: u32,
     light: &Triangle,
+    scratch: &mut ExactScratch,
+) -> Visible {
+    visible_known(accel, occ, sp, self_prim, light, Known::Nothing, scratch)
+}
+
+/// [`visible`], given what is `known` of the occluders.
+pub fn visible_known(
+    accel: &PreparedScene,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    known: Known,
     scratch: &mut ExactScratch,
 ) -> Visible {
     let p = sp.p.as_dvec3();
@@ -70,15 +95,25 @@ pub fn visible(
     if base.len() < 3 {
         return Visible::None;
     }
-    // Every possible occluder (no gather cap): each is clipped below.
-    occluder_candidates(
-        &accel.bvh,
-        occ,
-        sp,
-        self_prim,
-        light,
-        &mut scratch.candidates,
-    );
+    match known {
+        Known::Lit => {
+            scratch.class = Some(ShadowClass::Lit);
+            return Visible::Full(base);
+        }
+        Known::Among(c) => {
+            scratch.candidates.clear();
+            scratch.candidates.extend_from_slice(c);
+        }
+        // Every possible occluder (no gather cap): each is clipped below.
+        Known::Nothing => occluder_candidates(
+            &accel.bvh,
+            occ,
+            sp,
+            self_prim,
+            light,
+            &mut scratch.candidates,
+        ),
+    }
     let class = class_of(&accel.bvh, sp.p, &light.v, &scratch.candidates);
     scratch.class = Some(class);
     match class {
@@ -212,7 +247,31 @@ pub fn light_mean(
     model: ShadingModel,
     scratch: &mut ExactScratch,
 ) -> f64 {
-    let vis = visible(accel, occ, sp, self_prim, light, scratch);
+    light_mean_known(
+        accel,
+        occ,
+        sp,
+        self_prim,
+        light,
+        model,
+        Known::Nothing,
+        scratch,
+    )
+}
+
+/// [`light_mean`], given what is `known` of the occluders.
+#[allow(clippy::too_many_arguments)]
+pub fn light_mean_known(
+    accel: &PreparedScene,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    light: &Triangle,
+    model: ShadingModel,
+    known: Known,
+    scratch: &mut ExactScratch,
+) -> f64 {
+    let vis = visible_known(accel, occ, sp, self_prim, light, known, scratch);
     if vis == Visible::None {
         return 0.0;
     }

@@ -408,3 +408,30 @@ fn batches_of_paths_trace_every_sample_once() {
     let rays: u64 = parts.iter().map(|p| p.rays.total()).sum();
     assert_eq!(one.rays.total(), rays);
 }
+
+/// The exact integrator's shortcuts (no occluder search where the light is known unblocked, a
+/// flat light classified once as a whole, Lambert's formula over its polygon where it is
+/// lit) change no pixel beyond rounding: the same image as the exact integrals of every
+/// triangle with every occluder from the BVH (`classify_shadows` off), both models, with
+/// mirrors.
+#[test]
+fn exact_shortcuts_keep_the_exact_image() {
+    let mut scene = crate::scene::seed_scene();
+    scene.ambient = 0.0;
+    for model in [ShadingModel::Physical, ShadingModel::Classic] {
+        let mut s = RenderSettings::from_scene(&scene);
+        (s.width, s.height) = (80, 60);
+        s.model = model;
+        s.spp = 1;
+        s.light_integrator = crate::integrator::LightIntegrator::Exact;
+        let fast = render_image(&scene, &s, 2).mean();
+        s.classify_shadows = false;
+        let full = render_image(&scene, &s, 2).mean();
+        let mut worst = 0.0f32;
+        for (a, b) in fast.iter().zip(&full) {
+            let d = (*a - *b).abs().max_element() / b.max_element().max(1e-3);
+            worst = worst.max(d);
+        }
+        assert!(worst < 2e-6, "{model:?}: relative difference {worst}");
+    }
+}
