@@ -541,12 +541,17 @@ fn samples_per_pixel_view_shows_the_heatmap_without_a_new_generation() {
             "{i}"
         );
     }
-    // Adaptive supersampling stopped some pixels at the minimum, others went on to the target.
+    // Adaptive supersampling stopped smooth pixels after their pair, others went on to the
+    // target.
     let l = &app.view.legend;
-    assert_eq!((l.min_samples, l.max_samples), (4, 8), "{l:?}");
-    assert!(l.mean_samples > 4.0 && l.mean_samples < 8.0, "{l:?}");
+    assert_eq!(
+        (l.min_samples, l.max_samples),
+        (penumbra_core::render::SMOOTH_SPP, 8),
+        "{l:?}"
+    );
+    assert!(l.mean_samples > 2.0 && l.mean_samples < 8.0, "{l:?}");
     assert!(
-        h.query_by_label_contains("taken 4–8").is_some(),
+        h.query_by_label_contains("taken 2–8").is_some(),
         "the legend shows the range"
     );
     // And back: the image as it was, still no restart.

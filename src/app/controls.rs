@@ -149,11 +149,13 @@ impl ControlsPanel {
                     .text("Noise threshold"),
             )
             .on_hover_text(
-                "Adaptive supersampling. Every pixel takes at least the minimum samples; after \
-                 that a pixel whose estimated relative standard error (of its mean luminance, \
-                 from its running variance) is below this threshold stops, and later passes \
-                 spend their samples on the pixels still noisy. Samples per pixel becomes the \
-                 maximum. Far left: off, every pixel takes every sample. 0.01 = 1 % error.",
+                "Adaptive supersampling, driven by edges and noise. A pixel whose neighbours \
+                 all lie on one smooth surface with one shadow class and no sampled light stops \
+                 after two samples (a pair placed symmetrically about its centre). Every other \
+                 pixel (edges, shadow boundaries, noisy penumbrae) takes at least the minimum \
+                 samples and goes on while its neighbours' estimated relative error is above \
+                 this threshold. Samples per pixel becomes the maximum. Far left: off, every \
+                 pixel takes every sample. 0.01 = 1 % error.",
             );
             let adaptive = m.settings.noise_threshold > 0.0;
             ui.add_enabled(
@@ -163,9 +165,10 @@ impl ControlsPanel {
                     .text("Min samples"),
             )
             .on_hover_text(
-                "Samples every pixel takes before the noise threshold may stop it (the error \
-                 estimate needs a few samples to be trusted). At or above samples per pixel, \
-                 adaptive supersampling is off.",
+                "Samples every pixel that is not smooth (an edge, a shadow boundary, a noisy \
+                 penumbra) takes before the noise threshold may stop it (the error estimate \
+                 needs a few samples to be trusted). At or above samples per pixel, adaptive \
+                 supersampling is off.",
             );
             egui::ComboBox::from_label("Sampler")
                 .selected_text(format!("{:?}", m.settings.sampler))

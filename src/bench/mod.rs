@@ -6,6 +6,7 @@
 //! (`pixel_center`), one camera ray per pixel: the exact image is then the exact value of the very
 //! same primary (and mirror) rays.
 
+pub mod convergence;
 mod csv;
 pub mod gi;
 mod plot;

@@ -50,8 +50,146 @@ pub struct BenchArgs {
     /// With `--gi`: samples per pixel of the rendered ground truth.
     #[arg(long, default_value_t = 1024)]
     pub reference_spp: u32,
+    /// Measure convergence instead: time to 1 % and 0.5 % relative RMSE of shadow-ray
+    /// sampling and of the exact integrator, each plain and adaptive (`--noise-threshold`,
+    /// default 0.003; `--light-samples`, default 16), climbing `--ladder` in samples per pixel,
+    /// against `--reference` (else an exact render with `--reference-spp` uniform random
+    /// pixel samples, written to DIR/reference.exr).
+    #[arg(long)]
+    pub convergence: bool,
     #[command(flatten)]
     pub opts: SceneOptions,
+}
+
+/// The ground truth of `--gi` or `--convergence`: `--reference`, checked against the bench's
+/// size, or `render()`'s, written to `DIR/name`.
+fn ground_truth(
+    a: &BenchArgs,
+    settings: &penumbra_core::render::RenderSettings,
+    name: &str,
+    render: impl FnOnce() -> (Vec<glam::Vec3>, f64),
+) -> Result<Vec<glam::Vec3>> {
+    Ok(match &a.reference {
+        Some(p) => {
+            let (w, h, px) = image_io::read_exr(p).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            if (w, h) != (settings.width, settings.height) {
+                bail!(
+                    "{}: the reference is {w}x{h}, the bench renders {}x{}",
+                    p.display(),
+                    settings.width,
+                    settings.height
+                );
+            }
+            outln!("reference: {}", p.display());
+            px
+        }
+        None => {
+            let (px, secs) = render();
+            let p = a.out.join(name);
+            image_io::write_exr(&p, settings.width, settings.height, &px)
+                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
+            outln!(
+                "reference: {} spp, {secs:.1} s; wrote {}",
+                a.reference_spp,
+                p.display()
+            );
+            px
+        }
+    })
+}
+
+/// `penumbra bench --convergence`.
+fn bench_convergence(
+    a: &BenchArgs,
+    scene: &penumbra_core::scene::Scene,
+    settings: &penumbra_core::render::RenderSettings,
+) -> Result<()> {
+    use penumbra::bench::convergence as conv;
+    use penumbra_core::prepared::PreparedScene;
+    use std::sync::Arc;
+    check_count("--reference-spp", a.reference_spp)?;
+    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
+        bail!("--ladder: sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    let accel = Arc::new(PreparedScene::new(scene, settings.light));
+    let light_samples = a.opts.light_samples.unwrap_or(16);
+    let threshold = if settings.noise_threshold > 0.0 {
+        settings.noise_threshold
+    } else {
+        0.003
+    };
+    outln!(
+        "bench --convergence: {} ({}x{}, {:?}, max depth {}; sampled lines: {} light samples; adaptive: --noise-threshold {}), budget {} s",
+        scene.name,
+        settings.width,
+        settings.height,
+        settings.model,
+        settings.max_depth,
+        light_samples,
+        threshold,
+        a.budget
+    );
+    let truth = ground_truth(a, settings, "reference.exr", || {
+        conv::reference(
+            scene,
+            settings,
+            &accel,
+            a.reference_spp,
+            a.threads,
+            &mut |_| {},
+        )
+    })?;
+    let ladder: Vec<u32> = if a.ladder.is_empty() {
+        (0..=6).map(|k| 1u32 << k).collect()
+    } else {
+        let mut l = a.ladder.clone();
+        l.sort_unstable();
+        l.dedup();
+        l
+    };
+    let cfg = conv::ConvergenceConfig {
+        ladder,
+        light_samples,
+        noise_threshold: threshold,
+        budget_per_line: a.budget / 4.0,
+        threads: a.threads,
+    };
+    let rows = conv::run(scene, settings, &accel, &truth, &cfg, &mut |ev| {
+        if let BenchEvent::Done(r) = ev {
+            outln!(
+                "  {:<22} spp {:>4}: {:>8.3} s, rel RMSE {:.4e}",
+                r.gi,
+                r.spp,
+                r.seconds,
+                r.rel_rmse
+            );
+        }
+    });
+    outln!("time to a relative RMSE (interpolated log-log between rungs; - not reached):");
+    for label in conv::line_labels(light_samples) {
+        let f =
+            |t: f64| conv::time_to(&rows, &label, t).map_or("-".into(), |x| format!("{x:.3} s"));
+        outln!(
+            "  {:<22} 1 %: {:>9}   0.5 %: {:>9}",
+            label,
+            f(0.01),
+            f(0.005)
+        );
+    }
+    let title = format!(
+        "{}: convergence, {}x{}, {:?}",
+        scene.name, settings.width, settings.height, settings.model
+    )
+    .to_lowercase();
+    penumbra::bench::write_outputs(&a.out, &rows, &title).map_err(|e| anyhow!("{e}"))?;
+    outln!(
+        "wrote {} and {}",
+        a.out.join("bench.csv").display(),
+        a.out.join("bench.png").display()
+    );
+    Ok(())
 }
 
 /// `penumbra bench --gi path|radiosity`: every sampler's `path` line and instant radiosity's
@@ -81,34 +219,9 @@ fn bench_gi(
         settings.light_samples,
         a.budget
     );
-    let truth = match &a.reference {
-        Some(p) => {
-            let (w, h, px) = image_io::read_exr(p).map_err(|e| anyhow!("{}: {e}", p.display()))?;
-            if (w, h) != (settings.width, settings.height) {
-                bail!(
-                    "{}: the reference is {w}x{h}, the bench renders {}x{}",
-                    p.display(),
-                    settings.width,
-                    settings.height
-                );
-            }
-            outln!("reference: {}", p.display());
-            px
-        }
-        None => {
-            let (px, secs) =
-                gi::reference(scene, settings, &accel, a.reference_spp, a.threads, quiet);
-            let p = a.out.join("gi-reference.exr");
-            image_io::write_exr(&p, settings.width, settings.height, &px)
-                .map_err(|e| anyhow!("{}: {e}", p.display()))?;
-            outln!(
-                "reference: path, {} spp, {secs:.1} s; wrote {}",
-                a.reference_spp,
-                p.display()
-            );
-            px
-        }
-    };
+    let truth = ground_truth(a, settings, "gi-reference.exr", || {
+        gi::reference(scene, settings, &accel, a.reference_spp, a.threads, quiet)
+    })?;
     let samplers: Vec<SamplerKind> = if a.samplers.is_empty() {
         SamplerKind::ALL.to_vec()
     } else {
@@ -227,6 +340,12 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     }
     if a.out.exists() && !a.out.is_dir() {
         bail!("{}: exists and is not a folder", a.out.display());
+    }
+    if a.convergence && a.replot.is_none() {
+        if settings.gi != penumbra_core::scene::GiMode::Off {
+            bail!("--convergence measures direct light: drop --gi (or use `bench --gi`)");
+        }
+        return bench_convergence(a, &scene, &settings);
     }
     if settings.gi != penumbra_core::scene::GiMode::Off && a.replot.is_none() {
         return bench_gi(a, &scene, &settings);

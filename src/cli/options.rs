@@ -73,11 +73,13 @@ pub struct SceneOptions {
     /// Trace every shadow ray through the BVH (no lit/penumbra/umbra classification).
     #[arg(long)]
     pub naive: bool,
-    /// Adaptive supersampling: stop sampling a pixel once the estimated relative standard error
-    /// of its mean is below T (e.g. 0.01); --spp becomes the maximum. 0: off.
+    /// Adaptive supersampling: pixels inside one smooth surface stop after an antithetic pair;
+    /// the others stop once their neighbours' estimated relative standard errors are below T
+    /// (e.g. 0.01); --spp becomes the maximum. 0: off.
     #[arg(long, value_name = "T", default_value_t = 0.0)]
     pub noise_threshold: f32,
-    /// Samples every pixel gets before adaptive supersampling may stop it.
+    /// Samples every pixel that is not smooth (edges, shadow boundaries, sampled light) gets
+    /// before adaptive supersampling may stop it; smooth pixels stop after an antithetic pair.
     #[arg(long, default_value_t = penumbra_core::render::DEFAULT_MIN_SPP)]
     pub min_spp: u32,
     /// Russian roulette on mirror paths whose weight fell below 1 %: fewer reflection rays,

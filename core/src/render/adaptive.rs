@@ -2,7 +2,7 @@
 //! between passes, which pixels still need samples.
 
 use super::RenderSettings;
-use super::tile::{PixelTake, Tile};
+use super::tile::{PixelTake, TILE_SIZE, Tile};
 use crate::integrator::{GEO_VERTICES, GeoPoint, Path};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -160,25 +160,38 @@ pub(super) fn active_mask(
     s: &RenderSettings,
 ) -> Vec<PixelTake> {
     let (w, h) = (s.width as usize, s.height as usize);
-    let mut all = vec![PixelStats::default(); w * h];
-    for (t, st) in tiles.iter().zip(stats) {
-        let st = match st.lock() {
+    // Each pixel's statistics where they are, in its tile's (no copy of the whole image:
+    // that cost a 30 MB allocation and its page faults every pass).
+    let ts = TILE_SIZE as usize;
+    let ntx = w.div_ceil(ts);
+    let mut grid = vec![0usize; ntx * h.div_ceil(ts)];
+    for (k, t) in tiles.iter().enumerate() {
+        grid[(t.y0 as usize / ts) * ntx + t.x0 as usize / ts] = k;
+    }
+    let guards: Vec<_> = stats
+        .iter()
+        .map(|st| match st.lock() {
             Ok(g) => g,
             Err(p) => p.into_inner(),
-        };
-        for ty in 0..t.h as usize {
-            let row = (t.y0 as usize + ty) * w + t.x0 as usize;
-            all[row..row + t.w as usize].copy_from_slice(&st[ty * t.w as usize..][..t.w as usize]);
-        }
-    }
+        })
+        .collect();
+    let at = |i: usize| -> &PixelStats {
+        let (x, y) = (i % w, i / w);
+        let k = grid[(y / ts) * ntx + x / ts];
+        let t = &tiles[k];
+        &guards[k][(y - t.y0 as usize) * t.w as usize + x - t.x0 as usize]
+    };
     let tau = s.noise_threshold as f64;
     let smooth_rule = !s.pixel_center && s.gi == crate::scene::GiMode::Off;
-    let unconverged: Vec<bool> = all.par_iter().map(|p| p.relative_error() > tau).collect();
+    let unconverged: Vec<bool> = (0..w * h)
+        .into_par_iter()
+        .map(|i| at(i).relative_error() > tau)
+        .collect();
     let mut out = vec![PixelTake::Skip; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let i = y * w + x;
-            let n = all[i].n;
+            let n = at(i).n;
             if n == 0 {
                 *o = PixelTake::All;
                 continue;
@@ -190,9 +203,9 @@ pub(super) fn active_mask(
             // The largest difference of means across an edge between two neighbours, and
             // the neighbours' mean luminance.
             let (mut delta, mut level, mut count) = (0.0f64, 0.0f64, 0u32);
-            let mean = |j: usize| all[j].sum / all[j].n.max(1) as f64;
+            let mean = |j: usize| at(j).sum / at(j).n.max(1) as f64;
             let mut across = |a: usize, b: usize, smooth: &mut bool| {
-                if !all[a].geo.continuous(&all[b].geo) {
+                if !at(a).geo.continuous(&at(b).geo) {
                     *smooth = false;
                     delta = delta.max((mean(a) - mean(b)).abs());
                 }
@@ -202,7 +215,7 @@ pub(super) fn active_mask(
                     prev = None;
                     continue;
                 };
-                let g = &all[j].geo;
+                let g = &at(j).geo;
                 needs |= unconverged[j];
                 smooth &= !g.mixed && !g.noisy;
                 if let Some(k) = prev {

@@ -10,7 +10,7 @@ use crate::integrator::{
     DeepLayout, Integrator, Path, RayCounts, Recorder, SampleSettings, Scratch,
 };
 use crate::prepared::PreparedScene;
-use crate::sampling::{hash, pixel_sample, pixel_samples4};
+use crate::sampling::{hash, pixel_samples4};
 use crate::scene::Scene;
 use crate::shading::ShadeParams;
 use glam::Vec3;
@@ -388,19 +388,23 @@ fn render_tile_with<I: Intersector>(
                 )
             })
         } else {
-            let lane = |l: usize| pending.get(l).map_or((0, 0), |p| (p.1, p.2));
-            pixel_samples4(
+            // A pair's second sample is the reflection of sample 0.
+            let lane = |l: usize| {
+                pending
+                    .get(l)
+                    .map_or((0, 0), |p| (p.1, if p.4 { 0 } else { p.2 }))
+            };
+            let mut offs = pixel_samples4(
                 std::array::from_fn(|l| lane(l).0),
                 std::array::from_fn(|l| lane(l).1),
-            )
-        };
-        // A pair's second sample: the reflection of sample 0.
-        let mut offs = offs;
-        for (o, p) in offs.iter_mut().zip(pending.iter()) {
-            if p.4 {
-                *o = glam::Vec2::ONE - pixel_sample(p.1, 0);
+            );
+            for (o, p) in offs.iter_mut().zip(pending.iter()) {
+                if p.4 {
+                    *o = glam::Vec2::ONE - *o;
+                }
             }
-        }
+            offs
+        };
         for (&(k, pixel, sample, [bx, by, bw, bh], _), off) in pending.iter().zip(offs) {
             let ray = ctx.camera.ray((bx + off.x * bw) / w, (by + off.y * bh) / h);
             let mut path = integrator.start(ray, pixel, sample, &mut out.rays);
