@@ -175,53 +175,89 @@ pub(super) fn active_mask(
             Err(p) => p.into_inner(),
         })
         .collect();
+    // (A tile not rendered yet has no statistics: its pixels have no samples.)
+    let empty = PixelStats::default();
     let at = |i: usize| -> &PixelStats {
         let (x, y) = (i % w, i / w);
         let k = grid[(y / ts) * ntx + x / ts];
         let t = &tiles[k];
-        &guards[k][(y - t.y0 as usize) * t.w as usize + x - t.x0 as usize]
+        guards[k]
+            .get((y - t.y0 as usize) * t.w as usize + x - t.x0 as usize)
+            .unwrap_or(&empty)
     };
     let tau = s.noise_threshold as f64;
     let smooth_rule = !s.pixel_center && s.gi == crate::scene::GiMode::Off;
-    let unconverged: Vec<bool> = (0..w * h)
-        .into_par_iter()
-        .map(|i| at(i).relative_error() > tau)
-        .collect();
+    // First, per pixel: what its ring's tests read, and whether it is discontinuous with its
+    // right and lower neighbours (a ring's consecutive neighbours are always side by side or
+    // one above the other), with the difference of the means across.
+    #[derive(Clone, Copy, Default)]
+    struct Px {
+        n: u32,
+        mean: f64,
+        unconverged: bool,
+        uneven: bool,
+        right: Option<f64>,
+        down: Option<f64>,
+    }
+    let mut px = vec![Px::default(); w * h];
+    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, o) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let p = at(i);
+            let mean = |q: &PixelStats| q.sum / q.n.max(1) as f64;
+            let across =
+                |q: &PixelStats| (!p.geo.continuous(&q.geo)).then(|| (mean(p) - mean(q)).abs());
+            *o = Px {
+                n: p.n,
+                mean: mean(p),
+                unconverged: p.relative_error() > tau,
+                uneven: p.geo.mixed || p.geo.noisy,
+                right: if x + 1 < w { across(at(i + 1)) } else { None },
+                down: if y + 1 < h { across(at(i + w)) } else { None },
+            };
+        }
+    });
+    drop(guards);
+    // The step between consecutive ring neighbours `a` and `b` (side by side or one above
+    // the other): the difference of means if they are discontinuous.
+    let step = |a: usize, b: usize| -> Option<f64> {
+        let (lo, hi) = (a.min(b), a.max(b));
+        if hi == lo + 1 {
+            px[lo].right
+        } else {
+            px[lo].down
+        }
+    };
     let mut out = vec![PixelTake::Skip; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let i = y * w + x;
-            let n = at(i).n;
+            let n = px[i].n;
             if n == 0 {
                 *o = PixelTake::All;
                 continue;
             }
-            let mut smooth = smooth_rule;
+            let mut smooth = true;
             let mut prev: Option<usize> = None;
             let mut first: Option<usize> = None;
             let mut needs = false;
             // The largest difference of means across an edge between two neighbours, and
             // the neighbours' mean luminance.
             let (mut delta, mut level, mut count) = (0.0f64, 0.0f64, 0u32);
-            let mean = |j: usize| at(j).sum / at(j).n.max(1) as f64;
-            let mut across = |a: usize, b: usize, smooth: &mut bool| {
-                if !at(a).geo.continuous(&at(b).geo) {
-                    *smooth = false;
-                    delta = delta.max((mean(a) - mean(b)).abs());
-                }
-            };
             for j in ring(x, y, w, h) {
                 let Some(j) = j else {
                     prev = None;
                     continue;
                 };
-                let g = &at(j).geo;
-                needs |= unconverged[j];
-                smooth &= !g.mixed && !g.noisy;
-                if let Some(k) = prev {
-                    across(k, j, &mut smooth);
+                needs |= px[j].unconverged;
+                smooth &= !px[j].uneven;
+                if let Some(k) = prev
+                    && let Some(d) = step(k, j)
+                {
+                    smooth = false;
+                    delta = delta.max(d);
                 }
-                level += mean(j);
+                level += px[j].mean;
                 count += 1;
                 first.get_or_insert(j);
                 prev = Some(j);
@@ -230,8 +266,10 @@ pub(super) fn active_mask(
             if let (Some(a), Some(b)) = (first, prev)
                 && x > 0
                 && y > 0
+                && let Some(d) = step(b, a)
             {
-                across(b, a, &mut smooth);
+                smooth = false;
+                delta = delta.max(d);
             }
             let smooth = smooth && smooth_rule;
             // An edge between neighbours whose samples all fell on one side of it each (an

@@ -230,9 +230,8 @@ fn run(
     // and the decisions (made between passes from deterministic samples) do not depend on the
     // thread count.
     let stats: Vec<Mutex<Vec<PixelStats>>> = if s.adaptive() {
-        all.iter()
-            .map(|t| Mutex::new(vec![PixelStats::default(); (t.w * t.h) as usize]))
-            .collect()
+        // Filled by each tile's first task (in parallel: 30 MB for 640 x 480).
+        all.iter().map(|_| Mutex::new(Vec::new())).collect()
     } else {
         Vec::new()
     };
@@ -298,6 +297,7 @@ fn run(
                     );
                     mark(&in_flight, generation, shown, false);
                     if let (Some(st), Some(r)) = (tile_stats.as_mut(), result.as_ref()) {
+                        st.resize(r.n.len(), PixelStats::default());
                         for (k, p) in st.iter_mut().enumerate() {
                             p.n += r.n[k];
                             p.sum += luminance(r.sum[k]) as f64;
