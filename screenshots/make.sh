@@ -72,8 +72,8 @@ shot previewer-point 300 PENUMBRA_LIGHT=point
 shot previewer-mid 600 PENUMBRA_MAX_PASSES=4
 shot previewer-dusk 900 PENUMBRA_SPP=4 PENUMBRA_SCHEME=dusk
 # The false-color view modes (display only; the render is the one the image mode would show).
-# Samples per pixel at the scene's 16 spp with the previewer's default noise threshold (0.01,
-# at least 4 samples): converged pixels stop early, the penumbrae and edges go on to 16.
+# Samples per pixel at the scene's 16 spp with the previewer's default noise threshold (0.01):
+# smooth pixels stop after their pair, edges, shadow boundaries and noisy penumbrae go on.
 shot previewer-spp 900 PENUMBRA_VIEW=samples
 shot previewer-class 900 PENUMBRA_SPP=4 PENUMBRA_VIEW=class
 # The ACES tone curve (display only), camera bookmarks in the Camera section, a render region.
