@@ -4,11 +4,9 @@
 //! shadow-ray sampling and the exact integrator, each with plain sampling and with adaptive
 //! sampling (whose `--spp` cap climbs the ladder).
 
-use super::{BenchEvent, BenchRow, REPEAT_WINDOW, REPEATS, median, render_timed};
+use super::{BenchEvent, BenchRow, render_timed};
 use glam::Vec3;
-use penumbra_core::geometry::IntersectorKind;
 use penumbra_core::integrator::LightIntegrator;
-use penumbra_core::metrics::compare;
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::render::{RenderSettings, tiles};
 use penumbra_core::scene::{SamplerKind, Scene};
@@ -103,28 +101,8 @@ pub fn run(
             s.noise_threshold = if adaptive { cfg.noise_threshold } else { 0.0 };
             s.min_spp = s.min_spp.min(spp.saturating_sub(1)).max(1);
             progress(BenchEvent::Start(format!("{label} spp={spp}"), ntiles));
-            let (film, rays, first) = render_timed(scene, &s, accel, cfg.threads, progress);
-            let mut times = vec![first];
-            while times.len() < REPEATS && times.iter().sum::<f64>() < REPEAT_WINDOW {
-                times.push(render_timed(scene, &s, accel, cfg.threads, &mut |_| {}).2);
-            }
-            let seconds = median(&mut times);
-            used += seconds;
-            let rel_rmse = compare(&film.mean(), reference).map_or(f64::NAN, |m| m.rel_rmse);
-            let row = BenchRow {
-                scene: scene.name.clone(),
-                model: s.model,
-                sampler: SamplerKind::Sobol,
-                intersector: IntersectorKind::Watertight,
-                spp,
-                light_samples: s.light_samples,
-                seconds,
-                rays: rays.total(),
-                rel_rmse,
-                penumbra_rel_rmse: f64::NAN,
-                naive: false,
-                gi: label.clone(),
-            };
+            let row = super::rung(scene, &s, accel, cfg.threads, reference, &label, progress);
+            used += row.seconds;
             progress(BenchEvent::Done(row.clone()));
             rows.push(row);
         }

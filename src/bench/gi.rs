@@ -4,10 +4,9 @@
 //! high-sample `path` render under another seed (the ground truth), so the figures include
 //! radiosity's bias.
 
-use super::{BenchEvent, BenchRow, REPEAT_WINDOW, REPEATS, median, render_timed};
+use super::{BenchEvent, BenchRow, render_timed};
 use glam::Vec3;
 use penumbra_core::geometry::IntersectorKind;
-use penumbra_core::metrics::compare;
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::render::{RenderSettings, tiles};
 use penumbra_core::scene::{GiMode, SamplerKind, Scene};
@@ -95,28 +94,8 @@ pub fn run(
                 ),
                 ntiles,
             ));
-            let (film, rays, first) = render_timed(scene, &s, accel, cfg.threads, progress);
-            let mut times = vec![first];
-            while times.len() < REPEATS && times.iter().sum::<f64>() < REPEAT_WINDOW {
-                times.push(render_timed(scene, &s, accel, cfg.threads, &mut |_| {}).2);
-            }
-            let seconds = median(&mut times);
-            used += seconds;
-            let rel_rmse = compare(&film.mean(), reference).map_or(f64::NAN, |m| m.rel_rmse);
-            let row = BenchRow {
-                scene: scene.name.clone(),
-                model: s.model,
-                sampler,
-                intersector: IntersectorKind::Watertight,
-                spp,
-                light_samples: s.light_samples,
-                seconds,
-                rays: rays.total(),
-                rel_rmse,
-                penumbra_rel_rmse: f64::NAN,
-                naive: false,
-                gi: label.into(),
-            };
+            let row = super::rung(scene, &s, accel, cfg.threads, reference, label, progress);
+            used += row.seconds;
             progress(BenchEvent::Done(row.clone()));
             rows.push(row);
         }

@@ -304,6 +304,40 @@ pub fn run(
     }
 }
 
+/// A rung of a line measured against a `reference` image: renders `s` (again while under
+/// [`REPEAT_WINDOW`], up to [`REPEATS`] times) and returns the row (`gi` labels the line), with
+/// the median time and the relative RMSE.
+pub(crate) fn rung(
+    scene: &Scene,
+    s: &RenderSettings,
+    accel: &Arc<PreparedScene>,
+    threads: usize,
+    reference: &[glam::Vec3],
+    label: &str,
+    progress: &mut dyn FnMut(BenchEvent),
+) -> BenchRow {
+    let (film, rays, first) = render_timed(scene, s, accel, threads, progress);
+    let mut times = vec![first];
+    while times.len() < REPEATS && times.iter().sum::<f64>() < REPEAT_WINDOW {
+        times.push(render_timed(scene, s, accel, threads, &mut |_| {}).2);
+    }
+    BenchRow {
+        scene: scene.name.clone(),
+        model: s.model,
+        sampler: s.sampler,
+        intersector: IntersectorKind::Watertight,
+        spp: s.spp,
+        light_samples: s.light_samples,
+        seconds: median(&mut times),
+        rays: rays.total(),
+        rel_rmse: penumbra_core::metrics::compare(&film.mean(), reference)
+            .map_or(f64::NAN, |m| m.rel_rmse),
+        penumbra_rel_rmse: f64::NAN,
+        naive: false,
+        gi: label.into(),
+    }
+}
+
 /// Most renders of one rung (see [`REPEAT_WINDOW`]).
 pub const REPEATS: usize = 5;
 

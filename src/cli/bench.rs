@@ -61,6 +61,21 @@ pub struct BenchArgs {
     pub opts: SceneOptions,
 }
 
+/// Writes `DIR/bench.csv` and `DIR/bench.png` and says so.
+fn write_bench(
+    out: &std::path::Path,
+    rows: &[penumbra::bench::BenchRow],
+    title: &str,
+) -> Result<()> {
+    penumbra::bench::write_outputs(out, rows, title).map_err(|e| anyhow!("{e}"))?;
+    outln!(
+        "wrote {} and {}",
+        out.join("bench.csv").display(),
+        out.join("bench.png").display()
+    );
+    Ok(())
+}
+
 /// The ground truth of `--gi` or `--convergence`: `--reference`, checked against the bench's
 /// size, or `render()`'s, written to `DIR/name`.
 fn ground_truth(
@@ -183,13 +198,7 @@ fn bench_convergence(
         scene.name, settings.width, settings.height, settings.model
     )
     .to_lowercase();
-    penumbra::bench::write_outputs(&a.out, &rows, &title).map_err(|e| anyhow!("{e}"))?;
-    outln!(
-        "wrote {} and {}",
-        a.out.join("bench.csv").display(),
-        a.out.join("bench.png").display()
-    );
-    Ok(())
+    write_bench(&a.out, &rows, &title)
 }
 
 /// `penumbra bench --gi path|radiosity`: every sampler's `path` line and instant radiosity's
@@ -277,13 +286,7 @@ fn bench_gi(
         scene.name, settings.width, settings.height, settings.max_depth
     )
     .to_lowercase();
-    penumbra::bench::write_outputs(&a.out, &rows, &title).map_err(|e| anyhow!("{e}"))?;
-    outln!(
-        "wrote {} and {}",
-        a.out.join("bench.csv").display(),
-        a.out.join("bench.png").display()
-    );
-    Ok(())
+    write_bench(&a.out, &rows, &title)
 }
 
 /// `penumbra bench --scale`.

@@ -12,6 +12,12 @@ use crate::scene::ShadingModel;
 use crate::visibility::{self, ShadowClass};
 use glam::{Vec2, Vec3};
 
+/// Whether light triangle `tri` can send light to `sp`: `sp` is on its emitting side and some
+/// vertex is above `sp`'s horizon.
+fn faces(sp: &ShadingPoint, tri: &Triangle) -> bool {
+    tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
+}
+
 impl Integrator<'_> {
     /// The summed light term at a shading point (classic D or physical E, per SPEC §3).
     /// `self_prim` is the triangle `sp` lies on (its BVH input index): the classification
@@ -134,9 +140,7 @@ impl Integrator<'_> {
         let lights = &self.accel.lights;
         let n = self.settings.light_samples as usize;
         // Behind the emitting side, or the whole triangle below the horizon: nothing arrives.
-        let faces = |tri: &Triangle| {
-            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
-        };
+        let faces = |tri: &Triangle| faces(sp, tri);
         let mut total = Vec3::ZERO;
         if !exact && let Some(g) = lights.group_of[light] {
             // Sampled through its light BVH (the scene-wide group after this loop).
@@ -246,9 +250,7 @@ impl Integrator<'_> {
         let lights = &self.accel.lights;
         let occ = &self.accel.area_occluders[light];
         let classify = self.settings.classify_shadows;
-        let faces = |tri: &Triangle| {
-            tri.n.dot(sp.p - tri.v[0]) > 0.0 && tri.v.iter().any(|v| sp.n.dot(*v - sp.p) > 0.0)
-        };
+        let faces = |tri: &Triangle| faces(sp, tri);
         if !tris.iter().any(|lt| faces(&lt.tri)) {
             return Vec3::ZERO;
         }
