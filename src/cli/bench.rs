@@ -61,6 +61,24 @@ pub struct BenchArgs {
     pub opts: SceneOptions,
 }
 
+/// The checks and set-up of a bench against a reference image (`--gi`, `--convergence`): the
+/// counts, the output folder, the prepared scene.
+fn against_reference(
+    a: &BenchArgs,
+    scene: &penumbra_core::scene::Scene,
+    settings: &penumbra_core::render::RenderSettings,
+) -> Result<std::sync::Arc<penumbra_core::prepared::PreparedScene>> {
+    check_count("--reference-spp", a.reference_spp)?;
+    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
+        bail!("--ladder: sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
+    Ok(std::sync::Arc::new(
+        penumbra_core::prepared::PreparedScene::new(scene, settings.light),
+    ))
+}
+
 /// Writes `DIR/bench.csv` and `DIR/bench.png` and says so.
 fn write_bench(
     out: &std::path::Path,
@@ -120,15 +138,7 @@ fn bench_convergence(
     settings: &penumbra_core::render::RenderSettings,
 ) -> Result<()> {
     use penumbra::bench::convergence as conv;
-    use penumbra_core::prepared::PreparedScene;
-    use std::sync::Arc;
-    check_count("--reference-spp", a.reference_spp)?;
-    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
-        bail!("--ladder: sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
-    }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
-    let accel = Arc::new(PreparedScene::new(scene, settings.light));
+    let accel = against_reference(a, scene, settings)?;
     let light_samples = a.opts.light_samples.unwrap_or(16);
     let threshold = if settings.noise_threshold > 0.0 {
         settings.noise_threshold
@@ -209,15 +219,7 @@ fn bench_gi(
     settings: &penumbra_core::render::RenderSettings,
 ) -> Result<()> {
     use penumbra::bench::gi;
-    use penumbra_core::prepared::PreparedScene;
-    use std::sync::Arc;
-    check_count("--reference-spp", a.reference_spp)?;
-    if let Some(bad) = a.ladder.iter().find(|n| **n == 0 || **n > MAX_SAMPLES) {
-        bail!("--ladder: sample counts must be between 1 and {MAX_SAMPLES}, got {bad}");
-    }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create the folder", a.out.display()))?;
-    let accel = Arc::new(PreparedScene::new(scene, settings.light));
+    let accel = against_reference(a, scene, settings)?;
     let quiet = &mut |_: BenchEvent| {};
     outln!(
         "bench --gi: {} ({}x{}, max depth {}, {} light samples), budget {} s",

@@ -193,18 +193,7 @@ impl Integrator<'_> {
             return total;
         }
         // Nothing can block the light from anywhere on this triangle: no classification.
-        let poly_class = if self.accel.unblocked(light, self_prim, bary) {
-            ShadowClass::Lit
-        } else {
-            visibility::classify_polygon(
-                &self.accel.bvh,
-                occ,
-                sp,
-                self_prim,
-                poly,
-                &mut scratch.poly_candidates,
-            )
-        };
+        let poly_class = self.polygon_class(sp, self_prim, bary, light, poly, scratch);
         if poly_class == ShadowClass::Lit
             && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
         {
@@ -232,6 +221,31 @@ impl Integrator<'_> {
         total
     }
 
+    /// The class of flat light `light` (outline `poly`) as a whole at `sp`: lit without a
+    /// search where nothing can block it from `sp`'s triangle or cell, else by one shadow
+    /// volume over the polygon (its candidates left in `scratch.poly_candidates`).
+    fn polygon_class(
+        &self,
+        sp: &ShadingPoint,
+        self_prim: u32,
+        bary: Option<(f32, f32)>,
+        light: usize,
+        poly: &LightPolygon,
+        scratch: &mut Scratch,
+    ) -> ShadowClass {
+        if self.accel.unblocked(light, self_prim, bary) {
+            return ShadowClass::Lit;
+        }
+        visibility::classify_polygon(
+            &self.accel.bvh,
+            &self.accel.area_occluders[light],
+            sp,
+            self_prim,
+            poly,
+            &mut scratch.poly_candidates,
+        )
+    }
+
     /// The exact light term of area light `light` (its triangles `tris`) at `sp`: the
     /// visible polygons replace the shadow rays (SPEC §3's integral itself). Where the light
     /// is known unblocked from `sp`'s triangle no occluder is looked for; a flat light is
@@ -254,17 +268,12 @@ impl Integrator<'_> {
         if !tris.iter().any(|lt| faces(&lt.tri)) {
             return Vec3::ZERO;
         }
-        let class = if classify && self.accel.unblocked(light, self_prim, bary) {
+        let class = if !classify {
+            None
+        } else if let Some(poly) = self.accel.area_polygons[light].as_ref() {
+            Some(self.polygon_class(sp, self_prim, bary, light, poly, scratch))
+        } else if self.accel.unblocked(light, self_prim, bary) {
             Some(ShadowClass::Lit)
-        } else if classify && let Some(poly) = self.accel.area_polygons[light].as_ref() {
-            Some(visibility::classify_polygon(
-                &self.accel.bvh,
-                occ,
-                sp,
-                self_prim,
-                poly,
-                &mut scratch.poly_candidates,
-            ))
         } else {
             None
         };
