@@ -1091,6 +1091,8 @@ fn render_final_writes_what_the_command_line_renders_and_leaves_the_preview() {
         .wait()
         .expect("rendered");
     assert!(notice.contains("6 spp"), "{notice}");
+    let progress = h.state().final_render.as_ref().map(|f| f.progress());
+    assert_eq!(progress, Some(1.0), "every planned sample counted once");
     h.step();
     assert_eq!(
         h.state().bridge.generation(),
@@ -1218,4 +1220,96 @@ fn a_shift_drag_region_renders_only_there_and_equals_the_full_render() {
         &full[..],
         "the whole image again"
     );
+}
+
+/// What reaches the renderer: each texture's filtering as its last update set it.
+#[derive(Clone, Default)]
+struct FilterRecorder(
+    std::sync::Arc<std::sync::Mutex<Vec<(egui::TextureId, egui::TextureOptions)>>>,
+);
+
+impl egui_kittest::TestRenderer for FilterRecorder {
+    fn handle_delta(&mut self, delta: &mut egui::TexturesDelta) {
+        let mut seen = self.0.lock().unwrap();
+        for (id, deltas) in delta.set.drain() {
+            if let Some(d) = deltas.last() {
+                seen.retain(|(i, _)| *i != id);
+                seen.push((id, d.options));
+            }
+        }
+        delta.free.clear();
+    }
+}
+
+/// The texture uploaded for the image is filtered as the scale it is shown at asks: linear at
+/// Fit's fractional factors (nearest sampling would repeat rows and stair-step edges), with
+/// mipmaps where the image is shown smaller, and nearest from 2x up, where pixels stay crisp;
+/// read from the texture updates the renderer receives.
+#[test]
+fn the_image_texture_is_filtered_for_the_scale_it_is_shown_at() {
+    use egui::TextureFilter::{Linear, Nearest};
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("wide.toml");
+    let mut scene = small_seed();
+    scene.camera.width = 300;
+    scene.camera.height = 200;
+    scene.defaults.spp = 1;
+    std::fs::write(
+        &scene_path,
+        penumbra_core::scene::scene_to_toml(&scene, "test").expect("writes"),
+    )
+    .unwrap();
+    let mut app = PenumbraApp::new(seed_scene(), None, 1);
+    app.open_and_wait(&scene_path);
+    app.files.mode = DialogMode::PathField;
+    let recorder = FilterRecorder::default();
+    let mut h = Harness::builder()
+        .with_size([1400.0, 900.0])
+        .with_accessibility_check(false)
+        .renderer(recorder.clone())
+        .build_ui_state(|ui, app: &mut PenumbraApp| app.ui(ui), app);
+    settle(&mut h);
+    let mut seen = (false, false, false);
+    for size in [
+        [1400.0, 900.0],
+        [760.0, 560.0],
+        [560.0, 420.0],
+        [450.0, 330.0],
+        [1100.0, 760.0],
+    ] {
+        h.set_size(egui::vec2(size[0], size[1]));
+        for _ in 0..3 {
+            h.step();
+        }
+        let scale = h.state().view.screen_scale;
+        let id = h.state().view.texture_id().expect("the image is a texture");
+        let o = recorder
+            .0
+            .lock()
+            .unwrap()
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map(|(_, o)| *o)
+            .expect("uploaded");
+        assert_eq!(o.minification, Linear, "at {scale}");
+        if scale >= 2.0 {
+            assert_eq!(
+                (o.magnification, o.mipmap_mode),
+                (Nearest, None),
+                "at {scale}"
+            );
+            seen.0 = true;
+        } else if scale >= 1.0 {
+            assert_eq!(
+                (o.magnification, o.mipmap_mode),
+                (Linear, None),
+                "at {scale}"
+            );
+            seen.1 = true;
+        } else {
+            assert_eq!(o.mipmap_mode, Some(Linear), "at {scale}");
+            seen.2 = true;
+        }
+    }
+    assert_eq!(seen, (true, true, true), "each regime shown once at least");
 }

@@ -4,7 +4,9 @@
 //! preview stays as it is.
 
 use penumbra_core::image_io::{self, ToneCurve};
-use penumbra_core::render::{RenderContext, RenderEvent, RenderSettings, final_plan, tiles};
+use penumbra_core::render::{
+    PassPlan, RenderContext, RenderEvent, RenderSettings, final_plan, tiles,
+};
 use penumbra_core::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -39,7 +41,9 @@ impl FinalRender {
         tone: ToneCurve,
     ) -> FinalRender {
         let plan = final_plan(&settings);
-        let total = tiles(settings.width, settings.height).len() as u64 * plan.len() as u64;
+        let weights = pass_weights(&plan);
+        let pixels = image_pixels(settings.width, settings.height);
+        let total = pixels * weights.iter().sum::<u64>();
         let done = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (d, st, p) = (done.clone(), stop.clone(), path.clone());
@@ -54,8 +58,19 @@ impl FinalRender {
                     plan,
                     threads,
                     |ev| {
-                        if let RenderEvent::Tile(_) = ev {
-                            d.fetch_add(1, Ordering::Relaxed);
+                        match ev {
+                            RenderEvent::Tile(t) => {
+                                let w = weights.get(t.pass as usize).copied().unwrap_or(0);
+                                d.fetch_add(w * (t.tile.w * t.tile.h) as u64, Ordering::Relaxed);
+                            }
+                            // Tiles whose pixels have all stopped send nothing: a finished
+                            // pass counts in full.
+                            RenderEvent::PassDone { pass, .. } => {
+                                let upto =
+                                    pixels * weights.iter().take(*pass as usize + 1).sum::<u64>();
+                                d.fetch_max(upto, Ordering::Relaxed);
+                            }
+                            RenderEvent::Finished { .. } => {}
                         }
                     },
                     &st,
@@ -82,7 +97,10 @@ impl FinalRender {
         }
     }
 
-    /// The share of its tiles done, in [0, 1].
+    /// The share of its planned pixel samples done, in [0, 1]: each tile of a pass counts its
+    /// pixels times the pass's samples, so passes of 1 and of 8 samples weigh what they cost.
+    /// Under adaptive sampling the plan is the cap, and pixels that stop early leave the bar
+    /// to jump to the end.
     pub fn progress(&self) -> f32 {
         (self.done.load(Ordering::Relaxed) as f64 / self.total.max(1) as f64).min(1.0) as f32
     }
@@ -118,6 +136,19 @@ impl Drop for FinalRender {
     fn drop(&mut self) {
         self.cancel();
     }
+}
+
+/// Samples per pixel of each pass of `plan`.
+fn pass_weights(plan: &[PassPlan]) -> Vec<u64> {
+    plan.iter().map(|p| p.samples.len() as u64).collect()
+}
+
+/// Pixels of the tiles of a `width` x `height` image.
+fn image_pixels(width: u32, height: u32) -> u64 {
+    tiles(width, height)
+        .iter()
+        .map(|t| (t.w * t.h) as u64)
+        .sum()
 }
 
 /// Writes the final image: EXR for a `.exr` name, else PNG as `penumbra render` writes it.

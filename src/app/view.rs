@@ -307,6 +307,11 @@ impl Default for ViewPanel {
 }
 
 impl ViewPanel {
+    /// The image's texture, once uploaded.
+    pub fn texture_id(&self) -> Option<egui::TextureId> {
+        self.texture.as_ref().map(egui::TextureHandle::id)
+    }
+
     /// Uploads what changed in the bridge's display buffers to the texture, colored for the
     /// view mode; a new mode, exposure or heatmap scale re-colors everything.
     pub fn upload(
