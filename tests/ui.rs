@@ -1313,3 +1313,96 @@ fn the_image_texture_is_filtered_for_the_scale_it_is_shown_at() {
     }
     assert_eq!(seen, (true, true, true), "each regime shown once at least");
 }
+
+/// A material's color picker shows the albedo as the material holds it, linear RGB floats
+/// (not 0-255 bytes), and the ks label keeps its width while its value changes, so the panel
+/// and the image beside it stay put.
+#[test]
+fn color_pickers_show_linear_floats_and_ks_labels_keep_their_width() {
+    use egui_kittest::kittest::NodeT;
+    let (_, app) = {
+        let dir = tempfile::tempdir().unwrap();
+        opened_small_seed(dir.path())
+    };
+    let mut h = harness(app);
+    settle(&mut h);
+    assert_eq!(
+        h.ctx.global_style().visuals.numeric_color_space,
+        egui::style::NumericColorSpace::Linear
+    );
+    let a = h.state().model.scene.materials[0].albedo;
+    let ks_width = |h: &Harness<'_, PenumbraApp>| {
+        h.get_all_by_role(egui::accesskit::Role::SpinButton)
+            .chain(h.get_all_by_role(egui::accesskit::Role::Slider))
+            .filter(|n| n.accesskit_node().label().is_some_and(|l| l == "ks"))
+            .map(|n| n.rect().width())
+            .next()
+            .expect("a ks slider")
+    };
+    let w0 = ks_width(&h);
+    h.state_mut().model.scene.materials[0].ks = 0.0;
+    h.step();
+    h.step();
+    assert_eq!(ks_width(&h), w0, "the ks slider keeps its width at 0");
+    // The picker: the first color button (the first material's) opens it.
+    let buttons: Vec<_> = h
+        .get_all_by_role(egui::accesskit::Role::ColorWell)
+        .map(|n| n.rect().center())
+        .collect();
+    assert!(!buttons.is_empty(), "color buttons");
+    h.event(egui::Event::PointerMoved(buttons[0]));
+    h.event(egui::Event::PointerButton {
+        pos: buttons[0],
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.event(egui::Event::PointerButton {
+        pos: buttons[0],
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    h.step();
+    let want = format!("R {:.2}", a.x);
+    let shown: Vec<String> = h
+        .get_all_by_role(egui::accesskit::Role::SpinButton)
+        .filter_map(|n| n.accesskit_node().value().map(|v| v.to_string()))
+        .collect();
+    assert!(
+        shown.iter().any(|v| v.starts_with(&want)),
+        "the picker shows {want}…: {shown:?}"
+    );
+}
+
+/// The side panel scrolls: in a short window its last buttons (Reset, Reset camera) lie below
+/// the window at first and come into view with the mouse wheel over the panel.
+#[test]
+fn the_side_panel_scrolls_to_its_last_buttons_in_a_short_window() {
+    let (_, app) = {
+        let dir = tempfile::tempdir().unwrap();
+        opened_small_seed(dir.path())
+    };
+    let mut h = harness(app);
+    settle(&mut h);
+    let height = 420.0;
+    h.set_size(egui::vec2(1000.0, height));
+    h.step();
+    h.step();
+    let reset_top = |h: &Harness<'_, PenumbraApp>| h.get_by_label("Reset camera").rect().top();
+    assert!(reset_top(&h) > height, "below the window at first");
+    for _ in 0..20 {
+        h.event(egui::Event::PointerMoved(egui::pos2(100.0, 200.0)));
+        h.event(egui::Event::MouseWheel {
+            unit: egui::MouseWheelUnit::Point,
+            delta: egui::vec2(0.0, -120.0),
+            modifiers: egui::Modifiers::NONE,
+            phase: egui::TouchPhase::Move,
+            source: egui::MouseWheelSource::Wheel,
+        });
+        h.step();
+    }
+    h.step();
+    assert!(reset_top(&h) < height - 40.0, "scrolled into view");
+}

@@ -617,6 +617,13 @@ impl PenumbraApp {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let t0 = Instant::now();
         let ctx = ui.ctx().clone();
+        // The color pickers' numbers as the materials hold them: linear RGB in [0, 1].
+        if ctx.global_style().visuals.numeric_color_space != egui::style::NumericColorSpace::Linear
+        {
+            ctx.all_styles_mut(|s| {
+                s.visuals.numeric_color_space = egui::style::NumericColorSpace::Linear
+            });
+        }
         self.handle_input(&ctx);
         if let Some(l) = self.loader.poll() {
             self.apply_loaded(l);
@@ -880,10 +887,6 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = PenumbraApp::from_env(path, cc.storage);
             let ctx = cc.egui_ctx.clone();
-            // The color pickers' numbers as the materials hold them: linear RGB in [0, 1].
-            ctx.all_styles_mut(|s| {
-                s.visuals.numeric_color_space = egui::style::NumericColorSpace::Linear
-            });
             app.bridge
                 .set_waker(Arc::new(move || ctx.request_repaint()));
             Ok(Box::new(app))
