@@ -3,7 +3,7 @@
 use super::SamplerKind;
 use super::hash::{Rng, hash};
 use super::radical_inverse::radical_inverse;
-use super::sobol::sobol2;
+use super::sobol::{sobol2, sobol2x4};
 use glam::Vec2;
 
 /// Identifies one set of light sample points: the pixel (already hashed with the user seed),
@@ -46,12 +46,7 @@ pub fn light_points(kind: SamplerKind, key: PointSetKey, out: &mut [Vec2]) {
         }
         SamplerKind::Sobol => {
             let base = key.sample.wrapping_mul(n);
-            for (i, p) in out.iter_mut().enumerate() {
-                *p = sobol2(
-                    base.wrapping_add(i as u64),
-                    hash(&[key.pixel, key.stream, 0x5342]),
-                );
-            }
+            sobol_run(base, hash(&[key.pixel, key.stream, 0x5342]), out);
         }
         SamplerKind::Random => {
             let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x524E]));
@@ -63,6 +58,22 @@ pub fn light_points(kind: SamplerKind, key: PointSetKey, out: &mut [Vec2]) {
             let mut r = Rng::new(hash(&[key.pixel, key.stream, key.sample, 0x5354]));
             stratified(&mut r, out);
         }
+    }
+}
+
+/// Sobol points `base ..` under `seed` into `out`: four at a time in vector lanes (the same
+/// points as [`sobol2`] one by one), the rest one by one.
+fn sobol_run(base: u64, seed: u64, out: &mut [Vec2]) {
+    let mut quads = out.chunks_exact_mut(4);
+    let mut i = base;
+    for q in &mut quads {
+        let idx = [0, 1, 2, 3].map(|l| i.wrapping_add(l));
+        q.copy_from_slice(&sobol2x4(idx, [seed; 4]));
+        i = i.wrapping_add(4);
+    }
+    for p in quads.into_remainder() {
+        *p = sobol2(i, seed);
+        i = i.wrapping_add(1);
     }
 }
 
@@ -176,6 +187,31 @@ mod tests {
             }
         }
         (sum / (sets as usize * n) as f32, cells)
+    }
+
+    /// Sobol sets, filled four at a time, are the sequence's points one by one, bit for bit,
+    /// at every length (whole quads and remainders) and across the 2^16-point blocks.
+    #[test]
+    fn sobol_sets_are_the_sequence_point_by_point() {
+        for n in 1..=41usize {
+            for sample in [0u64, 3, 65_535 / n as u64, 1 << 20] {
+                let key = PointSetKey {
+                    pixel: 0x9e37_79b9 ^ n as u64,
+                    sample,
+                    stream: 5,
+                };
+                let mut pts = vec![Vec2::ZERO; n];
+                light_points(SamplerKind::Sobol, key, &mut pts);
+                let seed = hash(&[key.pixel, key.stream, 0x5342]);
+                for (i, p) in pts.iter().enumerate() {
+                    let want = sobol2(sample * n as u64 + i as u64, seed);
+                    assert_eq!(
+                        p.to_array().map(f32::to_bits),
+                        want.to_array().map(f32::to_bits)
+                    );
+                }
+            }
+        }
     }
 
     #[test]
