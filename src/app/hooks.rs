@@ -20,14 +20,16 @@ pub(super) fn env_f32(name: &str) -> Option<f32> {
         .filter(|v| v.is_finite())
 }
 
-/// Tracing threads: one per core but one, so the UI thread always has a core (with every core
-/// tracing, frames stretch when the compositor competes for one).
+/// Tracing threads: one per core. The UI thread shares them: it draws at the display's pace
+/// only while the user interacts, and while tiles merely arrive a frame every 50 ms, so a
+/// software-rendered window leaves the tracer most of the machine. (Keeping a core for the UI
+/// halved every render on two cores; tracing threads of lower priority starved the orbit
+/// previews behind the software renderer's frames.)
 pub fn default_threads() -> usize {
     if let Some(n) = env_u32("PENUMBRA_THREADS") {
         return n.max(1) as usize;
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    cores.saturating_sub(1).max(1)
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 impl PenumbraApp {

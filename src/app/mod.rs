@@ -675,14 +675,16 @@ impl PenumbraApp {
             }
         }
 
-        // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise.
-        if self.bridge.stats.finished.is_none()
-            || self.loader.busy()
-            || self
-                .last_motion
-                .is_some_and(|t| t.elapsed() < Duration::from_millis(300))
-        {
+        // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise. While
+        // the user interacts, at the display's pace; while only tiles arrive, a few frames a
+        // second less (a frame drawn by a software renderer takes the tracer's CPU).
+        let interacting = self
+            .last_motion
+            .is_some_and(|t| t.elapsed() < Duration::from_millis(300));
+        if interacting || self.loader.busy() {
             ctx.request_repaint_after(Duration::from_millis(15));
+        } else if self.bridge.stats.finished.is_none() {
+            ctx.request_repaint_after(Duration::from_millis(50));
         }
         self.frame_timing(t0);
     }
