@@ -46,6 +46,15 @@ fn harness(app: PenumbraApp) -> Harness<'static, PenumbraApp> {
         .build_ui_state(|ui, app: &mut PenumbraApp| app.ui(ui), app)
 }
 
+/// A harness on the small seed, opened from a file (since deleted) and rendered.
+fn settled_small_seed() -> Harness<'static, PenumbraApp> {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, app) = opened_small_seed(dir.path());
+    let mut h = harness(app);
+    settle(&mut h);
+    h
+}
+
 /// Steps until the job on screen has finished (bounded; not a timing assertion).
 fn settle(h: &mut Harness<'_, PenumbraApp>) {
     for _ in 0..60_000 {
@@ -1320,12 +1329,7 @@ fn the_image_texture_is_filtered_for_the_scale_it_is_shown_at() {
 #[test]
 fn color_pickers_show_linear_floats_and_ks_labels_keep_their_width() {
     use egui_kittest::kittest::NodeT;
-    let (_, app) = {
-        let dir = tempfile::tempdir().unwrap();
-        opened_small_seed(dir.path())
-    };
-    let mut h = harness(app);
-    settle(&mut h);
+    let mut h = settled_small_seed();
     assert_eq!(
         h.ctx.global_style().visuals.numeric_color_space,
         egui::style::NumericColorSpace::Linear
@@ -1380,12 +1384,7 @@ fn color_pickers_show_linear_floats_and_ks_labels_keep_their_width() {
 /// the window at first and come into view with the mouse wheel over the panel.
 #[test]
 fn the_side_panel_scrolls_to_its_last_buttons_in_a_short_window() {
-    let (_, app) = {
-        let dir = tempfile::tempdir().unwrap();
-        opened_small_seed(dir.path())
-    };
-    let mut h = harness(app);
-    settle(&mut h);
+    let mut h = settled_small_seed();
     let height = 420.0;
     h.set_size(egui::vec2(1000.0, height));
     h.step();
