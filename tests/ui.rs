@@ -1405,3 +1405,42 @@ fn the_side_panel_scrolls_to_its_last_buttons_in_a_short_window() {
     h.step();
     assert!(reset_top(&h) < height - 40.0, "scrolled into view");
 }
+
+/// While a scene loads, a window says so with a spinner and a Cancel button; cancelling keeps
+/// the current scene and says so. (The scene file is a named pipe that nobody writes yet, so
+/// the load is still under way whatever the machine's speed.)
+#[cfg(unix)]
+#[test]
+fn a_loading_scene_shows_progress_and_cancel_keeps_the_current_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("slow.toml");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let mut h = settled_small_seed();
+    let name = h.state().model.scene.name.clone();
+    let g0 = h.state().bridge.generation();
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(fifo.clone())));
+    h.step();
+    h.step();
+    assert!(h.state().loader.busy());
+    assert!(
+        h.query_by_label_contains("slow.toml").is_some(),
+        "names the file"
+    );
+    h.get_by_label("Cancel").click();
+    h.step();
+    h.step();
+    assert!(!h.state().loader.busy());
+    assert!(h.query_by_label("Cancel").is_none(), "the window closed");
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("loading cancelled"), "{notice}");
+    assert_eq!(h.state().model.scene.name, name, "the current scene stays");
+    assert_eq!(h.state().bridge.generation(), g0, "and its render");
+    // Let the abandoned reader finish: the pipe's writer opens and closes it.
+    drop(std::fs::OpenOptions::new().write(true).open(&fifo));
+}
