@@ -1444,3 +1444,28 @@ fn a_loading_scene_shows_progress_and_cancel_keeps_the_current_scene() {
     // Let the abandoned reader finish: the pipe's writer opens and closes it.
     drop(std::fs::OpenOptions::new().write(true).open(&fifo));
 }
+
+/// The noise plot stays hidden until it has a point (an empty axis says nothing), then shows.
+#[test]
+fn the_noise_plot_shows_only_once_it_has_a_point() {
+    use penumbra::app::bridge::JobStats;
+    let height = |history: Vec<[f64; 2]>| {
+        let stats = JobStats {
+            noise_history: history,
+            ..JobStats::default()
+        };
+        let mut h = Harness::builder().with_size([800.0, 300.0]).build_ui_state(
+            |ui, (bar, stats, used): &mut (StatusBar, JobStats, f32)| {
+                bar.ui(ui, stats);
+                *used = ui.min_rect().height();
+            },
+            (StatusBar { show_plot: true }, stats, 0.0),
+        );
+        h.step();
+        h.state().2
+    };
+    let empty = height(Vec::new());
+    let one = height(vec![[0.5, 0.02]]);
+    assert!(empty < 40.0, "one line of status: {empty}");
+    assert!(one > empty + 60.0, "the plot below it: {one} vs {empty}");
+}
