@@ -20,11 +20,10 @@ pub(super) fn env_f32(name: &str) -> Option<f32> {
         .filter(|v| v.is_finite())
 }
 
-/// Tracing threads: one per core. The UI thread shares them: it draws at the display's pace
-/// only while the user interacts, and while tiles merely arrive a frame every 50 ms, so a
-/// software-rendered window leaves the tracer most of the machine. (Keeping a core for the UI
-/// halved every render on two cores; tracing threads of lower priority starved the orbit
-/// previews behind the software renderer's frames.)
+/// Tracing threads: one per core, at normal priority. The UI thread shares the cores: it draws
+/// at the display's pace only while the user interacts and every 50 ms while tiles merely
+/// arrive, so a software-rendered window leaves the tracer most of the machine (a lower
+/// priority would let the window's frames starve the orbit previews).
 pub fn default_threads() -> usize {
     if let Some(n) = env_u32("PENUMBRA_THREADS") {
         return n.max(1) as usize;

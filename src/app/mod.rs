@@ -675,9 +675,9 @@ impl PenumbraApp {
             }
         }
 
-        // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise. While
-        // the user interacts, at the display's pace; while only tiles arrive, a few frames a
-        // second less (a frame drawn by a software renderer takes the tracer's CPU).
+        // Keep frames coming while tiles or a loaded scene can arrive; idle otherwise. At the
+        // display's pace while the user interacts; every 50 ms while only tiles arrive (a frame
+        // drawn by a software renderer takes CPU from the tracer).
         let interacting = self
             .last_motion
             .is_some_and(|t| t.elapsed() < Duration::from_millis(300));
