@@ -8,7 +8,7 @@
 use glam::{DVec3, Vec3};
 use penumbra_core::geometry::{ShadingPoint, WatertightIntersector};
 use penumbra_core::integrator::{Integrator, LightIntegrator, RayCounts, SampleSettings, Scratch};
-use penumbra_core::lights::{SEED_RULE_LIGHTS, SEED_RULE_TRIANGLES};
+use penumbra_core::lights::{SEED_RULE_LIGHTS, SEED_RULE_TRIANGLES, convex_outward};
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::radiometry::{unoccluded_classic, unoccluded_irradiance};
 use penumbra_core::sampling::{PointSetKey, hash};
@@ -235,7 +235,7 @@ fn an_emissive_sphere_gives_the_sum_of_its_triangles_closed_forms() {
         .iter()
         .map(|f| f.map(|i| c + mesh.positions[i as usize]))
         .collect();
-    scene.area_lights.push(light(tris, 2.0, Vec3::ONE));
+    scene.area_lights.push(light(tris.clone(), 2.0, Vec3::ONE));
     let s = Setup::new(scene);
     assert!(s.accel.area_polygons[0].is_none(), "not flat");
     for x in [Vec3::ZERO, Vec3::new(1.5, 0.0, 0.8)] {
@@ -252,6 +252,44 @@ fn an_emissive_sphere_gives_the_sum_of_its_triangles_closed_forms() {
                     );
                 }
             }
+        }
+    }
+    // Behind a blocker, in penumbra: the sphere is convex and faces out, so its own triangles
+    // are left out of its occluders; the estimate equals the one whose shadow rays test every
+    // triangle of the scene, the sphere's own included (the same samples).
+    assert!(convex_outward(
+        &s.accel
+            .lights
+            .area_tris
+            .iter()
+            .map(|t| t.tri)
+            .collect::<Vec<_>>()
+    ));
+    let mut scene = base(true);
+    scene.area_lights.push(light(tris, 2.0, Vec3::ONE));
+    let s = Setup::new(scene);
+    for x in [Vec3::ZERO, Vec3::new(-0.1, 0.0, 0.1)] {
+        for model in [ShadingModel::Physical, ShadingModel::Classic] {
+            let est = |classify| {
+                s.estimate(
+                    model,
+                    SamplerKind::Sobol,
+                    classify,
+                    LightIntegrator::Sampled,
+                    x,
+                    2000,
+                )
+            };
+            let (own_left_out, every_triangle) = (est(true), est(false));
+            let unblocked = s.closed_form(model, x);
+            assert!(
+                every_triangle.0 < 0.9 * unblocked && every_triangle.0 > 0.1 * unblocked,
+                "{x} is in penumbra: {every_triangle:?} of {unblocked}"
+            );
+            assert!(
+                (own_left_out.0 - every_triangle.0).abs() <= 1e-5 * every_triangle.0,
+                "{model:?} at {x}: {own_left_out:?} vs {every_triangle:?}"
+            );
         }
     }
 }

@@ -50,6 +50,7 @@ impl Integrator<'_> {
             points,
             weights: select,
             classes,
+            cut,
             ..
         } = scratch;
         points.resize(n, Vec2::ZERO);
@@ -63,8 +64,13 @@ impl Integrator<'_> {
         let bvh = &self.accel.bvh;
         let classify = self.settings.classify_shadows;
         let mut total = Vec3::ZERO;
+        // The clusters are weighed once for all N samples.
+        if group.tree.weigh(sp.p, sp.n, physical, cut) <= 0.0 {
+            counts.shadow_skipped += n as u64;
+            return Vec3::ZERO;
+        }
         for (u, &s) in points.iter().zip(select.iter()) {
-            let Some((li, pmf)) = group.tree.sample(sp.p, sp.n, s, physical) else {
+            let Some((li, pmf)) = group.tree.pick(cut, s, physical) else {
                 counts.shadow_skipped += 1;
                 continue;
             };
@@ -81,30 +87,27 @@ impl Integrator<'_> {
                 counts.shadow_skipped += 1;
                 continue;
             }
-            let err = point_error(&lt.tri.v, b0, b1, b2);
-            let Some((ray, t_max)) = spawn_ray_to(up, sp.n, y, err, lt.tri.n) else {
-                counts.shadow_skipped += 1;
-                continue;
-            };
             let light = lt.light as usize;
-            let occluders = &self.accel.area_occluders[light];
-            let (traced, blocked) = match vis {
-                Visibility::Free => (false, false),
-                Visibility::PerLight
-                    if classify && self.accel.unblocked(light, self_prim, bary) =>
-                {
-                    (false, false)
-                }
-                Visibility::PerLight if classify => {
-                    (true, occluders.any_hit::<I>(bvh, &ray, t_max))
-                }
-                Visibility::PerLight => (true, bvh.any_hit::<I>(&ray, t_max)),
+            let trace = match vis {
+                Visibility::Free => false,
+                Visibility::PerLight => !(classify && self.accel.unblocked(light, self_prim, bary)),
             };
-            if traced {
+            let blocked = if trace {
+                let err = point_error(&lt.tri.v, b0, b1, b2);
+                let Some((ray, t_max)) = spawn_ray_to(up, sp.n, y, err, lt.tri.n) else {
+                    counts.shadow_skipped += 1;
+                    continue;
+                };
                 counts.shadow += 1;
+                if classify {
+                    self.accel.area_occluders[light].any_hit::<I>(bvh, &ray, t_max)
+                } else {
+                    bvh.any_hit::<I>(&ray, t_max)
+                }
             } else {
                 counts.shadow_skipped += 1;
-            }
+                false
+            };
             if !blocked {
                 let f = self.shade.area_integrand(cos_x, cos_y, dist2);
                 total += self.shade.area_scale(lt, &lights.areas[light]) * (f / pmf);

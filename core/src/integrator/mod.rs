@@ -124,6 +124,8 @@ pub struct Scratch {
     candidates: Vec<u32>,
     segments: Segments,
     weights: Vec<f32>,
+    /// A light BVH's cluster weights at the current shading point.
+    cut: crate::lights::ClusterWeights,
     blocked: Vec<bool>,
     fan: Fan,
     poly_candidates: Vec<u32>,

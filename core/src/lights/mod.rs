@@ -3,8 +3,8 @@
 pub(crate) mod polygon;
 pub mod tree;
 
-pub use polygon::{LightPolygon, MAX_POLYGON, Outline, flat};
-pub use tree::LightTree;
+pub use polygon::{LightPolygon, MAX_POLYGON, Outline, convex_outward, flat};
+pub use tree::{ClusterWeights, LightTree};
 
 use crate::geometry::Triangle;
 use crate::scene::{LightMode, Scene};

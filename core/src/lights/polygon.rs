@@ -129,6 +129,51 @@ pub fn flat(tris: &[Triangle]) -> bool {
     })
 }
 
+/// Whether a light's triangles bound a convex region and face out of it: every vertex lies on
+/// or behind every triangle's plane (within a few f32 roundings). Then none of them can stand
+/// between a point and a sample on a triangle that faces the point: the open segment from `p`
+/// to `y` lies strictly in front of `y`'s plane, the whole light on or behind it. Tested
+/// pairwise over the distinct vertices, in parallel, for lights of up to
+/// [`CONVEX_PAIRS`] triangle-vertex pairs; a larger light counts as not convex.
+pub fn convex_outward(tris: &[Triangle]) -> bool {
+    use rayon::prelude::*;
+    if tris.is_empty() {
+        return false;
+    }
+    let mut verts: Vec<[u32; 3]> = tris
+        .iter()
+        .flat_map(|t| t.v)
+        .map(|v| v.to_array().map(f32::to_bits))
+        .collect();
+    verts.sort_unstable();
+    verts.dedup();
+    if tris.len().saturating_mul(verts.len()) > CONVEX_PAIRS {
+        return false;
+    }
+    let verts: Vec<glam::DVec3> = verts
+        .iter()
+        .map(|b| glam::DVec3::from_array(b.map(|x| f32::from_bits(x) as f64)))
+        .collect();
+    let mag = verts
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs().max_element()));
+    let tol = gamma(4) as f64 * mag;
+    tris.par_iter().all(|t| {
+        let v = t.v.map(|v| v.as_dvec3());
+        let n = (v[1] - v[0]).cross(v[2] - v[0]);
+        let len = n.length();
+        if len.is_nan() || len <= 0.0 {
+            return true; // degenerate: emits nothing, blocks nothing
+        }
+        let n = n / len;
+        let d = n.dot(v[0]);
+        verts.iter().all(|p| n.dot(*p) - d <= tol)
+    })
+}
+
+/// The most triangle-vertex pairs [`convex_outward`] tests (a 10 000-triangle ball has ~5·10^7).
+const CONVEX_PAIRS: usize = 400_000_000;
+
 /// Up to this many triangles [`flat`] tests every vertex against every triangle's plane; beyond,
 /// [`flat_bounded`]'s linear test.
 const FLAT_PAIRWISE: usize = 64;
@@ -202,5 +247,60 @@ impl Outline {
     /// The vertices.
     pub fn verts(&self) -> &[Vec3] {
         &self.verts[..self.k]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::procedural::uv_sphere;
+
+    fn sphere(outward: bool, radius: impl FnMut(glam::DVec3) -> f64) -> Vec<Triangle> {
+        let mesh = uv_sphere(12, 24, radius);
+        let c = Vec3::new(0.3, 1.2, -0.2);
+        mesh.indices
+            .iter()
+            .map(|f| {
+                let v = f.map(|i| c + mesh.positions[i as usize].as_vec3());
+                if outward {
+                    Triangle::new(v[0], v[1], v[2])
+                } else {
+                    Triangle::new(v[0], v[2], v[1])
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn convexity_needs_every_vertex_behind_every_emitting_plane() {
+        let ball = sphere(true, |_| 0.35);
+        // The sphere's triangles face out (their normals point away from its centre).
+        let c = Vec3::new(0.3, 1.2, -0.2);
+        assert!(ball.iter().all(|t| t.n.dot(t.v[0] - c) > 0.0));
+        assert!(convex_outward(&ball));
+        assert!(!convex_outward(&sphere(false, |_| 0.35)), "facing in");
+        // A dent: the north pole pushed in.
+        let mut first = true;
+        let dented = sphere(true, |_| {
+            if std::mem::replace(&mut first, false) {
+                0.3
+            } else {
+                0.35
+            }
+        });
+        assert!(!convex_outward(&dented), "dented");
+        let bumpy = sphere(true, |d| 0.35 + 0.02 * (7.0 * d.x).sin());
+        assert!(!convex_outward(&bumpy), "a bumpy ball is not convex");
+        // A roof (ridge up, both halves facing up and out) is; a valley is not.
+        let (a, b) = (Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
+        let (r0, r1) = (Vec3::new(0.0, 0.5, -1.0), Vec3::new(0.0, 0.5, 1.0));
+        let roof = [Triangle::new(a, r1, r0), Triangle::new(b, r0, r1)];
+        assert!(roof.iter().all(|t| t.n.y > 0.0));
+        assert!(convex_outward(&roof));
+        let (v0, v1) = (Vec3::new(0.0, -0.5, -1.0), Vec3::new(0.0, -0.5, 1.0));
+        let valley = [Triangle::new(a, v1, v0), Triangle::new(b, v0, v1)];
+        assert!(valley.iter().all(|t| t.n.y > 0.0));
+        assert!(!convex_outward(&valley));
+        assert!(!convex_outward(&[]));
     }
 }

@@ -7,6 +7,7 @@
 //! shares of their lights' areas), not the lights' colors: recoloring a light keeps the tree,
 //! and any positive probability wherever light can arrive keeps the estimator unbiased.
 
+use crate::geometry::simd::F8;
 use crate::geometry::{Bounds3, Triangle};
 use glam::{Quat, Vec3};
 use std::f32::consts::{FRAC_PI_2, PI};
@@ -184,8 +185,8 @@ impl LightBounds {
     }
 }
 
-/// A node's bounds as [`NodeBounds::importance`] reads them: the box's bounding sphere, the
-/// normal cone's cosine and sine, the powers.
+/// A cluster's bounds as [`importance8`] reads them: the box's bounding sphere, the normal
+/// cone's cosine and sine, the powers.
 #[derive(Clone, Copy, Debug)]
 struct NodeBounds {
     centre: Vec3,
@@ -210,79 +211,127 @@ impl NodeBounds {
             share: lb.share,
         }
     }
+}
 
-    /// [`LightBounds::importance`] from the precomputed sphere and cone (the same bounds, with
-    /// four square roots instead of eight): the receiver's test first, as it rejects most.
-    #[inline]
-    fn importance(&self, p: Vec3, n: Vec3, physical: bool) -> f32 {
-        let to_p = p - self.centre;
-        let l2 = to_p.length_squared();
-        let inside = l2 <= self.radius * self.radius;
-        let inv_l = l2.sqrt().recip();
-        let wi = to_p * inv_l;
-        let sin_b = self.radius * inv_l;
-        let cos_b = safe_sqrt(1.0 - sin_b * sin_b);
-        let cos_i = -n.dot(wi);
-        let cos_recv = if inside || cos_i > cos_b {
-            1.0
-        } else {
-            cos_i * cos_b + safe_sqrt(1.0 - cos_i * cos_i) * sin_b
-        };
-        if cos_recv <= 0.0 {
-            return 0.0;
-        }
-        let cos_w = self.w.dot(wi);
-        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
-        let (cos_x, sin_x) = if cos_w > self.cos_o {
-            (1.0, 0.0)
-        } else {
-            (
-                cos_w * self.cos_o + sin_w * self.sin_o,
-                sin_w * self.cos_o - cos_w * self.sin_o,
-            )
-        };
-        let cos_emit = if inside || cos_x > cos_b {
-            1.0
-        } else {
-            cos_x * cos_b + sin_x * sin_b
-        };
-        if cos_emit <= 0.0 {
-            return 0.0;
-        }
-        if physical {
-            self.area * cos_emit * cos_recv / l2.max(self.radius)
-        } else {
-            self.share * cos_recv
-        }
+/// Eight clusters' [`NodeBounds`], field by field (unused lanes have no power).
+#[derive(Clone, Copy, Debug, Default)]
+struct ClusterLanes {
+    cx: [f32; 8],
+    cy: [f32; 8],
+    cz: [f32; 8],
+    radius: [f32; 8],
+    inv_radius: [f32; 8],
+    wx: [f32; 8],
+    wy: [f32; 8],
+    wz: [f32; 8],
+    cos_o: [f32; 8],
+    sin_o: [f32; 8],
+    area: [f32; 8],
+    share: [f32; 8],
+}
+
+impl ClusterLanes {
+    fn set(&mut self, i: usize, nb: &NodeBounds) {
+        (self.cx[i], self.cy[i], self.cz[i]) = (nb.centre.x, nb.centre.y, nb.centre.z);
+        self.radius[i] = nb.radius;
+        self.inv_radius[i] = nb.radius.recip();
+        (self.wx[i], self.wy[i], self.wz[i]) = (nb.w.x, nb.w.y, nb.w.z);
+        (self.cos_o[i], self.sin_o[i]) = (nb.cos_o, nb.sin_o);
+        (self.area[i], self.share[i]) = (nb.area, nb.share);
     }
 }
 
-/// Marks a leaf in [`Node::child`].
-const LEAF: u32 = 1 << 31;
+/// No cluster's importance exceeds this, so that the sum over a cut stays finite (a point at
+/// the centre of a zero-radius cluster would divide by zero).
+const MAX_IMPORTANCE: f32 = 1e30;
 
-/// A node: interior nodes have their first child next and the second at `child`; a leaf holds
-/// one triangle (`child & !LEAF`, an index into the tree's triangles).
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    nb: NodeBounds,
-    child: u32,
+/// [`LightBounds::importance`] of eight clusters at once, from their precomputed spheres and
+/// cones; 0 where no triangle of a cluster can light `p`.
+#[inline]
+fn importance8(c: &ClusterLanes, p: Vec3, n: Vec3, physical: bool) -> F8 {
+    let ld = |a: &[f32; 8]| F8::from_array(*a);
+    let s = F8::splat;
+    let (zero, one) = (s(0.0), s(1.0));
+    let (tx, ty, tz) = (s(p.x) - ld(&c.cx), s(p.y) - ld(&c.cy), s(p.z) - ld(&c.cz));
+    let l2 = tx * tx + ty * ty + tz * tz;
+    let r = ld(&c.radius);
+    let inside = l2.le(r * r);
+    let inv_l = one / l2.sqrt();
+    let (wx, wy, wz) = (tx * inv_l, ty * inv_l, tz * inv_l);
+    let sin_b = r * inv_l;
+    let cos_b = (one - sin_b * sin_b).max(zero).sqrt();
+    // Receiver side: the smallest angle between n and a direction from p into the sphere.
+    let cos_i = -(s(n.x) * wx + s(n.y) * wy + s(n.z) * wz);
+    let sin_i = (one - cos_i * cos_i).max(zero).sqrt();
+    let cos_recv = (inside | cos_i.gt(cos_b)).select(one, cos_i * cos_b + sin_i * sin_b);
+    // Emitter side: the smallest angle between an emitting normal and a direction toward p.
+    let cos_w = ld(&c.wx) * wx + ld(&c.wy) * wy + ld(&c.wz) * wz;
+    let sin_w = (one - cos_w * cos_w).max(zero).sqrt();
+    let (cos_o, sin_o) = (ld(&c.cos_o), ld(&c.sin_o));
+    let in_cone = cos_w.gt(cos_o);
+    let cos_x = in_cone.select(one, cos_w * cos_o + sin_w * sin_o);
+    let sin_x = in_cone.select(zero, sin_w * cos_o - cos_w * sin_o);
+    let cos_emit = (inside | cos_x.gt(cos_b)).select(one, cos_x * cos_b + sin_x * sin_b);
+    let imp = if physical {
+        // / max(l2, r), without a division.
+        let inv_d2 = l2.ge(r).select(inv_l * inv_l, ld(&c.inv_radius));
+        ld(&c.area) * cos_emit * cos_recv * inv_d2
+    } else {
+        ld(&c.share) * cos_recv
+    };
+    // NaN (a zero-area cluster at p) compares false.
+    let ok = cos_recv.gt(zero) & cos_emit.gt(zero) & imp.gt(zero);
+    ok.select(imp.min(s(MAX_IMPORTANCE)), zero)
 }
-
-/// Beyond this depth a node is split at its median, so that every bit trail fits in 64 bits.
-const SAH_DEPTH: u32 = 40;
 
 /// Buckets per axis of the binned build.
 const BUCKETS: usize = 12;
 
-/// A light BVH over a contiguous range of area-light triangles.
+/// At most this many clusters form a tree's cut (more only for lights of more triangles).
+pub const MAX_CLUSTERS: usize = 512;
+
+/// A light BVH cut into at most [`MAX_CLUSTERS`] clusters of triangles. The clusters come from
+/// pbrt-v4's binned build (power × orientation measure × surface area), splitting the costliest
+/// cluster first; a shading point weighs every cluster once, eight at a time in SIMD lanes, and
+/// each of its samples then picks a cluster by those weights and a triangle within it by power,
+/// in two binary searches. (A per-sample descent of the whole tree, as pbrt's, spends ~28
+/// importance evaluations per sample, one level waiting on the one above.)
 #[derive(Clone, Debug)]
 pub struct LightTree {
-    nodes: Vec<Node>,
-    /// Per triangle (relative to `first`): the path from the root, one bit per level (1: the
-    /// second child), lowest bit first.
-    trails: Vec<u64>,
+    /// The clusters' bounds, eight to an entry.
+    lanes: Vec<ClusterLanes>,
+    /// Per cluster, and one past the last: its first position in [`Self::order`].
+    starts: Vec<u32>,
+    /// The triangles (relative to `first`), cluster by cluster.
+    order: Vec<u32>,
+    /// Per position of `order`: the running sums, within its cluster and up to it, of the areas
+    /// (physical power) and of the shares (classic).
+    cum: Vec<[f32; 2]>,
+    /// Per triangle (relative to `first`): its position in `order`.
+    pos: Vec<u32>,
     /// Index of the first triangle.
     first: u32,
+}
+
+/// A shading point's weights of a [`LightTree`]'s clusters, eight to an entry, and the running
+/// sums of the entries' totals.
+#[derive(Clone, Debug, Default)]
+pub struct ClusterWeights {
+    lanes: Vec<[f32; 8]>,
+    cdf: Vec<f64>,
+}
+
+/// The build's cost of a cluster, which the cut splits first: pbrt's, power × orientation
+/// measure × surface area.
+fn cluster_cost(lb: &LightBounds) -> f32 {
+    lb.area * lb.cone.measure() * lb.bounds.surface_area().max(1e-12)
+}
+
+fn union_all(items: &[(LightBounds, u32)]) -> LightBounds {
+    items
+        .iter()
+        .skip(1)
+        .fold(items[0].0, |acc, (lb, _)| acc.union(lb))
 }
 
 impl LightTree {
@@ -294,215 +343,260 @@ impl LightTree {
             .enumerate()
             .map(|(i, (t, share))| (LightBounds::of_triangle(t, *share), i as u32))
             .collect();
-        let mut tree = LightTree {
-            nodes: Vec::with_capacity(2 * tris.len()),
-            trails: vec![0; tris.len()],
-            first,
-        };
+        // Clusters as ranges of `items` with their bounds; the costliest splittable one is
+        // split next (ties by position, so the cut is deterministic).
+        let mut clusters: Vec<(usize, usize, LightBounds)> = Vec::new();
+        let mut heap = std::collections::BinaryHeap::new();
+        let push =
+            |clusters: &mut Vec<(usize, usize, LightBounds)>,
+             heap: &mut std::collections::BinaryHeap<(u32, std::cmp::Reverse<usize>, usize)>,
+             c: (usize, usize, LightBounds)| {
+                if c.1 - c.0 > 1 {
+                    // Costs are finite and >= 0: their bits order as the numbers do.
+                    heap.push((
+                        cluster_cost(&c.2).to_bits(),
+                        std::cmp::Reverse(c.0),
+                        clusters.len(),
+                    ));
+                }
+                clusters.push(c);
+            };
         if !items.is_empty() {
-            tree.build(&mut items, 0, 0);
+            let all = union_all(&items);
+            push(&mut clusters, &mut heap, (0, items.len(), all));
         }
-        tree
+        while clusters.len() < MAX_CLUSTERS {
+            let Some((_, _, k)) = heap.pop() else { break };
+            let (lo, hi, _) = clusters[k];
+            let mid = lo + split(&mut items[lo..hi]);
+            let (a, b) = (union_all(&items[lo..mid]), union_all(&items[mid..hi]));
+            clusters[k] = (lo, mid, a);
+            // Reuses slot k for the first half (its heap entry is gone), appends the second.
+            if mid - lo > 1 {
+                heap.push((cluster_cost(&a).to_bits(), std::cmp::Reverse(lo), k));
+            }
+            push(&mut clusters, &mut heap, (mid, hi, b));
+        }
+        clusters.sort_by_key(|c| c.0);
+        let mut lanes = vec![ClusterLanes::default(); clusters.len().div_ceil(8)];
+        let mut starts = Vec::with_capacity(clusters.len() + 1);
+        let mut cum = Vec::with_capacity(items.len());
+        for (k, (lo, hi, lb)) in clusters.iter().enumerate() {
+            lanes[k / 8].set(k % 8, &NodeBounds::of(lb));
+            starts.push(*lo as u32);
+            let (mut a, mut s) = (0.0f32, 0.0f32);
+            for (t, _) in &items[*lo..*hi] {
+                a += t.area;
+                s += t.share;
+                cum.push([a, s]);
+            }
+        }
+        starts.push(items.len() as u32);
+        let order: Vec<u32> = items.iter().map(|(_, i)| *i).collect();
+        let mut pos = vec![0u32; order.len()];
+        for (j, &i) in order.iter().enumerate() {
+            pos[i as usize] = j as u32;
+        }
+        LightTree {
+            lanes,
+            starts,
+            order,
+            cum,
+            pos,
+            first,
+        }
     }
 
     /// Number of triangles.
     pub fn len(&self) -> usize {
-        self.trails.len()
+        self.order.len()
     }
 
     /// Whether the tree holds no triangle.
     pub fn is_empty(&self) -> bool {
-        self.trails.is_empty()
+        self.order.is_empty()
+    }
+
+    /// Number of clusters in the cut.
+    pub fn clusters(&self) -> usize {
+        self.starts.len().saturating_sub(1)
     }
 
     /// Bytes on the heap.
     pub fn heap_bytes(&self) -> usize {
-        self.nodes.capacity() * std::mem::size_of::<Node>()
-            + self.trails.capacity() * std::mem::size_of::<u64>()
+        self.lanes.capacity() * std::mem::size_of::<ClusterLanes>()
+            + (self.starts.capacity() + self.order.capacity() + self.pos.capacity()) * 4
+            + self.cum.capacity() * 8
     }
 
-    fn build(&mut self, items: &mut [(LightBounds, u32)], depth: u32, trail: u64) -> LightBounds {
-        if let [(lb, i)] = items {
-            self.trails[*i as usize] = trail;
-            self.nodes.push(Node {
-                nb: NodeBounds::of(lb),
-                child: LEAF | *i,
-            });
-            return *lb;
+    /// Weighs every cluster for the point `p` with normal `n` into `cw`. Returns the total;
+    /// 0 when no triangle can light `p`.
+    pub fn weigh(&self, p: Vec3, n: Vec3, physical: bool, cw: &mut ClusterWeights) -> f64 {
+        cw.lanes.clear();
+        cw.cdf.clear();
+        let mut acc = 0.0f64;
+        for l in &self.lanes {
+            let w = importance8(l, p, n, physical).to_array();
+            // In f64, so that no positive weight vanishes in the sum.
+            acc += w.iter().map(|&x| x as f64).sum::<f64>();
+            cw.lanes.push(w);
+            cw.cdf.push(acc);
         }
-        let mid = self.split(items, depth);
-        let at = self.nodes.len();
-        self.nodes.push(Node {
-            nb: NodeBounds::of(&items[0].0),
-            child: 0,
-        });
-        let (left, right) = items.split_at_mut(mid);
-        let a = self.build(left, depth + 1, trail);
-        self.nodes[at].child = self.nodes.len() as u32;
-        let b = self.build(right, depth + 1, trail | (1u64 << depth));
-        let lb = a.union(&b);
-        self.nodes[at].nb = NodeBounds::of(&lb);
-        lb
+        acc
     }
 
-    /// Reorders `items` into two non-empty halves and returns the first one's length: the
-    /// bucket split of least cost (power × orientation measure × surface area, pbrt's), or the
-    /// median along the widest axis.
-    fn split(&self, items: &mut [(LightBounds, u32)], depth: u32) -> usize {
-        let cbox = Bounds3::of_points(items.iter().map(|(lb, _)| lb.bounds.centroid()));
-        let ext = cbox.max - cbox.min;
-        let widest = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
-        let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, first bucket above)
-        if depth < SAH_DEPTH {
-            let total = items
-                .iter()
-                .skip(1)
-                .fold(items[0].0, |acc, (lb, _)| acc.union(lb));
-            let cost = |lb: &LightBounds| {
-                let sa = lb.bounds.surface_area().max(1e-12);
-                lb.area * lb.cone.measure() * sa
-            };
-            for axis in 0..3 {
-                if ext[axis] <= 0.0 {
-                    continue;
-                }
-                let bucket = |c: Vec3| {
-                    (((c[axis] - cbox.min[axis]) / ext[axis] * BUCKETS as f32) as usize)
-                        .min(BUCKETS - 1)
-                };
-                let mut buckets: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
-                for (lb, _) in items.iter() {
-                    let b = &mut buckets[bucket(lb.bounds.centroid())];
-                    *b = Some(b.map_or(*lb, |x| x.union(lb)));
-                }
-                // Kr: pbrt's penalty for thin boxes split across.
-                let kr = ext.max_element() / ext[axis];
-                let mut below: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
-                let mut acc: Option<LightBounds> = None;
-                for (i, b) in buckets.iter().enumerate() {
-                    if let Some(b) = b {
-                        acc = Some(acc.map_or(*b, |a| a.union(b)));
-                    }
-                    below[i] = acc;
-                }
-                let mut above: Option<LightBounds> = None;
-                for i in (0..BUCKETS - 1).rev() {
-                    if let Some(b) = &buckets[i + 1] {
-                        above = Some(above.map_or(*b, |a| a.union(b)));
-                    }
-                    let (Some(lo), Some(hi)) = (&below[i], &above) else {
-                        continue;
-                    };
-                    let c = kr * (cost(lo) + cost(hi)) / cost(&total).max(1e-30);
-                    if best.is_none_or(|(bc, _, _)| c < bc) {
-                        best = Some((c, axis, i + 1));
-                    }
-                }
-            }
-        }
-        if let Some((_, axis, split_bucket)) = best {
-            let bucket = |c: Vec3| {
-                (((c[axis] - cbox.min[axis]) / ext[axis] * BUCKETS as f32) as usize)
-                    .min(BUCKETS - 1)
-            };
-            // Partition by bucket index (the same arithmetic as the binning).
-            let mut i = 0;
-            for j in 0..items.len() {
-                if bucket(items[j].0.bounds.centroid()) < split_bucket {
-                    items.swap(i, j);
-                    i += 1;
-                }
-            }
-            if i > 0 && i < items.len() {
-                return i;
-            }
-        }
-        // Median along the widest axis (ties by index, so the order is deterministic).
-        let mid = items.len() / 2;
-        items.select_nth_unstable_by(mid, |a, b| {
-            let (ca, cb) = (a.0.bounds.centroid()[widest], b.0.bounds.centroid()[widest]);
-            ca.total_cmp(&cb).then(a.1.cmp(&b.1))
-        });
-        mid
-    }
-
-    /// The two children's importances at `p` and their first child's probability, or None
-    /// when neither can light `p`.
-    #[inline]
-    fn child_pmf(&self, node: usize, p: Vec3, n: Vec3, physical: bool) -> Option<f32> {
-        let c0 = self.nodes[node + 1].nb.importance(p, n, physical);
-        let c1 = self.nodes[self.nodes[node].child as usize]
-            .nb
-            .importance(p, n, physical);
-        let sum = c0 + c1;
-        (sum > 0.0).then(|| c0 / sum)
-    }
-
-    /// Picks a triangle for the point `p` with normal `n` with `u` in [0, 1): its index (as
-    /// given to [`LightTree::new`] plus `first`) and its probability, or None when no
-    /// triangle can light `p`.
-    pub fn sample(&self, p: Vec3, n: Vec3, mut u: f32, physical: bool) -> Option<(u32, f32)> {
-        let root = self.nodes.first()?;
-        if root.nb.importance(p, n, physical) <= 0.0 {
+    /// Picks a triangle with `u` in [0, 1) by the cluster weights [`LightTree::weigh`] made:
+    /// its index (as given to [`LightTree::new`] plus `first`) and its probability, or None
+    /// when no triangle can light the point.
+    pub fn pick(&self, cw: &ClusterWeights, u: f32, physical: bool) -> Option<(u32, f32)> {
+        let cdf = &cw.cdf;
+        let total = *cdf.last()?;
+        if total <= 0.0 {
             return None;
         }
-        let (mut node, mut pmf) = (0usize, 1.0f32);
-        loop {
-            let child = self.nodes[node].child;
-            if child & LEAF != 0 {
-                return Some((self.first + (child & !LEAF), pmf));
-            }
-            let p0 = self.child_pmf(node, p, n, physical)?;
-            // Take a child and rescale u to [0, 1) within its share.
-            if u < p0 {
-                pmf *= p0;
-                u = (u / p0).min(1.0f32.next_down());
-                node += 1;
-            } else {
-                pmf *= 1.0 - p0;
-                u = ((u - p0) / (1.0 - p0)).clamp(0.0, 1.0f32.next_down());
-                node = child as usize;
+        let x = u as f64 * total;
+        let below = |g: usize| if g == 0 { 0.0 } else { cdf[g - 1] };
+        // The group of eight whose range holds x; rounding may leave x at the very end.
+        let mut g = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
+        while cdf[g] <= below(g) {
+            g -= 1; // groups of weight 0 at the end: the last one of positive weight
+        }
+        // Its cluster: the lane whose range holds x, else (rounding) its last positive one.
+        let (mut lo, mut k) = (below(g), None);
+        for (i, &w) in cw.lanes[g].iter().enumerate() {
+            let w = w as f64;
+            if w > 0.0 {
+                k = Some((i, lo, w));
+                if x < lo + w {
+                    break;
+                }
+                lo += w;
             }
         }
+        let (i, lo, wk) = k?;
+        let k = g * 8 + i;
+        let v = (((x - lo) / wk) as f32).clamp(0.0, 1.0f32.next_down());
+        let (lo, hi) = (self.starts[k] as usize, self.starts[k + 1] as usize);
+        let m = usize::from(!physical);
+        let cum = &self.cum[lo..hi];
+        let power = cum[cum.len() - 1][m];
+        let y = v * power;
+        let mut j = cum.partition_point(|c| c[m] <= y).min(cum.len() - 1);
+        let weight = |j: usize| cum[j][m] - if j == 0 { 0.0 } else { cum[j - 1][m] };
+        while j > 0 && weight(j) <= 0.0 {
+            j -= 1;
+        }
+        let pmf = (wk / total) as f32 * (weight(j) / power);
+        (pmf > 0.0).then(|| (self.first + self.order[lo + j], pmf))
+    }
+
+    /// Picks a triangle for the point `p` with normal `n` with `u` in [0, 1):
+    /// [`LightTree::weigh`] then [`LightTree::pick`].
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32, physical: bool) -> Option<(u32, f32)> {
+        let mut cw = ClusterWeights::default();
+        self.weigh(p, n, physical, &mut cw);
+        self.pick(&cw, u, physical)
     }
 
     /// The probability that [`LightTree::sample`] picks triangle `index` (absolute, as it
     /// returns them) for `p` and `n`.
     pub fn pmf(&self, p: Vec3, n: Vec3, index: u32, physical: bool) -> f32 {
-        let Some(root) = self.nodes.first() else {
+        let Some(&at) = self.pos.get(index.wrapping_sub(self.first) as usize) else {
             return 0.0;
         };
-        let Some(&trail) = self.trails.get(index.wrapping_sub(self.first) as usize) else {
-            return 0.0;
-        };
-        if root.nb.importance(p, n, physical) <= 0.0 {
+        let mut cw = ClusterWeights::default();
+        let total = self.weigh(p, n, physical, &mut cw);
+        if total <= 0.0 {
             return 0.0;
         }
-        let (mut node, mut pmf, mut trail) = (0usize, 1.0f32, trail);
-        loop {
-            let child = self.nodes[node].child;
-            if child & LEAF != 0 {
-                return pmf;
+        let k = self.starts.partition_point(|&s| s <= at) - 1;
+        let wk = cw.lanes[k / 8][k % 8] as f64;
+        let (lo, hi) = (self.starts[k] as usize, self.starts[k + 1] as usize);
+        let m = usize::from(!physical);
+        let j = at as usize;
+        let weight = self.cum[j][m] - if j == lo { 0.0 } else { self.cum[j - 1][m] };
+        let power = self.cum[hi - 1][m];
+        if power <= 0.0 {
+            return 0.0;
+        }
+        (wk / total) as f32 * (weight / power)
+    }
+}
+
+/// Reorders `items` (at least two) into two non-empty halves and returns the first one's
+/// length: the bucket split of least cost (power × orientation measure × surface area,
+/// pbrt's), or the median along the widest axis.
+fn split(items: &mut [(LightBounds, u32)]) -> usize {
+    let cbox = Bounds3::of_points(items.iter().map(|(lb, _)| lb.bounds.centroid()));
+    let ext = cbox.max - cbox.min;
+    let widest = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, first bucket above)
+    let total = union_all(items);
+    for axis in 0..3 {
+        if ext[axis] <= 0.0 {
+            continue;
+        }
+        let bucket = |c: Vec3| {
+            (((c[axis] - cbox.min[axis]) / ext[axis] * BUCKETS as f32) as usize).min(BUCKETS - 1)
+        };
+        let mut buckets: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+        for (lb, _) in items.iter() {
+            let b = &mut buckets[bucket(lb.bounds.centroid())];
+            *b = Some(b.map_or(*lb, |x| x.union(lb)));
+        }
+        // Kr: pbrt's penalty for thin boxes split across.
+        let kr = ext.max_element() / ext[axis];
+        let mut below: [Option<LightBounds>; BUCKETS] = [None; BUCKETS];
+        let mut acc: Option<LightBounds> = None;
+        for (i, b) in buckets.iter().enumerate() {
+            if let Some(b) = b {
+                acc = Some(acc.map_or(*b, |a| a.union(b)));
             }
-            let Some(p0) = self.child_pmf(node, p, n, physical) else {
-                return 0.0;
+            below[i] = acc;
+        }
+        let mut above: Option<LightBounds> = None;
+        for i in (0..BUCKETS - 1).rev() {
+            if let Some(b) = &buckets[i + 1] {
+                above = Some(above.map_or(*b, |a| a.union(b)));
+            }
+            let (Some(lo), Some(hi)) = (&below[i], &above) else {
+                continue;
             };
-            if trail & 1 == 0 {
-                pmf *= p0;
-                node += 1;
-            } else {
-                pmf *= 1.0 - p0;
-                node = child as usize;
+            let c = kr * (cluster_cost(lo) + cluster_cost(hi)) / cluster_cost(&total).max(1e-30);
+            if best.is_none_or(|(bc, _, _)| c < bc) {
+                best = Some((c, axis, i + 1));
             }
-            trail >>= 1;
         }
     }
+    if let Some((_, axis, split_bucket)) = best {
+        let bucket = |c: Vec3| {
+            (((c[axis] - cbox.min[axis]) / ext[axis] * BUCKETS as f32) as usize).min(BUCKETS - 1)
+        };
+        // Partition by bucket index (the same arithmetic as the binning).
+        let mut i = 0;
+        for j in 0..items.len() {
+            if bucket(items[j].0.bounds.centroid()) < split_bucket {
+                items.swap(i, j);
+                i += 1;
+            }
+        }
+        if i > 0 && i < items.len() {
+            return i;
+        }
+    }
+    // Median along the widest axis (ties by index, so the order is deterministic).
+    let mid = items.len() / 2;
+    items.select_nth_unstable_by(mid, |a, b| {
+        let (ca, cb) = (a.0.bounds.centroid()[widest], b.0.bounds.centroid()[widest]);
+        ca.total_cmp(&cb).then(a.1.cmp(&b.1))
+    });
+    mid
 }
 
 #[cfg(test)]
@@ -565,10 +659,9 @@ mod tests {
                 let pmfs: Vec<f32> = (0..tris.len() as u32)
                     .map(|i| tree.pmf(p, n, 10 + i, physical))
                     .collect();
-                // Below 1 where both children of a node turn out unable to light p (the
-                // node's bound was looser): those draws return nothing.
+                // 1, or 0 where no cluster can light p.
                 let sum: f64 = pmfs.iter().map(|&x| x as f64).sum();
-                assert!(sum <= 1.0 + 1e-4, "sum {sum}");
+                assert!((sum - 1.0).abs() <= 1e-4 || sum == 0.0, "sum {sum}");
                 let k = 4096;
                 let mut hits = vec![0usize; tris.len()];
                 let mut none = 0;
@@ -622,24 +715,52 @@ mod tests {
         assert!(checked > 1000, "{checked}");
     }
 
-    /// The nodes' fast importance is pbrt's formula, [`LightBounds::importance`].
+    /// The clusters' importance in SIMD lanes is pbrt's formula, [`LightBounds::importance`].
     #[test]
-    fn the_precomputed_importance_equals_the_reference_formula() {
+    fn the_lanes_importance_equals_the_reference_formula() {
         let tris = random_tris(64, 9);
         let mut r = Rng::new(21);
         let mut lb = LightBounds::of_triangle(&tris[0].0, tris[0].1);
-        for (t, share) in &tris[1..] {
+        let mut checked = 0;
+        for (k, (t, share)) in tris[1..].iter().enumerate() {
             lb = lb.union(&LightBounds::of_triangle(t, *share));
-            let nb = NodeBounds::of(&lb);
+            let mut lanes = ClusterLanes::default();
+            lanes.set(k % 8, &NodeBounds::of(&lb));
             for _ in 0..50 {
                 let p = Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 10.0 - 5.0;
                 let n =
                     Vec3::new(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5).normalize();
                 for physical in [true, false] {
-                    let (a, b) = (lb.importance(p, n, physical), nb.importance(p, n, physical));
-                    assert!((a - b).abs() <= 1e-4 * a.abs().max(1e-6), "{a} vs {b}");
+                    let w = importance8(&lanes, p, n, physical).to_array();
+                    let a = lb.importance(p, n, physical);
+                    assert!(
+                        (a - w[k % 8]).abs() <= 1e-4 * a.abs().max(1e-6),
+                        "{a} vs {w:?}"
+                    );
+                    checked += usize::from(a > 0.0);
+                    // The other lanes hold nothing.
+                    assert!(w.iter().enumerate().all(|(i, &x)| i == k % 8 || x == 0.0));
                 }
             }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+
+    /// A light of more triangles than clusters is cut into exactly [`MAX_CLUSTERS`] clusters
+    /// that partition its triangles; a light of fewer has one cluster per triangle.
+    #[test]
+    fn the_cut_partitions_the_triangles() {
+        for (n, want) in [(2000, MAX_CLUSTERS), (100, 100), (1, 1)] {
+            let tree = LightTree::new(3, &random_tris(n, 17));
+            assert_eq!(tree.clusters(), want);
+            let mut seen = vec![false; n];
+            for (j, &i) in tree.order.iter().enumerate() {
+                assert!(!seen[i as usize]);
+                seen[i as usize] = true;
+                assert_eq!(tree.pos[i as usize], j as u32);
+            }
+            assert!(seen.iter().all(|&s| s));
+            assert!(tree.starts.windows(2).all(|w| w[0] < w[1]));
         }
     }
 

@@ -6,7 +6,7 @@
 
 use crate::bvh::Bvh;
 use crate::geometry::Triangle;
-use crate::lights::{LightPolygon, Lights, flat};
+use crate::lights::{LightPolygon, Lights, convex_outward, flat};
 use crate::scene::{LightMode, Scene};
 use crate::visibility::{Occluders, UnblockedMap, unblocked_surfaces};
 use glam::{DVec3, Vec3};
@@ -108,10 +108,18 @@ impl PreparedScene {
                 .map(|t| t.tri)
                 .collect()
         };
+        // A light that cannot block its own samples (flat, or convex facing out) is left out of
+        // its occluders; its surfaces may then be found unblocked.
+        let self_free: Vec<bool> = (0..lights.areas.len())
+            .map(|li| {
+                let tris = light_tris(li);
+                flat(&tris) || convex_outward(&tris)
+            })
+            .collect();
         let area_occluders: Vec<Occluders> = (0..lights.areas.len())
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
-                let own = if flat(&light_tris(li)) {
+                let own = if self_free[li] {
                     nsurf + area_ranges[li].start..nsurf + area_ranges[li].end
                 } else {
                     0..0
@@ -125,7 +133,7 @@ impl PreparedScene {
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
                 let tris = light_tris(li);
-                if !flat(&tris) {
+                if !self_free[li] {
                     // Its own triangles can block it and lie in every hull of a surface and
                     // the light: nothing would be found unblocked.
                     return UnblockedMap::default();

@@ -19,9 +19,10 @@ pub(crate) const MAX_LIGHT_POINTS: usize = 8;
 /// The triangles that may block one light from some point of the scene. A triangle is left
 /// out when its plane has the light strictly on one side and the whole scene's bounding box on
 /// that same (closed) side: a wall of a room, say, can never stand between a point of the room
-/// and a light inside it. A flat light's own triangles (coplanar, facing the same way) are left
-/// out too: a segment from a point in front of the light to a point of it meets the light's
-/// plane only at its end (and the shadow rays stop short of it).
+/// and a light inside it. The light's own triangles are left out too when it cannot shadow
+/// itself: a flat light (a segment from a point in front of it to a point of it meets its plane
+/// only at its end, and the shadow rays stop short of it), or a convex one facing out
+/// ([`crate::lights::convex_outward`]).
 #[derive(Debug)]
 pub struct Occluders {
     set: Set,
@@ -51,7 +52,7 @@ fn bit(set: &[u64], i: u32) -> bool {
 
 impl Occluders {
     /// The occluders among the triangles of `scene` of a light with vertices `light_points`,
-    /// leaving out the indices in `own` (a flat light's own triangles).
+    /// leaving out the indices in `own` (the light's own triangles, where they cannot block it).
     pub fn new(
         scene: &Bvh,
         scene_box: &Bounds3,
