@@ -302,8 +302,12 @@ impl Integrator<'_> {
             }
             let known = match class {
                 Some(ShadowClass::Lit) => Known::Lit,
-                Some(_) => Known::Among(&scratch.poly_candidates),
-                None => Known::Nothing,
+                // The polygon's candidates, unless the gather stopped at its cap: then the
+                // list is not complete and each triangle gathers its own, every one.
+                Some(_) if scratch.poly_candidates.len() <= visibility::GATHER_CAP => {
+                    Known::Among(&scratch.poly_candidates)
+                }
+                _ => Known::Nothing,
             };
             let m = super::exact::light_mean_known(
                 self.accel,

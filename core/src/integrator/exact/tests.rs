@@ -448,3 +448,102 @@ fn exact_image_has_no_noise_and_matches_many_samples() {
     let m = crate::metrics::compare(&sampled, &exact).expect("same size");
     assert!(m.rel_rmse < 0.01, "rel rmse {}", m.rel_rmse);
 }
+
+/// Where a flat light's polygon has more possible occluders than the classification gathers
+/// ([`crate::visibility::GATHER_CAP`]), its incomplete list must not stand for every occluder:
+/// the exact term equals the one computed without classification (every occluder clipped).
+#[test]
+fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+    let mut text = String::from(
+        r#"
+[camera]
+eye = [0.0, 1.0, 3.0]
+look_at = [0.0, 0.0, 0.0]
+vfov_deg = 40.0
+width = 8
+height = 8
+[materials.m]
+albedo = [0.5, 0.5, 0.5]
+[[triangles]]
+material = "m"
+v = [[-5.0, 0.0, -5.0], [-5.0, 0.0, 5.0], [5.0, 0.0, 5.0]]
+[[triangles]]
+material = "m"
+v = [[-5.0, 0.0, -5.0], [5.0, 0.0, 5.0], [5.0, 0.0, -5.0]]
+[[area_lights]]
+color = [1.0, 1.0, 1.0]
+radiance = 5.0
+triangles = [
+  [[-0.5, 2.0, -0.5], [0.5, 2.0, -0.5], [0.5, 2.0, 0.5]],
+  [[-0.5, 2.0, -0.5], [0.5, 2.0, 0.5], [-0.5, 2.0, 0.5]],
+]
+"#,
+    );
+    // A sieve of 30 x 30 small triangles (900) at half height: each blocks part of the light,
+    // and a floor point's volume toward the light holds some 300 of them.
+    let k = 30;
+    for i in 0..k {
+        for j in 0..k {
+            let (x, z) = (
+                -0.4 + 0.8 * i as f64 / k as f64,
+                -0.4 + 0.8 * j as f64 / k as f64,
+            );
+            let s = 0.015;
+            text.push_str(&format!(
+                "[[triangles]]\nmaterial = \"m\"\nv = [[{x}, 1.0, {z}], [{}, 1.0, {z}], [{x}, 1.0, {}]]\n",
+                x + s,
+                z + s
+            ));
+        }
+    }
+    assert!(k * k > crate::visibility::GATHER_CAP);
+    let scene = parse_scene(&text, "sieve.toml").expect("the test scene parses");
+    let accel = PreparedScene::new(&scene, LightMode::Area);
+    let shade = ShadeParams::from_scene(&scene, ShadingModel::Physical);
+    let mk = |classify| Integrator {
+        accel: &accel,
+        shade: &shade,
+        settings: SampleSettings {
+            light_samples: 1,
+            sampler: SamplerKind::Halton,
+            max_depth: 0,
+            light_integrator: LightIntegrator::Exact,
+            russian_roulette: false,
+            signatures: false,
+            gi: Default::default(),
+            classify_shadows: classify,
+        },
+    };
+    let (classified, every) = (mk(true), mk(false));
+    let mut scratch = Scratch::default();
+    let mut c = RayCounts::default();
+    let key = PointSetKey {
+        pixel: 0,
+        sample: 0,
+        stream: 0,
+    };
+    let unblocked = unoccluded_irradiance(
+        accel.to_local(glam::DVec3::ZERO),
+        Vec3::Y,
+        &accel.lights.area_tris[0].tri,
+    ) + unoccluded_irradiance(
+        accel.to_local(glam::DVec3::ZERO),
+        Vec3::Y,
+        &accel.lights.area_tris[1].tri,
+    );
+    for (x, z) in [(0.0, 0.0), (0.013, -0.21), (-0.3, 0.17)] {
+        let (sp, prim) = floor_point(&accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
+        let a = classified
+            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
+            .x as f64;
+        let b = every
+            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
+            .x as f64;
+        // The sieve hides a good part of the light: a wrong candidate list shows.
+        assert!(b < 0.9 * 5.0 * unblocked, "{b} of {}", 5.0 * unblocked);
+        assert!(
+            (a - b).abs() <= 1e-5 * b,
+            "at ({x}, {z}): {a} classified vs {b}"
+        );
+    }
+}
