@@ -21,7 +21,11 @@ impl ShadingPoint {
     /// The point of `tri` at barycentrics `(b1, b2)`, its normal facing against `d`.
     #[inline(always)]
     pub fn on(tri: &Triangle, b1: f32, b2: f32, d: Vec3) -> ShadingPoint {
-        let v = tri.v.map(|x| x.to_array());
+        let v = [
+            tri.v[0].to_array(),
+            tri.v[1].to_array(),
+            tri.v[2].to_array(),
+        ];
         let (p, err, n) = shading_frame(&v, &tri.n.to_array(), &d.to_array(), b1, b2);
         ShadingPoint {
             p: Vec3::from(p),
@@ -51,9 +55,12 @@ pub fn shading_frame<L: Lane>(
     let b0 = L::splat(1.0) - b1 - b2;
     let flip = dot(tn, d).gt(L::splat(0.0));
     let n = map(tn, |x| L::select(flip, x.neg(), x));
-    let p = [0, 1, 2].map(|a| v[0][a] * b0 + v[1][a] * b1 + v[2][a] * b2);
+    // Spelled out, not `[0, 1, 2].map(..)`: array `map` is a call LLVM may leave out of line,
+    // and then the scalar stores of its result stall the wide loads that read it back.
+    let pa = |a: usize| v[0][a] * b0 + v[1][a] * b1 + v[2][a] * b2;
+    let p = [pa(0), pa(1), pa(2)];
     let g7 = L::splat(gamma(7));
-    let err = [0, 1, 2]
-        .map(|a| ((v[0][a] * b0).abs() + (v[1][a] * b1).abs() + (v[2][a] * b2).abs()) * g7);
+    let ea = |a: usize| ((v[0][a] * b0).abs() + (v[1][a] * b1).abs() + (v[2][a] * b2).abs()) * g7;
+    let err = [ea(0), ea(1), ea(2)];
     (p, err, n)
 }
