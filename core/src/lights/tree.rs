@@ -1,9 +1,10 @@
-//! A light BVH over area-light triangles, after pbrt-v4's `BVHLightSampler`: every node bounds
-//! its triangles' positions, emitting area and normal directions, so that a shading point picks
-//! one triangle with a probability roughly proportional to what it receives from it, in
-//! O(log n) steps, and can evaluate that probability for any triangle.
+//! A light BVH over area-light triangles, built as pbrt-v4's `BVHLightSampler` builds its tree
+//! and used as a cut of at most [`MAX_CLUSTERS`] clusters: every cluster bounds its triangles'
+//! positions, emitting area and normal directions, so that a shading point weighs the clusters
+//! once and picks triangles with a probability roughly proportional to what it receives from
+//! them, and can evaluate that probability for any triangle.
 //!
-//! The node "power" is geometric (the emitting area, or for the classic model the triangles'
+//! The cluster "power" is geometric (the emitting area, or for the classic model the triangles'
 //! shares of their lights' areas), not the lights' colors: recoloring a light keeps the tree,
 //! and any positive probability wherever light can arrive keeps the estimator unbiased.
 
