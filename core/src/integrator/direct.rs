@@ -281,19 +281,33 @@ impl Integrator<'_> {
             scratch.classes |= class_bits::UMBRA;
             return Vec3::ZERO;
         }
-        // A whole flat light seen unblocked (physical): Lambert's formula once over its
-        // polygon, which its triangles tile, in f64 as the per-triangle terms it adds up to.
+        // A whole flat light seen unblocked: its closed form once over its polygon, which its
+        // triangles tile, in f64 as the per-triangle terms it adds up to (physical: Lambert's
+        // formula; classic: the integral of n.w over the polygon over its area).
         if class == Some(ShadowClass::Lit)
-            && self.shade.model == ShadingModel::Physical
             && let Some(poly) = self.accel.area_polygons[light].as_ref()
         {
             let p = sp.p.as_dvec3();
             let n = sp.n.as_dvec3();
-            let ring: Vec<glam::DVec3> = poly.verts.iter().map(|v| v.as_dvec3() - p).collect();
-            let ring = crate::radiometry::clip_to_half_space(&ring, n);
+            let verts: Vec<glam::DVec3> = poly.verts.iter().map(|v| v.as_dvec3() - p).collect();
+            let ring = crate::radiometry::clip_to_half_space(&verts, n);
             scratch.classes |= class_bits::LIT;
-            let e = crate::radiometry::lambert(&ring, n);
-            return lights.areas[light].radiance * e as f32;
+            let l = &lights.areas[light];
+            return match self.shade.model {
+                ShadingModel::Physical => l.radiance * crate::radiometry::lambert(&ring, n) as f32,
+                ShadingModel::Classic => {
+                    let area: f64 = (1..verts.len() - 1)
+                        .map(|j| {
+                            0.5 * (verts[j] - verts[0])
+                                .cross(verts[j + 1] - verts[0])
+                                .length()
+                        })
+                        .sum();
+                    let ln = poly.n.as_dvec3();
+                    let mean = crate::radiometry::classic_ring_integral(&ring, n, ln) / area;
+                    l.color * mean as f32
+                }
+            };
         }
         let mut total = Vec3::ZERO;
         for lt in tris {

@@ -7,8 +7,8 @@
 //! ([`crate::visibility::classify`]); the polygon boolean is `i_overlay`'s. Then
 //! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
 //!   ([`crate::radiometry::lambert`]);
-//! - classic model: the area average of `n.w` over the visible region by Gauss product
-//!   quadrature on signed fans of its rings ([`crate::radiometry::classic_ring_integral`]).
+//! - classic model: the area average of `n.w` over the visible region, in closed form per ring
+//!   ([`crate::radiometry::classic_ring_integral`]).
 
 use crate::geometry::{ShadingPoint, Triangle};
 use crate::prepared::PreparedScene;
