@@ -296,15 +296,8 @@ impl Integrator<'_> {
             return match self.shade.model {
                 ShadingModel::Physical => l.radiance * crate::radiometry::lambert(&ring, n) as f32,
                 ShadingModel::Classic => {
-                    let area: f64 = (1..verts.len() - 1)
-                        .map(|j| {
-                            0.5 * (verts[j] - verts[0])
-                                .cross(verts[j + 1] - verts[0])
-                                .length()
-                        })
-                        .sum();
                     let ln = poly.n.as_dvec3();
-                    let mean = crate::radiometry::classic_ring_integral(&ring, n, ln) / area;
+                    let mean = crate::radiometry::classic_ring_integral(&ring, n, ln) / poly.area;
                     l.color * mean as f32
                 }
             };

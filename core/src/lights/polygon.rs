@@ -16,6 +16,8 @@ pub struct LightPolygon {
     pub verts: Vec<Vec3>,
     /// The emitting side's unit normal (that of the light's first triangle).
     pub n: Vec3,
+    /// Its area (in f64, from the vertices).
+    pub area: f64,
     /// When the polygon is a parallelogram: a corner `c` and the edges `e1`, `e2` from it
     /// (the polygon is `c + s e1 + t e2`, `s, t` in [0, 1]).
     pub parallelogram: Option<[Vec3; 3]>,
@@ -98,6 +100,7 @@ impl LightPolygon {
             outline: super::Outline::new(&hull),
             verts: hull,
             n,
+            area: hull_area,
             parallelogram: parallelogram.flatten(),
         })
     }

@@ -288,7 +288,7 @@ fn importance8(c: &ClusterLanes, p: Vec3, n: Vec3, physical: bool) -> F8 {
 /// Buckets per axis of the binned build.
 const BUCKETS: usize = 12;
 
-/// At most this many clusters form a tree's cut (more only for lights of more triangles).
+/// At most this many clusters form a tree's cut (a light of fewer triangles has one per triangle).
 pub const MAX_CLUSTERS: usize = 512;
 
 /// A light BVH cut into at most [`MAX_CLUSTERS`] clusters of triangles. The clusters come from
@@ -348,35 +348,28 @@ impl LightTree {
         // split next (ties by position, so the cut is deterministic).
         let mut clusters: Vec<(usize, usize, LightBounds)> = Vec::new();
         let mut heap = std::collections::BinaryHeap::new();
-        let push =
-            |clusters: &mut Vec<(usize, usize, LightBounds)>,
-             heap: &mut std::collections::BinaryHeap<(u32, std::cmp::Reverse<usize>, usize)>,
-             c: (usize, usize, LightBounds)| {
-                if c.1 - c.0 > 1 {
-                    // Costs are finite and >= 0: their bits order as the numbers do.
-                    heap.push((
-                        cluster_cost(&c.2).to_bits(),
-                        std::cmp::Reverse(c.0),
-                        clusters.len(),
-                    ));
-                }
-                clusters.push(c);
-            };
+        // Queues cluster `k` for splitting if it holds more than one triangle. Costs are finite
+        // and >= 0: their bits order as the numbers do.
+        let enqueue = |heap: &mut std::collections::BinaryHeap<_>,
+                       (lo, hi, lb): (usize, usize, LightBounds),
+                       k: usize| {
+            if hi - lo > 1 {
+                heap.push((cluster_cost(&lb).to_bits(), std::cmp::Reverse(lo), k));
+            }
+        };
         if !items.is_empty() {
-            let all = union_all(&items);
-            push(&mut clusters, &mut heap, (0, items.len(), all));
+            clusters.push((0, items.len(), union_all(&items)));
+            enqueue(&mut heap, clusters[0], 0);
         }
         while clusters.len() < MAX_CLUSTERS {
             let Some((_, _, k)) = heap.pop() else { break };
             let (lo, hi, _) = clusters[k];
             let mid = lo + split(&mut items[lo..hi]);
-            let (a, b) = (union_all(&items[lo..mid]), union_all(&items[mid..hi]));
-            clusters[k] = (lo, mid, a);
-            // Reuses slot k for the first half (its heap entry is gone), appends the second.
-            if mid - lo > 1 {
-                heap.push((cluster_cost(&a).to_bits(), std::cmp::Reverse(lo), k));
-            }
-            push(&mut clusters, &mut heap, (mid, hi, b));
+            // The first half takes slot k (its heap entry is gone), the second is appended.
+            clusters[k] = (lo, mid, union_all(&items[lo..mid]));
+            clusters.push((mid, hi, union_all(&items[mid..hi])));
+            enqueue(&mut heap, clusters[k], k);
+            enqueue(&mut heap, clusters[clusters.len() - 1], clusters.len() - 1);
         }
         clusters.sort_by_key(|c| c.0);
         let mut lanes = vec![ClusterLanes::default(); clusters.len().div_ceil(8)];
