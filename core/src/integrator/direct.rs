@@ -287,12 +287,21 @@ impl Integrator<'_> {
         if class == Some(ShadowClass::Lit)
             && let Some(poly) = self.accel.area_polygons[light].as_ref()
         {
+            let l = &lights.areas[light];
+            // Physical, the polygon wholly above the horizon: Lambert's formula in f32 vector
+            // lanes, as the sampled integrator's lit points (within 2e-6 of f64, tested in
+            // `radiometry::lambert`); the f64 formula below takes the rest (clipped, classic).
+            if self.shade.model == ShadingModel::Physical
+                && let Some(v) = self.lit_polygon(sp, poly, l)
+            {
+                scratch.classes |= class_bits::LIT;
+                return v;
+            }
             let p = sp.p.as_dvec3();
             let n = sp.n.as_dvec3();
             let verts: Vec<glam::DVec3> = poly.verts.iter().map(|v| v.as_dvec3() - p).collect();
             let ring = crate::radiometry::clip_to_half_space(&verts, n);
             scratch.classes |= class_bits::LIT;
-            let l = &lights.areas[light];
             return match self.shade.model {
                 ShadingModel::Physical => l.radiance * crate::radiometry::lambert(&ring, n) as f32,
                 ShadingModel::Classic => {

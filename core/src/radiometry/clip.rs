@@ -5,6 +5,13 @@ use glam::DVec3;
 /// Clips a polygon (relative coordinates) to `n . x >= 0` (Sutherland–Hodgman, one plane).
 pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
     let mut out = Vec::with_capacity(poly.len() + 1);
+    clip_to_half_space_into(poly, n, &mut out);
+    out
+}
+
+/// [`clip_to_half_space`] into `out` (cleared first), for callers that reuse one buffer.
+pub fn clip_to_half_space_into(poly: &[DVec3], n: DVec3, out: &mut Vec<DVec3>) {
+    out.clear();
     for i in 0..poly.len() {
         let a = poly[i];
         let b = poly[(i + 1) % poly.len()];
@@ -17,5 +24,4 @@ pub fn clip_to_half_space(poly: &[DVec3], n: DVec3) -> Vec<DVec3> {
             out.push(a + (b - a) * t);
         }
     }
-    out
 }

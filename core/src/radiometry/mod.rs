@@ -12,5 +12,5 @@ pub use classic::{
     KAPPA, classic_mean_parallelogram, classic_ring_integral, unoccluded_classic,
     unoccluded_classic_fast,
 };
-pub use clip::clip_to_half_space;
+pub use clip::{clip_to_half_space, clip_to_half_space_into};
 pub use lambert::{lambert, lambert_polygon_f32, unoccluded_irradiance, unoccluded_irradiance_f32};

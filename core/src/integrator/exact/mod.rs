@@ -12,7 +12,9 @@
 
 use crate::geometry::{ShadingPoint, Triangle};
 use crate::prepared::PreparedScene;
-use crate::radiometry::{classic_ring_integral, clip_to_half_space, lambert};
+use crate::radiometry::{
+    classic_ring_integral, clip_to_half_space, clip_to_half_space_into, lambert,
+};
 use crate::scene::ShadingModel;
 use crate::visibility::{Occluders, ShadowClass, class_of, occluder_candidates};
 use glam::DVec3;
@@ -25,6 +27,8 @@ use i_overlay::float::single::SingleFloatOverlay;
 pub struct ExactScratch {
     candidates: Vec<u32>,
     occluders: Vec<Vec<[f64; 2]>>,
+    clip_a: Vec<DVec3>,
+    clip_b: Vec<DVec3>,
     /// The shadow class [`visible`] found last (`None` where the light faces away or lies
     /// below the horizon, so no class applies).
     pub class: Option<ShadowClass>,
@@ -131,36 +135,47 @@ pub fn visible_known(
     let e1 = (l[1] - l[0]).normalize();
     let e2 = ln.cross(e1);
     let to2 = |y: DVec3| [(y - l[0]).dot(e1), (y - l[0]).dot(e2)];
-    scratch.occluders.clear();
+    // Two buffers the clips alternate between, and the rings kept in `occluders[..rings]`
+    // (their allocations reused from point to point).
+    let (mut a, mut b) = (
+        std::mem::take(&mut scratch.clip_a),
+        std::mem::take(&mut scratch.clip_b),
+    );
+    let mut rings = 0;
     for &c in &scratch.candidates {
         let tri = accel.bvh.triangle(c);
-        let mut poly: Vec<DVec3> = tri.v.iter().map(|v| v.as_dvec3() - p).collect();
+        a.clear();
+        a.extend(tri.v.iter().map(|v| v.as_dvec3() - p));
         for m in &sides {
-            poly = clip_to_half_space(&poly, *m);
+            clip_to_half_space_into(&a, *m, &mut b);
+            std::mem::swap(&mut a, &mut b);
         }
-        poly = clip_to_half_space(&poly, n);
+        clip_to_half_space_into(&a, n, &mut b);
         // In front of the light's plane: ln . (x - l0) >= 0, i.e. clip the translated polygon.
-        let shifted: Vec<DVec3> = poly.iter().map(|x| *x - l[0]).collect();
-        poly = clip_to_half_space(&shifted, ln)
-            .into_iter()
-            .map(|x| x + l[0])
-            .collect();
-        if poly.len() < 3 {
+        a.clear();
+        a.extend(b.iter().map(|x| *x - l[0]));
+        clip_to_half_space_into(&a, ln, &mut b);
+        for x in b.iter_mut() {
+            *x += l[0];
+        }
+        if b.len() < 3 {
             continue;
+        }
+        if scratch.occluders.len() == rings {
+            scratch.occluders.push(Vec::new());
         }
         // Central projection onto the light's plane: t x with ln . (t x - l0) = 0. Inside the
         // cone every point has ln . x < 0; a vertex at p itself has no direction and is dropped.
-        let mut ring: Vec<[f64; 2]> = poly
-            .iter()
-            .filter_map(|x| {
-                let d = ln.dot(*x);
-                (d < 0.0).then(|| to2(*x * (-hp / d)))
-            })
-            .collect();
+        let ring = &mut scratch.occluders[rings];
+        ring.clear();
+        ring.extend(b.iter().filter_map(|x| {
+            let d = ln.dot(*x);
+            (d < 0.0).then(|| to2(*x * (-hp / d)))
+        }));
         if ring.len() < 3 {
             continue;
         }
-        let area = signed_area(&ring);
+        let area = signed_area(ring);
         if area == 0.0 || !area.is_finite() {
             continue;
         }
@@ -168,20 +183,18 @@ pub fn visible_known(
         if area < 0.0 {
             ring.reverse();
         }
-        scratch.occluders.push(ring);
+        rings += 1;
     }
-    if scratch.occluders.is_empty() {
+    (scratch.clip_a, scratch.clip_b) = (a, b);
+    let occluders = &scratch.occluders[..rings];
+    if occluders.is_empty() {
         return Visible::Full(base);
     }
     let mut subj: Vec<[f64; 2]> = base.iter().map(|y| to2(*y)).collect();
     if signed_area(&subj) < 0.0 {
         subj.reverse();
     }
-    let shapes = subj.overlay(
-        &scratch.occluders,
-        OverlayRule::Difference,
-        FillRule::NonZero,
-    );
+    let shapes = subj.overlay(&occluders, OverlayRule::Difference, FillRule::NonZero);
     if shapes.is_empty() {
         return Visible::None;
     }

@@ -413,7 +413,8 @@ fn batches_of_paths_trace_every_sample_once() {
 /// flat light classified once as a whole, Lambert's formula over its polygon where it is
 /// lit) change no pixel beyond rounding: the same image as the exact integrals of every
 /// triangle with every occluder from the BVH (`classify_shadows` off), both models, with
-/// mirrors.
+/// mirrors. Physical lit points take Lambert's formula in f32 lanes (held within 2e-6
+/// relative plus 2e-6 absolute of f64 by `radiometry::lambert`'s test), hence its looser bound.
 #[test]
 fn exact_shortcuts_keep_the_exact_image() {
     let mut scene = crate::scene::seed_scene();
@@ -432,6 +433,10 @@ fn exact_shortcuts_keep_the_exact_image() {
             let d = (*a - *b).abs().max_element() / b.max_element().max(1e-3);
             worst = worst.max(d);
         }
-        assert!(worst < 2e-6, "{model:?}: relative difference {worst}");
+        let bound = match model {
+            ShadingModel::Physical => 1e-5,
+            ShadingModel::Classic => 2e-6,
+        };
+        assert!(worst < bound, "{model:?}: relative difference {worst}");
     }
 }
