@@ -142,8 +142,14 @@ pub fn visible_known(
         std::mem::take(&mut scratch.clip_b),
     );
     let mut rings = 0;
+    // A closed convex mesh's near faces cast the shadow its far faces cast
+    // ([`crate::prepared::ConvexShells`]).
+    let light_bounds = crate::geometry::Bounds3::of_points(light.v);
     for &c in &scratch.candidates {
         let tri = accel.bvh.triangle(c);
+        if accel.shells.redundant(c, tri, p, &light_bounds) {
+            continue;
+        }
         a.clear();
         a.extend(tri.v.iter().map(|v| v.as_dvec3() - p));
         for m in &sides {
@@ -190,6 +196,16 @@ pub fn visible_known(
     if occluders.is_empty() {
         return Visible::Full(base);
     }
+    let to3 = |q: &[f64; 2]| l[0] + e1 * q[0] + e2 * q[1];
+    // Every projection lies inside `base` (clipped to the cone over the light and the horizon),
+    // so where no two overlap the visible region is `base` with each one as a hole: no boolean.
+    let size = (l[1] - l[0]).length().max((l[2] - l[0]).length());
+    if pairwise_disjoint(occluders, 1e-9 * size) {
+        let mut shape = Vec::with_capacity(occluders.len() + 1);
+        shape.push(base);
+        shape.extend(occluders.iter().map(|r| r.iter().map(to3).collect()));
+        return Visible::Partial(vec![shape]);
+    }
     let mut subj: Vec<[f64; 2]> = base.iter().map(|y| to2(*y)).collect();
     if signed_area(&subj) < 0.0 {
         subj.reverse();
@@ -198,7 +214,6 @@ pub fn visible_known(
     if shapes.is_empty() {
         return Visible::None;
     }
-    let to3 = |q: &[f64; 2]| l[0] + e1 * q[0] + e2 * q[1];
     Visible::Partial(
         shapes
             .iter()
@@ -210,6 +225,27 @@ pub fn visible_known(
             })
             .collect(),
     )
+}
+
+/// Whether no two of the convex, counter-clockwise `rings` overlap by more than `eps` (in
+/// length): for each pair, some edge of one has the other wholly on its outer side (the
+/// separating axis theorem; touching along an edge counts as apart).
+fn pairwise_disjoint(rings: &[Vec<[f64; 2]>], eps: f64) -> bool {
+    // Each edge's outer side: `cross(edge, v - a) <= eps |edge|` for a counter-clockwise ring.
+    let outside = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+        (0..a.len()).any(|i| {
+            let (p, q) = (a[i], a[(i + 1) % a.len()]);
+            let e = [q[0] - p[0], q[1] - p[1]];
+            let tol = eps * e[0].hypot(e[1]);
+            b.iter()
+                .all(|v| e[0] * (v[1] - p[1]) - e[1] * (v[0] - p[0]) <= tol)
+        })
+    };
+    rings.iter().enumerate().all(|(i, a)| {
+        rings[i + 1..]
+            .iter()
+            .all(|b| outside(a, b) || outside(b, a))
+    })
 }
 
 fn signed_area(ring: &[[f64; 2]]) -> f64 {

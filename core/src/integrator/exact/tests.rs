@@ -6,7 +6,7 @@ use crate::radiometry::{unoccluded_classic, unoccluded_irradiance};
 use crate::sampling::{PointSetKey, Rng, hash, square_to_triangle};
 use crate::scene::{LightMode, SamplerKind, parse_scene, seed_scene};
 use crate::shading::ShadeParams;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 fn light() -> Triangle {
     // Emitting downward (normal -y) toward points below it.
@@ -545,5 +545,96 @@ triangles = [
             (a - b).abs() <= 1e-5 * b,
             "at ({x}, {z}): {a} classified vs {b}"
         );
+    }
+}
+
+/// Leaving a closed convex mesh's near faces out of the occluders (`ConvexShells`) changes no
+/// exact value beyond rounding: the seed scene (its hexahedron is such a mesh) and the seed with
+/// a floating cube whose shadow overlaps the hexahedron's (the boolean still needed), against the same scenes with no shells found, at floor, wall and hexahedron points.
+#[test]
+fn convex_shells_leave_the_exact_light_unchanged() {
+    let mut cube_scene = seed_scene();
+    let m = cube_scene.triangles[0].material;
+    let (lo, hi) = (DVec3::new(-0.35, 0.9, -1.0), DVec3::new(0.05, 1.2, -0.6));
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    for q in [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ] {
+        for [a, b, d] in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            cube_scene.triangles.push(crate::scene::SceneTriangle {
+                v: [c(a), c(b), c(d)],
+                material: m,
+            });
+        }
+    }
+    let mut r = Rng::new(5);
+    let mut s = ExactScratch::default();
+    // The room itself is a closed convex mesh too (normals in; the light inside its bounds).
+    for (scene, shells) in [(seed_scene(), 2), (cube_scene, 3)] {
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        assert_eq!(accel.shells.len(), shells);
+        let mut plain = PreparedScene::new(&scene, LightMode::Area);
+        plain.shells = crate::prepared::ConvexShells::default();
+        let mut points = Vec::new();
+        for i in 0..30 {
+            for j in 0..24 {
+                let (x, z) = (-1.0 + 0.07 * i as f64, -1.7 + 0.08 * j as f64);
+                points.extend(floor_point(&accel, x, 0.04, z, -Vec3::Y));
+            }
+        }
+        for _ in 0..200 {
+            let d = Vec3::new(r.uniform() - 0.5, r.uniform() - 0.7, r.uniform() - 0.5).normalize();
+            points.extend(floor_point(&accel, 0.0, 1.5, 0.5, d));
+        }
+        let mut penumbra = 0;
+        for (sp, prim) in &points {
+            for lt in &accel.lights.area_tris {
+                for model in [ShadingModel::Physical, ShadingModel::Classic] {
+                    let li = lt.light as usize;
+                    let open = match model {
+                        ShadingModel::Physical => {
+                            unoccluded_irradiance(sp.p, sp.n, &lt.tri) / area(&lt.tri)
+                        }
+                        ShadingModel::Classic => unoccluded_classic(sp.p, sp.n, &lt.tri),
+                    };
+                    let got = light_mean(
+                        &accel,
+                        &accel.area_occluders[li],
+                        sp,
+                        *prim,
+                        &lt.tri,
+                        model,
+                        &mut s,
+                    );
+                    penumbra += (s.class == Some(ShadowClass::Penumbra)) as usize;
+                    let want = light_mean(
+                        &plain,
+                        &plain.area_occluders[li],
+                        sp,
+                        *prim,
+                        &lt.tri,
+                        model,
+                        &mut s,
+                    );
+                    assert!(
+                        (got - want).abs() <= 1e-8 * open + 1e-12,
+                        "{model:?} at {}: {got} with shells, {want} without (open {open})",
+                        sp.p
+                    );
+                }
+            }
+        }
+        assert!(penumbra >= 100, "only {penumbra} penumbra cases");
     }
 }
