@@ -4,7 +4,10 @@
 //! the upper half-space of `p`'s normal, minus the union of the central projections (from `p`
 //! onto the light's plane) of every occluder's part that lies inside the shadow volume (the cone
 //! from `p` through the light, cut off at the light's plane). The occluders come from the BVH
-//! ([`crate::visibility::classify`]); the polygon boolean is `i_overlay`'s. Then
+//! ([`crate::visibility::classify`]), less the near faces of closed convex meshes (whose far
+//! faces cast the same shadow, [`crate::prepared::ConvexShells`]); where the projections left
+//! do not overlap they are holes of the light as they are, else the polygon boolean is
+//! `i_overlay`'s. Then
 //! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
 //!   ([`crate::radiometry::lambert`]);
 //! - classic model: the area average of `n.w` over the visible region, in closed form per ring
