@@ -230,24 +230,26 @@ pub fn visible_known(
     )
 }
 
-/// Whether no two of the convex, counter-clockwise `rings` overlap by more than `eps` (in
-/// length): for each pair, some edge of one has the other wholly on its outer side (the
-/// separating axis theorem; touching along an edge counts as apart).
+/// Whether no two of the counter-clockwise `rings` overlap by more than `eps` (in length): for
+/// each pair, the line of some edge of one has that ring on its inner side and the other ring
+/// on its outer side (the separating axis theorem for convex rings; touching along an edge
+/// counts as apart). Both sides are checked, so a degenerate or non-convex ring can only make
+/// the answer `false`, never a wrong `true`.
 fn pairwise_disjoint(rings: &[Vec<[f64; 2]>], eps: f64) -> bool {
-    // Each edge's outer side: `cross(edge, v - a) <= eps |edge|` for a counter-clockwise ring.
-    let outside = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+    let separates = |a: &[[f64; 2]], b: &[[f64; 2]]| {
         (0..a.len()).any(|i| {
             let (p, q) = (a[i], a[(i + 1) % a.len()]);
             let e = [q[0] - p[0], q[1] - p[1]];
-            let tol = eps * e[0].hypot(e[1]);
-            b.iter()
-                .all(|v| e[0] * (v[1] - p[1]) - e[1] * (v[0] - p[0]) <= tol)
+            let len = e[0].hypot(e[1]);
+            // Signed distance from the edge's line, positive inside (counter-clockwise).
+            let side = |v: &[f64; 2]| (e[0] * (v[1] - p[1]) - e[1] * (v[0] - p[0])) / len;
+            len > 0.0 && b.iter().all(|v| side(v) <= eps) && a.iter().all(|v| side(v) >= -eps)
         })
     };
     rings.iter().enumerate().all(|(i, a)| {
         rings[i + 1..]
             .iter()
-            .all(|b| outside(a, b) || outside(b, a))
+            .all(|b| separates(a, b) || separates(b, a))
     })
 }
 

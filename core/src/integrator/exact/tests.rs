@@ -638,3 +638,32 @@ fn convex_shells_leave_the_exact_light_unchanged() {
         assert!(penumbra >= 100, "only {penumbra} penumbra cases");
     }
 }
+
+#[test]
+fn disjoint_rings_are_told_from_overlapping_ones() {
+    let square = |x: f64, y: f64| vec![[x, y], [x + 1.0, y], [x + 1.0, y + 1.0], [x, y + 1.0]];
+    // Apart, and touching along an edge (the far faces of a box seen from outside).
+    assert!(pairwise_disjoint(
+        &[square(0.0, 0.0), square(3.0, 0.5)],
+        1e-9
+    ));
+    assert!(pairwise_disjoint(
+        &[square(0.0, 0.0), square(1.0, 0.3), square(0.0, 1.0)],
+        1e-9
+    ));
+    // Overlapping, also by a sliver wider than eps, or one inside the other.
+    assert!(!pairwise_disjoint(
+        &[square(0.0, 0.0), square(0.5, 0.5)],
+        1e-9
+    ));
+    assert!(!pairwise_disjoint(
+        &[square(0.0, 0.0), square(1.0 - 1e-6, 0.0)],
+        1e-9
+    ));
+    let small = vec![[0.4, 0.4], [0.6, 0.4], [0.5, 0.6]];
+    assert!(!pairwise_disjoint(&[square(0.0, 0.0), small.clone()], 1e-9));
+    // Repeated vertices (zero-length edges, as clipping leaves) separate nothing.
+    let mut repeated = square(0.5, 0.5);
+    repeated.insert(1, repeated[0]);
+    assert!(!pairwise_disjoint(&[repeated, square(0.0, 0.0)], 1e-9));
+}
