@@ -12,7 +12,7 @@ use crate::visibility::{Occluders, UnblockedMap, unblocked_surfaces};
 use glam::{DVec3, Vec3};
 
 mod shells;
-pub use shells::{ConvexShells, SHELL_SCENE_LIMIT, SHELL_TRIANGLE_LIMIT, Shell};
+pub use shells::{ClosedShells, SHELL_SCENE_LIMIT, Shell};
 
 /// What a primitive of the BVH is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,9 +53,9 @@ pub struct PreparedScene {
     pub area_unblocked: Vec<UnblockedMap>,
     /// The same per point light: where a shadow ray could only arrive.
     pub point_unblocked: Vec<UnblockedMap>,
-    /// The closed convex meshes among the surfaces (the exact integrator leaves their near
+    /// The closed meshes among the surfaces (the exact integrator leaves their near
     /// faces out of a light's occluders).
-    pub shells: ConvexShells,
+    pub shells: ClosedShells,
     /// Every triangle, as an occluder set (for triangles that belong to no light); built on
     /// first use, since renders never need it.
     all_occluders: std::sync::OnceLock<Occluders>,
@@ -98,7 +98,7 @@ impl PreparedScene {
             tris.push(lt.tri);
             prims.push(Prim::Emitter(i as u32));
         }
-        let shells = ConvexShells::new(&tris[..nsurf]);
+        let shells = ClosedShells::new(&tris[..nsurf]);
         let bvh = Bvh::new(tris);
 
         let scene_box = bvh.bounds();

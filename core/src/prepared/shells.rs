@@ -1,12 +1,13 @@
-//! Closed convex meshes among a scene's triangles, for the exact integrator: seen from a point,
-//! such a mesh's shadow is the union of the projections of the faces the point lies behind (its
-//! far side), and those projections do not overlap, so the other faces can be left out and the
-//! visible region needs no polygon boolean.
+//! Closed meshes among a scene's triangles, for the exact integrator: seen from a point `p`, a
+//! closed mesh's shadow on a light outside it is the union of the projections of the faces `p`
+//! lies behind (its far side), so the other faces can be left out of the occluders.
 //!
-//! Why: a segment from `p` to a light point `y` outside a convex mesh that it crosses leaves the
-//! mesh last through a face whose outward side holds `y`; the segment before that crossing is
-//! inside, so `p` is behind that face's plane. From `p` every ray leaves a convex mesh at most
-//! once, so the far faces' projections are disjoint.
+//! Why: a segment from `p` to a light point `y` outside the mesh that crosses the mesh leaves
+//! it last through some face `G`, from inside to outside, so `G`'s outward side holds `y`. The
+//! segment crosses `G`'s plane only there, and just before that it is inside, on the inner side
+//! of `G`'s plane: so is `p`. Convexity is not needed; with it, the far faces' projections do
+//! not even overlap (a ray leaves a convex mesh once), and the exact integrator then needs no
+//! polygon boolean.
 
 use crate::geometry::Bounds3;
 use crate::geometry::Triangle;
@@ -17,12 +18,9 @@ use std::collections::HashMap;
 /// which the scale targets' memory and load time cannot afford (a count, not a timing).
 pub const SHELL_SCENE_LIMIT: usize = 1 << 16;
 
-/// Meshes with more triangles are not tested for convexity (the test is faces × vertices).
-pub const SHELL_TRIANGLE_LIMIT: usize = 1024;
-
 const NONE: u32 = u32::MAX;
 
-/// One closed convex mesh.
+/// One closed mesh.
 #[derive(Clone, Debug)]
 pub struct Shell {
     /// Its bounding box (a light outside it is outside the mesh).
@@ -31,20 +29,20 @@ pub struct Shell {
     pub outward: f64,
 }
 
-/// The closed convex meshes of a scene's triangles (by BVH input index).
+/// The closed meshes of a scene's triangles (by BVH input index).
 #[derive(Clone, Debug, Default)]
-pub struct ConvexShells {
+pub struct ClosedShells {
     of: Vec<u32>,
     shells: Vec<Shell>,
 }
 
-impl ConvexShells {
+impl ClosedShells {
     /// Finds them among `tris`: connected components (by shared edges, vertices equal bit for
     /// bit) in which every directed edge has exactly one reverse twin and no duplicate, with a
-    /// nonzero enclosed volume, and every vertex on or behind every face's plane.
-    pub fn new(tris: &[Triangle]) -> ConvexShells {
+    /// nonzero enclosed volume (whose sign tells the orientation).
+    pub fn new(tris: &[Triangle]) -> ClosedShells {
         if tris.len() > SHELL_SCENE_LIMIT {
-            return ConvexShells::default();
+            return ClosedShells::default();
         }
         let key = |v: Vec3| v.to_array().map(f32::to_bits);
         let mut edges: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::with_capacity(3 * tris.len());
@@ -87,14 +85,14 @@ impl ConvexShells {
         let mut comps: Vec<Vec<u32>> = members.into_values().collect();
         comps.sort_by_key(|c| c[0]);
         for comp in comps {
-            if comp.len() < 4 || comp.len() > SHELL_TRIANGLE_LIMIT {
+            if comp.len() < 4 {
                 continue;
             }
             if comp.iter().any(|&t| bad[t as usize]) {
                 continue;
             }
             let Some(outward) =
-                convex_orientation(&comp.iter().map(|&t| tris[t as usize]).collect::<Vec<_>>())
+                orientation(&comp.iter().map(|&t| tris[t as usize]).collect::<Vec<_>>())
             else {
                 continue;
             };
@@ -105,9 +103,9 @@ impl ConvexShells {
             shells.push(Shell { bounds, outward });
         }
         if shells.is_empty() {
-            return ConvexShells::default();
+            return ClosedShells::default();
         }
-        ConvexShells { of, shells }
+        ClosedShells { of, shells }
     }
 
     /// How many shells were found.
@@ -142,9 +140,9 @@ impl ConvexShells {
     }
 }
 
-/// +1 if `tris` (a closed mesh) bound a convex solid with their normals out, -1 with them in,
-/// `None` if not convex or of no volume.
-fn convex_orientation(tris: &[Triangle]) -> Option<f64> {
+/// +1 if `tris` (a closed mesh) enclose their volume with their normals out, -1 with them in,
+/// `None` if they enclose none (e.g. a two-sided sheet).
+fn orientation(tris: &[Triangle]) -> Option<f64> {
     let vol: f64 = tris
         .iter()
         .map(|t| {
@@ -152,34 +150,17 @@ fn convex_orientation(tris: &[Triangle]) -> Option<f64> {
             a.dot(b.cross(c))
         })
         .sum();
-    let pts: Vec<DVec3> = tris
-        .iter()
-        .flat_map(|t| t.v.map(|v| v.as_dvec3()))
-        .collect();
-    let (lo, hi) = pts.iter().fold(
+    let pts = tris.iter().flat_map(|t| t.v.map(|v| v.as_dvec3()));
+    let (lo, hi) = pts.fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
     );
     let size = (hi - lo).max_element();
     // Also catches NaN.
     if vol.abs() <= 1e-9 * size * size * size || !vol.is_finite() {
         return None;
     }
-    let s = vol.signum();
-    // Every vertex on or behind every face (outward normals), to rounding.
-    for t in tris {
-        let v0 = t.v[0].as_dvec3();
-        let n = (t.v[1].as_dvec3() - v0).cross(t.v[2].as_dvec3() - v0);
-        let len = n.length();
-        if len == 0.0 {
-            return None;
-        }
-        let n = n * (s / len);
-        if pts.iter().any(|p| n.dot(*p - v0) > 1e-6 * size) {
-            return None;
-        }
-    }
-    Some(s)
+    Some(vol.signum())
 }
 
 #[cfg(test)]
@@ -222,7 +203,7 @@ mod tests {
         for flip in [false, true] {
             let mut tris = cube(Vec3::ZERO, Vec3::ONE, flip);
             tris.push(Triangle::new(Vec3::X * 5.0, Vec3::Y * 5.0, Vec3::Z * 5.0));
-            let shells = ConvexShells::new(&tris);
+            let shells = ClosedShells::new(&tris);
             assert_eq!(shells.len(), 1);
             assert_eq!(
                 shells.shell_of(0).map(|s| s.outward),
@@ -244,17 +225,17 @@ mod tests {
     }
 
     #[test]
-    fn open_non_convex_or_inconsistent_meshes_are_not_shells() {
+    fn open_inconsistent_or_flat_meshes_are_not_shells_and_non_convex_closed_ones_are() {
         // A box missing one triangle.
         let mut open = cube(Vec3::ZERO, Vec3::ONE, false);
         open.pop();
-        assert!(ConvexShells::new(&open).is_empty());
+        assert!(ClosedShells::new(&open).is_empty());
         // One triangle turned over: its edges have no reverse twins.
         let mut turned = cube(Vec3::ZERO, Vec3::ONE, false);
         let t = turned[3];
         turned[3] = Triangle::new(t.v[0], t.v[2], t.v[1]);
-        assert!(ConvexShells::new(&turned).is_empty());
-        // A box with its top pushed in (a closed, non-convex mesh): the top's centre vertex.
+        assert!(ClosedShells::new(&turned).is_empty());
+        // A box with its top pushed in (a closed, non-convex mesh) is a shell.
         let mut dented = cube(Vec3::ZERO, Vec3::ONE, false);
         let top: Vec<usize> = (0..12)
             .filter(|&t| dented[t].v.iter().all(|v| v.y == 1.0))
@@ -266,34 +247,26 @@ mod tests {
             for k in 0..3 {
                 let (a, b) = (v[k], v[(k + 1) % 3]);
                 // The quad's outline edges only (not its diagonal).
-                if (a.x == b.x || a.z == b.z) && (a.x - b.x).abs() + (a.z - b.z).abs() == 1.0 {
+                if (a.x - b.x).abs() + (a.z - b.z).abs() == 1.0 {
                     fan.push(Triangle::new(a, b, m));
                 }
             }
         }
-        let mut rest: Vec<Triangle> = (0..12)
+        assert_eq!(fan.len(), 4);
+        dented = (0..12)
             .filter(|t| !top.contains(t))
             .map(|t| dented[t])
+            .chain(fan)
             .collect();
-        assert_eq!(fan.len(), 4);
-        rest.extend(fan);
-        dented = rest;
-        assert!(ConvexShells::new(&dented).is_empty());
-        // The same with the centre raised is convex.
-        let raised: Vec<Triangle> = dented
-            .iter()
-            .map(|t| {
-                Triangle::new(
-                    t.v[0],
-                    t.v[1],
-                    if t.v[2] == m {
-                        Vec3::new(0.5, 1.4, 0.5)
-                    } else {
-                        t.v[2]
-                    },
-                )
-            })
-            .collect();
-        assert_eq!(ConvexShells::new(&raised).len(), 1);
+        assert_eq!(ClosedShells::new(&dented).len(), 1);
+        // A two-sided square (each triangle and its reverse) is closed but encloses nothing.
+        let (a, b, c, d) = (Vec3::ZERO, Vec3::X, Vec3::new(1.0, 0.0, 1.0), Vec3::Z);
+        let sheet = [
+            Triangle::new(a, b, c),
+            Triangle::new(a, c, d),
+            Triangle::new(a, c, b),
+            Triangle::new(a, d, c),
+        ];
+        assert!(ClosedShells::new(&sheet).is_empty());
     }
 }

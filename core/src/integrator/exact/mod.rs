@@ -4,10 +4,10 @@
 //! the upper half-space of `p`'s normal, minus the union of the central projections (from `p`
 //! onto the light's plane) of every occluder's part that lies inside the shadow volume (the cone
 //! from `p` through the light, cut off at the light's plane). The occluders come from the BVH
-//! ([`crate::visibility::classify`]), less the near faces of closed convex meshes (whose far
-//! faces cast the same shadow, [`crate::prepared::ConvexShells`]); where the projections left
-//! do not overlap they are holes of the light as they are, else the polygon boolean is
-//! `i_overlay`'s. Then
+//! ([`crate::visibility::classify`]), less the near faces of closed meshes (whose far faces
+//! cast the same shadow, [`crate::prepared::ClosedShells`]); where the projections left do not
+//! overlap (a convex mesh's far faces) they are holes of the light as they are, else the
+//! polygon boolean is `i_overlay`'s. Then
 //! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
 //!   ([`crate::radiometry::lambert`]);
 //! - classic model: the area average of `n.w` over the visible region, in closed form per ring
@@ -145,8 +145,8 @@ pub fn visible_known(
         std::mem::take(&mut scratch.clip_b),
     );
     let mut rings = 0;
-    // A closed convex mesh's near faces cast the shadow its far faces cast
-    // ([`crate::prepared::ConvexShells`]).
+    // A closed mesh's near faces cast no shadow its far faces do not cast
+    // ([`crate::prepared::ClosedShells`]).
     let light_bounds = crate::geometry::Bounds3::of_points(light.v);
     for &c in &scratch.candidates {
         let tri = accel.bvh.triangle(c);

@@ -548,11 +548,12 @@ triangles = [
     }
 }
 
-/// Leaving a closed convex mesh's near faces out of the occluders (`ConvexShells`) changes no
-/// exact value beyond rounding: the seed scene (its hexahedron is such a mesh) and the seed with
-/// a floating cube whose shadow overlaps the hexahedron's (the boolean still needed), against the same scenes with no shells found, at floor, wall and hexahedron points.
+/// Leaving a closed mesh's near faces out of the occluders (`ClosedShells`) changes no exact
+/// value beyond rounding: the seed scene (its hexahedron is a closed convex mesh: no boolean),
+/// the seed with a floating cube whose shadow overlaps the hexahedron's (the boolean still
+/// needed), and the bunny scene (a closed non-convex mesh of 3 936 triangles), against the same scenes with no shells found, at floor, wall and hexahedron points.
 #[test]
-fn convex_shells_leave_the_exact_light_unchanged() {
+fn closed_shells_leave_the_exact_light_unchanged() {
     let mut cube_scene = seed_scene();
     let m = cube_scene.triangles[0].material;
     let (lo, hi) = (DVec3::new(-0.35, 0.9, -1.0), DVec3::new(0.05, 1.2, -0.6));
@@ -580,12 +581,13 @@ fn convex_shells_leave_the_exact_light_unchanged() {
     }
     let mut r = Rng::new(5);
     let mut s = ExactScratch::default();
-    // The room itself is a closed convex mesh too (normals in; the light inside its bounds).
-    for (scene, shells) in [(seed_scene(), 2), (cube_scene, 3)] {
+    // The room itself is a closed mesh too (normals in; the light inside its bounds).
+    let bunny = crate::scene::procedural::bunny_scene();
+    for (scene, shells) in [(seed_scene(), 2), (cube_scene, 3), (bunny, 2)] {
         let accel = PreparedScene::new(&scene, LightMode::Area);
         assert_eq!(accel.shells.len(), shells);
         let mut plain = PreparedScene::new(&scene, LightMode::Area);
-        plain.shells = crate::prepared::ConvexShells::default();
+        plain.shells = crate::prepared::ClosedShells::default();
         let mut points = Vec::new();
         for i in 0..30 {
             for j in 0..24 {
