@@ -8,7 +8,7 @@
 //! of `G`'s plane: so is `p`. Convexity is not needed; with it, the far faces' projections do
 //! not even overlap (a ray leaves a convex mesh once), and the exact integrator then needs no
 //! polygon boolean. What it does assume is an inside: a mesh that passes through itself inside
-//! out (a region wound negatively) can be left darker than it casts; closed scans and modelled
+//! out (a region wound negatively) can lose part of its shadow; closed scans and modelled
 //! solids do not.
 
 use crate::geometry::Bounds3;
