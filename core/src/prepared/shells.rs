@@ -171,33 +171,17 @@ mod tests {
 
     /// The 12 triangles of the box `[lo, hi]`, normals out (or in, `flip`).
     fn cube(lo: Vec3, hi: Vec3, flip: bool) -> Vec<Triangle> {
-        let c = |i: usize| {
-            Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        };
-        // Quads counter-clockwise seen from outside.
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let mut out = Vec::new();
-        for q in quads {
-            for [a, b, d] in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-                out.push(if flip {
-                    Triangle::new(c(a), c(d), c(b))
+        crate::test_support::box_triangles(lo.as_dvec3(), hi.as_dvec3())
+            .into_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| v.as_vec3());
+                if flip {
+                    Triangle::new(a, c, b)
                 } else {
-                    Triangle::new(c(a), c(b), c(d))
-                });
-            }
-        }
-        out
+                    Triangle::new(a, b, c)
+                }
+            })
+            .collect()
     }
 
     #[test]

@@ -557,27 +557,10 @@ fn closed_shells_leave_the_exact_light_unchanged() {
     let mut cube_scene = seed_scene();
     let m = cube_scene.triangles[0].material;
     let (lo, hi) = (DVec3::new(-0.35, 0.9, -1.0), DVec3::new(0.05, 1.2, -0.6));
-    let c = |i: usize| {
-        DVec3::new(
-            if i & 1 == 0 { lo.x } else { hi.x },
-            if i & 2 == 0 { lo.y } else { hi.y },
-            if i & 4 == 0 { lo.z } else { hi.z },
-        )
-    };
-    for q in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
-        for [a, b, d] in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            cube_scene.triangles.push(crate::scene::SceneTriangle {
-                v: [c(a), c(b), c(d)],
-                material: m,
-            });
-        }
+    for v in crate::test_support::box_triangles(lo, hi) {
+        cube_scene
+            .triangles
+            .push(crate::scene::SceneTriangle { v, material: m });
     }
     let mut r = Rng::new(5);
     let mut s = ExactScratch::default();
