@@ -282,7 +282,7 @@ impl Integrator<'_> {
             return Vec3::ZERO;
         }
         // A whole flat light seen unblocked: its closed form once over its polygon, which its
-        // triangles tile, in f64 as the per-triangle terms it adds up to (physical: Lambert's
+        // triangles tile, so it equals the per-triangle terms' sum (physical: Lambert's
         // formula; classic: the integral of n.w over the polygon over its area).
         if class == Some(ShadowClass::Lit)
             && let Some(poly) = self.accel.area_polygons[light].as_ref()

@@ -25,6 +25,9 @@ use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
 
+/// At most this many occluder rings are tested for pairwise overlap ([`pairwise_disjoint`]).
+const DISJOINT_TEST_RINGS: usize = 16;
+
 /// Reusable buffers of the exact integrator (one per thread).
 #[derive(Default, Debug)]
 pub struct ExactScratch {
@@ -202,8 +205,10 @@ pub fn visible_known(
     let to3 = |q: &[f64; 2]| l[0] + e1 * q[0] + e2 * q[1];
     // Every projection lies inside `base` (clipped to the cone over the light and the horizon),
     // so where no two overlap the visible region is `base` with each one as a hole: no boolean.
+    // The pairwise test is quadratic, so only a few rings (a convex mesh's far faces in one
+    // shadow volume) take it; more go to the boolean, whose cost grows as n log n.
     let size = (l[1] - l[0]).length().max((l[2] - l[0]).length());
-    if pairwise_disjoint(occluders, 1e-9 * size) {
+    if occluders.len() <= DISJOINT_TEST_RINGS && pairwise_disjoint(occluders, 1e-9 * size) {
         let mut shape = Vec::with_capacity(occluders.len() + 1);
         shape.push(base);
         shape.extend(occluders.iter().map(|r| r.iter().map(to3).collect()));
