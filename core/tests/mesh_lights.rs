@@ -238,6 +238,30 @@ fn an_emissive_sphere_gives_the_sum_of_its_triangles_closed_forms() {
     scene.area_lights.push(light(tris.clone(), 2.0, Vec3::ONE));
     let s = Setup::new(scene);
     assert!(s.accel.area_polygons[0].is_none(), "not flat");
+    // Seen unblocked, the exact integrator takes Lambert's formula over the sphere's
+    // silhouette (convex, closed): the sum of its triangles' closed forms, to f64 roundings,
+    // from points whose horizon cuts the sphere too.
+    assert!(s.accel.area_silhouettes[0].is_some());
+    for x in [
+        Vec3::ZERO,
+        Vec3::new(1.5, 0.0, 0.8),
+        Vec3::new(0.3, 0.0, -0.2),
+        Vec3::new(-0.5, 0.0, 2.0),
+    ] {
+        let exact = s.closed_form(ShadingModel::Physical, x);
+        let got = s.estimate(
+            ShadingModel::Physical,
+            SamplerKind::Sobol,
+            true,
+            LightIntegrator::Exact,
+            x,
+            1,
+        );
+        assert!(
+            (got.0 - exact).abs() <= 1e-6 * exact,
+            "exact at {x}: {got:?} vs {exact}"
+        );
+    }
     for x in [Vec3::ZERO, Vec3::new(1.5, 0.0, 0.8)] {
         for model in [ShadingModel::Physical, ShadingModel::Classic] {
             let exact = s.closed_form(model, x);

@@ -311,6 +311,23 @@ impl Integrator<'_> {
                 }
             };
         }
+        // A convex emitter seen unblocked: Lambert's formula over its silhouette (in f64, as
+        // the per-triangle terms it equals).
+        if class == Some(ShadowClass::Lit)
+            && self.shade.model == ShadingModel::Physical
+            && let Some(sil) = &self.accel.area_silhouettes[light]
+            && sil.horizon_edges(
+                sp.p,
+                sp.n,
+                &mut scratch.silhouette_cache,
+                &mut scratch.silhouette_ids,
+                &mut scratch.silhouette_edges64,
+            )
+        {
+            scratch.classes |= class_bits::LIT;
+            let e = crate::radiometry::lambert_edges(&scratch.silhouette_edges64, sp.n.as_dvec3());
+            return lights.areas[light].radiance * e as f32;
+        }
         let mut total = Vec3::ZERO;
         for lt in tris {
             if !faces(&lt.tri) {

@@ -129,6 +129,11 @@ pub struct Scratch {
     blocked: Vec<bool>,
     fan: Fan,
     poly_candidates: Vec<u32>,
+    /// A convex emitter's silhouette edges (vertex pairs), the silhouettes of recent points,
+    /// and the edges clipped to the horizon (the exact integrator's closed form).
+    silhouette_ids: Vec<[u32; 2]>,
+    silhouette_cache: crate::prepared::SilhouetteCache,
+    silhouette_edges64: Vec<[glam::DVec3; 2]>,
     exact: ExactScratch,
     live: Vec<u32>,
     mis: gi::MisScratch,

@@ -12,7 +12,9 @@ use crate::visibility::{Occluders, UnblockedMap, unblocked_surfaces};
 use glam::{DVec3, Vec3};
 
 mod shells;
+mod silhouette;
 pub use shells::{ClosedShells, SHELL_SCENE_LIMIT, Shell};
+pub use silhouette::{Silhouette, SilhouetteCache};
 
 /// What a primitive of the BVH is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,6 +48,10 @@ pub struct PreparedScene {
     /// Per area light: its outline when its triangles are coplanar and tile a convex polygon of
     /// at most [`MAX_POLYGON`] vertices, so that one shadow volume serves them all.
     pub area_polygons: Vec<Option<LightPolygon>>,
+    /// Per area light: the silhouette search of a light sampled through its own light BVH
+    /// whose triangles bound a convex region and face out of it, for its closed form where it
+    /// is seen unblocked (`prepared::silhouette`).
+    pub area_silhouettes: Vec<Option<Silhouette>>,
     /// Per area light, per surface triangle (BVH input index): where no occluder of the light
     /// meets the convex hull of the triangle (or a cell of it) and the light, so that the
     /// points there see the whole light (above their horizon) and need no shadow
@@ -134,8 +140,17 @@ impl PreparedScene {
                 Occluders::new(&bvh, &scene_box, &pts, own)
             })
             .collect();
-        let area_polygons = (0..lights.areas.len())
+        let area_polygons: Vec<Option<LightPolygon>> = (0..lights.areas.len())
             .map(|li| LightPolygon::new(&light_tris(li)))
+            .collect();
+        let area_silhouettes = (0..lights.areas.len())
+            .map(|li| {
+                let own_group = lights.group_of[li]
+                    .is_some_and(|g| lights.groups[g as usize].light == Some(li as u32));
+                (own_group && self_free[li] && area_polygons[li].is_none())
+                    .then(|| Silhouette::new(&light_tris(li)))
+                    .flatten()
+            })
             .collect();
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
@@ -173,6 +188,7 @@ impl PreparedScene {
             point_occluders,
             area_ranges,
             area_polygons,
+            area_silhouettes,
             area_unblocked,
             point_unblocked,
         }
@@ -205,8 +221,8 @@ impl PreparedScene {
             .get_or_init(|| Occluders::interior(&self.bvh, &self.bvh.bounds()))
     }
 
-    /// Bytes the prepared scene holds on the heap (the BVH, primitive kinds, occluder sets and
-    /// unblocked maps; the lights' few bytes aside).
+    /// Bytes the prepared scene holds on the heap (the BVH, primitive kinds, occluder sets,
+    /// unblocked maps and silhouette searches; the lights' few bytes aside).
     pub fn heap_bytes(&self) -> usize {
         self.bvh.heap_bytes()
             + self.prims.capacity() * std::mem::size_of::<Prim>()
@@ -221,6 +237,12 @@ impl PreparedScene {
                 .iter()
                 .chain(&self.point_unblocked)
                 .map(UnblockedMap::heap_bytes)
+                .sum::<usize>()
+            + self
+                .area_silhouettes
+                .iter()
+                .flatten()
+                .map(Silhouette::heap_bytes)
                 .sum::<usize>()
     }
 

@@ -95,6 +95,23 @@ fn lambert_lanes<const L: usize>(poly: &[Vec3], n: Vec3) -> f32 {
     (0.5 * term.iter().sum::<f32>()).abs()
 }
 
+/// Lambert's formula over a region's oriented boundary given as edges `[start, edge]` (the
+/// start relative to the shading point, the edge vector from it to the end), above the horizon
+/// of `n`: `|sum of angle x n . unit(start x end)| / 2`. Both factors are scale-free, so no
+/// vertex is normalised, and `start x edge` (not `start x end`) keeps a short far edge's
+/// normal free of cancellation.
+pub fn lambert_edges(edges: &[[DVec3; 2]], n: DVec3) -> f64 {
+    let mut s = 0.0;
+    for &[a, e] in edges {
+        let c = a.cross(e);
+        let len = c.length();
+        if len > 0.0 {
+            s += len.atan2(a.dot(a + e)) * n.dot(c) / len;
+        }
+    }
+    (0.5 * s).abs()
+}
+
 /// Lambert's formula for a polygon given relative to the shading point.
 pub fn lambert(poly: &[DVec3], n: DVec3) -> f64 {
     if poly.len() < 3 {
@@ -120,6 +137,50 @@ pub fn lambert(poly: &[DVec3], n: DVec3) -> f64 {
 mod tests {
     use super::*;
     use crate::sampling::Rng;
+
+    /// Lambert's formula over a polygon's edges equals the polygon form, whatever the
+    /// polygon's size and distance, and in both windings.
+    #[test]
+    fn lambert_over_edges_equals_the_polygon_formula() {
+        let mut r = Rng::new(5);
+        for it in 0..20_000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let dist = [0.05f32, 0.7, 4.0, 50.0][it % 4];
+            let size = [1.0f32, 0.1, 0.01][it / 4 % 3] * dist;
+            let c = Vec3::new(0.0, dist, 0.0) + u() * 0.3 * dist;
+            let n = (Vec3::Y + 0.4 * u()).normalize();
+            let k = 3 + it % 6;
+            let (e1, e2) = (u() * size, u() * size);
+            let mut poly: Vec<Vec3> = (0..k)
+                .map(|j| {
+                    let a = std::f32::consts::TAU * j as f32 / k as f32;
+                    c + e1 * a.cos() + e2 * a.sin()
+                })
+                .collect();
+            if it % 2 == 1 {
+                poly.reverse();
+            }
+            if poly.iter().any(|v| n.dot(*v) <= 0.0) {
+                continue;
+            }
+            let dpoly: Vec<DVec3> = poly.iter().map(|v| v.as_dvec3()).collect();
+            let want = lambert(&dpoly, n.as_dvec3());
+            if want < 1e-12 {
+                continue;
+            }
+            let dedges: Vec<[DVec3; 2]> = (0..k)
+                .map(|j| [dpoly[j], dpoly[(j + 1) % k] - dpoly[j]])
+                .collect();
+            // The terms cancel for a small polygon: the sum's error is a few roundings of the
+            // perimeter's angle, not of the result.
+            let perimeter: f64 = dedges.iter().map(|[a, e]| a.angle_between(*a + *e)).sum();
+            let got64 = lambert_edges(&dedges, n.as_dvec3());
+            assert!(
+                (got64 - want).abs() <= 1e-9 * want + 1e-14 * perimeter,
+                "{got64} vs {want}"
+            );
+        }
+    }
 
     /// Lambert's formula in f32 (with that atan2) against f64 on random polygons above the
     /// horizon, near and far.

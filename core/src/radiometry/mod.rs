@@ -13,4 +13,6 @@ pub use classic::{
     unoccluded_classic_fast,
 };
 pub use clip::{clip_to_half_space, clip_to_half_space_into};
-pub use lambert::{lambert, lambert_polygon_f32, unoccluded_irradiance, unoccluded_irradiance_f32};
+pub use lambert::{
+    lambert, lambert_edges, lambert_polygon_f32, unoccluded_irradiance, unoccluded_irradiance_f32,
+};

@@ -1,0 +1,234 @@
+use super::*;
+use crate::lights::convex_outward;
+use crate::radiometry::{lambert_edges, unoccluded_irradiance};
+use crate::sampling::Rng;
+use crate::scene::procedural::uv_sphere;
+use crate::test_support::box_triangles;
+
+fn tris(mesh: &[[DVec3; 3]], at: DVec3) -> Vec<Triangle> {
+    mesh.iter()
+        .map(|t| {
+            let v = t.map(|v| (v + at).as_vec3());
+            Triangle::new(v[0], v[1], v[2])
+        })
+        .collect()
+}
+
+/// A uv sphere of radius `r` (normals out).
+fn ball(rings: usize, segments: usize, r: f64) -> Vec<[DVec3; 3]> {
+    let m = uv_sphere(rings, segments, |_| r);
+    m.indices
+        .iter()
+        .map(|f| f.map(|i| m.positions[i as usize]))
+        .collect()
+}
+
+fn unit(r: &mut Rng) -> Vec3 {
+    loop {
+        let v = Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+        let l = v.length();
+        if l > 0.1 && l <= 1.0 {
+            return v / l;
+        }
+    }
+}
+
+/// Lambert's formula summed over every triangle that faces `p`, each clipped to the horizon
+/// (f64): what the silhouette's edge sum must equal.
+fn brute_force(light: &[Triangle], p: Vec3, n: Vec3) -> f64 {
+    light
+        .iter()
+        .filter(|t| t.n.dot(p - t.v[0]) > 0.0)
+        .map(|t| unoccluded_irradiance(p, n, t))
+        .sum()
+}
+
+/// Lambert's edge sum over oriented edges `ids` from `p` (signed, no clipping, f64).
+fn loop_sum(s: &Silhouette, p: Vec3, n: Vec3, ids: &[[u32; 2]]) -> f64 {
+    let e: Vec<[DVec3; 2]> = ids
+        .iter()
+        .map(|&[a, b]| {
+            let ra = (s.vertex(a) - p).as_dvec3();
+            [ra, (s.vertex(b) - p).as_dvec3() - ra]
+        })
+        .collect();
+    lambert_edges(&e, n.as_dvec3())
+}
+
+fn sorted(mut e: Vec<[u32; 2]>) -> Vec<[u32; 2]> {
+    e.sort_unstable();
+    e
+}
+
+#[test]
+fn the_edge_bvh_finds_every_silhouette_edge() {
+    let c = DVec3::new(0.4, 1.3, -0.7);
+    let light = tris(&ball(24, 48, 0.3), c);
+    let s = Silhouette::new(&light).expect("a closed sphere");
+    let mut r = Rng::new(3);
+    let mut cache = SilhouetteCache::default();
+    let mut ids = Vec::new();
+    for it in 0..3000 {
+        // From just outside the surface to far away, and inside.
+        let dist = [0.0, 0.29, 0.301, 0.35, 0.6, 2.0, 20.0][it % 7];
+        let p = (c.as_vec3()) + unit(&mut r) * dist as f32;
+        let naive = sorted(s.edges_from_naive(p));
+        assert_eq!(sorted(s.edges_from_search(p)), naive, "from {p}");
+        s.edges_from(p, &mut cache, &mut ids);
+        assert_eq!(sorted(ids.clone()), naive, "from {p}, cached");
+        if dist < 0.3 {
+            assert!(ids.is_empty(), "inside, every triangle faces away");
+        } else {
+            assert!(!ids.is_empty());
+        }
+    }
+}
+
+#[test]
+fn silhouettes_tracked_from_a_neighbour_equal_the_searched_ones() {
+    // Runs of nearby points (a row of pixels on a floor, and on a wall), interleaved as the
+    // depths of mirror paths are, then jumps: every silhouette equals the one tested edge by
+    // edge, and most come from the cache.
+    for (rings, segments) in [(70, 72), (5, 7)] {
+        let c = DVec3::new(0.0, 2.8, -0.6);
+        let light = tris(&ball(rings, segments, 0.2), c);
+        let s = Silhouette::new(&light).expect("a closed sphere");
+        let mut cache = SilhouetteCache::default();
+        let mut ids = Vec::new();
+        let mut r = Rng::new(17);
+        let (mut tracked, mut total, mut differ) = (0, 0, 0);
+        for run in 0..40 {
+            let starts = [
+                Vec3::new(r.uniform() * 4.0 - 2.0, 0.0, r.uniform() * 6.0 - 3.0),
+                Vec3::new(-2.0, r.uniform() * 3.0, r.uniform() * 6.0 - 3.0),
+                c.as_vec3() + unit(&mut r) * (0.21 + r.uniform()),
+            ];
+            let step = [0.004f32, 0.02, 0.1][run % 3];
+            for i in 0..60 {
+                for (k, p0) in starts.iter().enumerate() {
+                    let dir = [Vec3::X, Vec3::Z, Vec3::Y][k];
+                    let p = *p0 + dir * step * i as f32;
+                    let before = cache.clone();
+                    s.edges_from(p, &mut cache, &mut ids);
+                    total += 1;
+                    let searched = s.edges_from_search(p);
+                    let mut search_cache = before;
+                    if s.track(p, &mut search_cache, &mut Vec::new()) {
+                        tracked += 1;
+                    }
+                    if sorted(ids.clone()) != sorted(searched.clone()) {
+                        // Only a triangle seen edge-on may differ (rounding decides its facing,
+                        // and it covers no solid angle): the sums agree.
+                        let n = (c.as_vec3() - p).normalize();
+                        let (a, b) = (loop_sum(&s, p, n, &ids), loop_sum(&s, p, n, &searched));
+                        assert!((a - b).abs() <= 1e-6 * b.abs(), "from {p}: {a} vs {b}");
+                        differ += 1;
+                    }
+                }
+            }
+        }
+        println!("{rings} x {segments}: {tracked} of {total} tracked, {differ} differ");
+        assert!(tracked * 2 > total, "{tracked} of {total}");
+        assert!(differ * 100 <= total, "{differ} of {total}");
+    }
+}
+
+#[test]
+fn the_silhouette_gives_lambert_over_the_triangles_facing_the_point() {
+    let c = DVec3::new(-0.2, 1.1, 0.3);
+    let mut r = Rng::new(11);
+    for (name, mesh) in [
+        ("uv sphere", ball(32, 64, 0.25)),
+        ("coarse sphere", ball(4, 6, 0.4)),
+        (
+            "box",
+            box_triangles(DVec3::new(-0.3, -0.1, -0.2), DVec3::new(0.2, 0.15, 0.4)),
+        ),
+    ] {
+        let light = tris(&mesh, c);
+        assert!(convex_outward(&light), "{name}");
+        let s = Silhouette::new(&light).expect("closed and oriented");
+        let (mut ids, mut e64) = (Vec::new(), Vec::new());
+        let mut cache = SilhouetteCache::default();
+        let (mut declined, mut worst) = (0, 0.0f64);
+        let k = 4000;
+        for it in 0..k {
+            let dist = [0.45f32, 0.7, 1.5, 6.0][it % 4];
+            let p = c.as_vec3() + unit(&mut r) * dist;
+            // Receivers facing the light, across it (it straddles the horizon) and away.
+            let n = (-(p - c.as_vec3()).normalize() + unit(&mut r) * [0.2, 1.0, 3.0][it % 3])
+                .normalize();
+            let want = brute_force(&light, p, n);
+            if !s.horizon_edges(p, n, &mut cache, &mut ids, &mut e64) {
+                declined += 1;
+                continue;
+            }
+            let got = lambert_edges(&e64, n.as_dvec3());
+            // Relative, plus a little of what the light gives a receiver facing it, so that a
+            // sliver of light above the horizon is judged by what it could change.
+            let full = brute_force(&light, p, (c.as_vec3() - p).normalize());
+            let err = (got - want).abs();
+            assert!(
+                err <= 1e-9 * want + 1e-12 * full,
+                "{name} {p} {n}: {got} vs {want}"
+            );
+            worst = worst.max(err / want.max(1e-2 * full));
+        }
+        println!("{name}: worst relative error {worst:e}, declined {declined} of {k}");
+        assert!(declined * 200 <= k, "{name}: declined {declined} of {k}");
+    }
+}
+
+#[test]
+fn open_convex_meshes_count_their_open_edges() {
+    // The upper half of a sphere: its rim is open.
+    let c = DVec3::new(0.0, 1.0, 0.0);
+    let cap: Vec<[DVec3; 3]> = ball(16, 32, 0.3)
+        .into_iter()
+        .filter(|t| t.iter().all(|v| v.y >= -1e-12))
+        .collect();
+    let light = tris(&cap, c);
+    assert!(convex_outward(&light));
+    let s = Silhouette::new(&light).expect("an open cap is fine");
+    let mut r = Rng::new(8);
+    let (mut ids, mut e) = (Vec::new(), Vec::new());
+    let mut cache = SilhouetteCache::default();
+    let mut checked = 0;
+    for _ in 0..2000 {
+        let p = c.as_vec3() + unit(&mut r) * 1.2;
+        let n = (c.as_vec3() - p).normalize();
+        assert_eq!(
+            sorted(s.edges_from_search(p)),
+            sorted(s.edges_from_naive(p))
+        );
+        if !s.horizon_edges(p, n, &mut cache, &mut ids, &mut e) {
+            continue;
+        }
+        let want = brute_force(&light, p, n);
+        let got = lambert_edges(&e, n.as_dvec3());
+        assert!(
+            (got - want).abs() <= 1e-9 * want.max(1e-6),
+            "{p}: {got} vs {want}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 1900);
+}
+
+#[test]
+fn meshes_without_a_consistent_winding_are_refused() {
+    let mesh = box_triangles(DVec3::ZERO, DVec3::ONE);
+    let light = tris(&mesh, DVec3::ZERO);
+    assert!(Silhouette::new(&light).is_some());
+    // One triangle turned over: its edges run the same way as its neighbours'.
+    let mut flipped = light.clone();
+    let v = flipped[3].v;
+    flipped[3] = Triangle::new(v[0], v[2], v[1]);
+    assert!(Silhouette::new(&flipped).is_none());
+    // A third triangle on an edge.
+    let mut fin = light.clone();
+    let v = light[0].v;
+    fin.push(Triangle::new(v[1], v[0], Vec3::new(0.5, -1.0, 0.5)));
+    assert!(Silhouette::new(&fin).is_none());
+    assert!(Silhouette::new(&[]).is_none());
+}
