@@ -21,6 +21,10 @@
 //! (a cone): a node whose triangles all face `p`, or all face away, by a margin rounding cannot
 //! cross, holds no silhouette edge and is not opened. A ball of `n` triangles shows `O(√n)`
 //! silhouette edges, and the search opens `O(√n)` nodes.
+//!
+//! Shading points come in runs of neighbours, whose silhouettes differ by a few edges: a
+//! [`SilhouetteCache`] keeps the last few silhouettes, and a point near one of them tracks it
+//! ([`Silhouette::edges_from`]) instead of searching.
 
 use crate::geometry::Triangle;
 use glam::{DVec3, Vec3};
@@ -178,7 +182,8 @@ impl Silhouette {
         Some(s)
     }
 
-    /// Appends the node over edges `order` (and, below it, its subtree); returns its index.
+    /// Appends the node over edges `order` and, below it, its subtree; `placed` receives the
+    /// edges' input indices in leaf order.
     fn build(
         &mut self,
         edges: &[Edge],
@@ -450,7 +455,8 @@ impl Silhouette {
         true
     }
 
-    /// Every silhouette edge from `p` by testing every edge (the reference for tests).
+    /// Every silhouette edge from `p`, oriented, by testing every edge (the reference for
+    /// tests).
     pub fn edges_from_naive(&self, p: Vec3) -> Vec<[u32; 2]> {
         (0..self.edges.len() as u32)
             .filter(|&e| self.on_silhouette(e, p))
@@ -458,7 +464,7 @@ impl Silhouette {
             .collect()
     }
 
-    /// [`Self::edges_from`] by the BVH alone (no cache).
+    /// [`Self::edges_from`] by the BVH alone (no cache; for tests).
     pub fn edges_from_search(&self, p: Vec3) -> Vec<[u32; 2]> {
         let mut ids = Vec::new();
         self.search(p, &mut ids);
