@@ -27,6 +27,7 @@ core/src/render/camera.rs, core/src/shading.rs, core/src/integrator/path.rs):
 Usage:
     python3 mi_scene.py SCENE.toml --spp N --sampler ldsampler --width W --height H \
         --out out.exr [--threads 2] [--repeat 3] [--compare REF.exr] [--variant llvm_ad_rgb]
+        [--max-depth M]     # Mitsuba's `path` (global illumination) in place of `direct`
 """
 
 import argparse
@@ -112,7 +113,7 @@ def make_mesh(mi, name, tris, bsdf, emitter=None):
     return mesh
 
 
-def build_scene(mi, scene_path, spp, sampler, width, height):
+def build_scene(mi, scene_path, spp, sampler, width, height, max_depth=None):
     sc = load_scene(scene_path)
     scene_dir = os.path.dirname(os.path.abspath(scene_path))
     materials = {k: v for k, v in sc.get("materials", {}).items()}
@@ -121,12 +122,17 @@ def build_scene(mi, scene_path, spp, sampler, width, height):
     height = height or int(cam["height"])
 
     d = {"type": "scene"}
-    d["integrator"] = {
-        "type": "direct",
-        "emitter_samples": 1,
-        "bsdf_samples": 0,
-        "hide_emitters": False,
-    }
+    if max_depth is None:
+        d["integrator"] = {
+            "type": "direct",
+            "emitter_samples": 1,
+            "bsdf_samples": 0,
+            "hide_emitters": False,
+        }
+    else:
+        # Global illumination: penumbra's `--gi path --max-depth D` is Mitsuba's `path` with
+        # max_depth = D + 2 (README, Global illumination); Mitsuba's own Russian roulette.
+        d["integrator"] = {"type": "path", "max_depth": max_depth, "hide_emitters": False}
     up = cam.get("up", [0.0, 1.0, 0.0])
     d["sensor"] = {
         "type": "perspective",
@@ -260,6 +266,9 @@ def main():
     ap.add_argument("--repeat", type=int, default=3, help="timed renders after the warm-up")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--variant", default="llvm_ad_rgb")
+    ap.add_argument("--max-depth", type=int, default=None,
+                    help="render with Mitsuba's `path` integrator of this max_depth (penumbra's "
+                         "`--gi path --max-depth D` is D + 2) instead of `direct`")
     ap.add_argument("--compare", default=None, metavar="REF.exr",
                     help="print rel_rmse (luminance RMSE / mean of REF), as penumbra compare")
     args = ap.parse_args()
@@ -271,7 +280,8 @@ def main():
         dr.set_thread_count(args.threads)
 
     t0 = time.perf_counter()
-    scene, (w, h) = build_scene(mi, args.scene, args.spp, args.sampler, args.width, args.height)
+    scene, (w, h) = build_scene(mi, args.scene, args.spp, args.sampler, args.width, args.height,
+                                args.max_depth)
     t_load = time.perf_counter() - t0
     sensor = scene.sensors()[0]
     real_spp = sensor.sampler().sample_count()

@@ -65,9 +65,14 @@ pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
     } else {
         (b, FRAC_PI_4 * (a / b), false)
     };
+    // The series' divisions by constants as products with their reciprocals (a division is
+    // not turned into one by the compiler, and each costs a dependent divide).
     let t2 = theta * theta;
-    let sin = theta * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0)));
-    let cos = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)));
+    let sin =
+        theta * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
+    let cos = 1.0
+        - t2 * 0.5
+            * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0) * (1.0 - t2 * (1.0 / 56.0))));
     let (x, y) = if x_axis {
         (r * cos, r * sin)
     } else {
