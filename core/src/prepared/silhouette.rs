@@ -373,19 +373,20 @@ impl Silhouette {
     /// The silhouette from `p` in `out` (as indices) from the nearest cached one, when it is
     /// near enough: the triangles whose facing differs between the two points are found by a
     /// flood from the cached silhouette's triangles (each region between two silhouettes
-    /// borders the old one, as long as the two caps overlap), and the new silhouette lies on
-    /// the old one's edges and the edges of those triangles. `false`: no cached silhouette
-    /// near enough, or too many triangles changed.
+    /// borders the old one, as long as the two sets overlap and so do their complements,
+    /// which is checked), and the new silhouette lies on the old one's edges and the edges of
+    /// those triangles. `false`: no cached silhouette near enough, sets not shown to overlap,
+    /// or too many triangles changed.
     fn track(&self, p: Vec3, cache: &mut SilhouetteCache, out: &mut Vec<u32>) -> bool {
         let Some(k) = cache.nearest(self.id, p) else {
             return false;
         };
         let p0 = cache.entries[k].p;
-        // Both caps hold the triangle that faces `p0` most (its facing is at least about a
-        // third of `p0`'s distance to the light's sphere; a move of a quarter of it keeps it).
+        // A flood only from a silhouette (an empty one borders nothing), and only over a short
+        // move (a long one changes many triangles: the search is cheaper).
         let gap = (p0 - self.centre).length() - self.radius;
         let moved = (p - p0).length();
-        if moved.is_nan() || moved >= 0.25 * gap {
+        if cache.entries[k].edges.is_empty() || moved.is_nan() || moved >= 0.25 * gap {
             return false;
         }
         cache.begin(self.faces.len(), self.edges.len());
@@ -408,21 +409,35 @@ impl Silhouette {
         // reached across any other edge keeps the state of the triangle it was reached from,
         // so the flood follows the old set itself, not a fresh rounding of facings at `p0`
         // (which can differ for a triangle seen edge-on).
+        //
+        // Every region between the two silhouettes borders the old one when the two sets
+        // overlap and so do their complements (each is connected: the visible part of a convex
+        // surface is a disk): a triangle of an old edge that stays in, and one that stays out
+        // (an open edge's missing side always does), prove both.
         let (fresh, was_in) = (mark << 1, 1u32);
+        let (mut stays_in, mut stays_out) = (false, false);
         for &e in old.iter() {
             edge_mark[e as usize] = mark;
             if self.on_silhouette(e, p) {
                 out.push(e);
             }
             for f in self.edges[e as usize].f {
-                if f != OPEN && face_mark[f as usize] & !was_in != fresh {
+                if f == OPEN {
+                    stays_out = true;
+                } else if face_mark[f as usize] & !was_in != fresh {
                     let inside = self.faces_point(f, p0);
                     face_mark[f as usize] = fresh | inside as u32;
-                    if inside != self.faces_point(f, p) {
+                    let now = self.faces_point(f, p);
+                    stays_in |= inside && now;
+                    stays_out |= !inside && !now;
+                    if inside != now {
                         queue.push(f);
                     }
                 }
             }
+        }
+        if !(stays_in && stays_out) {
+            return false;
         }
         let mut seen = 0;
         while let Some(f) = queue.pop() {

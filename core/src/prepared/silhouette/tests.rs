@@ -180,6 +180,42 @@ fn the_silhouette_gives_lambert_over_the_triangles_facing_the_point() {
 }
 
 #[test]
+fn tracking_across_a_flat_lights_plane_starts_over() {
+    // A flat light of 8 x 8 cells facing down: from below its silhouette is its rim, from
+    // above nothing; points walk up through its plane and back, beside it and through it.
+    let (k, size) = (8, 1.0);
+    let at = |i: usize, j: usize| {
+        DVec3::new(
+            size * (i as f64 / k as f64 - 0.5),
+            1.0,
+            size * (j as f64 / k as f64 - 0.5),
+        )
+    };
+    let mut cells = Vec::new();
+    for i in 0..k {
+        for j in 0..k {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            cells.push([a, b, c]);
+            cells.push([a, c, d]);
+        }
+    }
+    let light = tris(&cells, DVec3::ZERO);
+    assert!(light.iter().all(|t| t.n.y < 0.0));
+    let s = Silhouette::new(&light).expect("an open sheet");
+    let mut cache = SilhouetteCache::default();
+    let mut ids = Vec::new();
+    for x in [0.1f32, 0.7, -2.0] {
+        for i in (0..80).chain((0..80).rev()) {
+            let p = Vec3::new(x, 0.2 + 0.02 * i as f32, 0.05);
+            s.edges_from(p, &mut cache, &mut ids);
+            let want = sorted(s.edges_from_naive(p));
+            assert_eq!(sorted(ids.clone()), want, "from {p}");
+            assert_eq!(want.is_empty(), p.y >= 1.0, "from {p}");
+        }
+    }
+}
+
+#[test]
 fn open_convex_meshes_count_their_open_edges() {
     // The upper half of a sphere: its rim is open.
     let c = DVec3::new(0.0, 1.0, 0.0);
