@@ -319,8 +319,8 @@ impl Integrator<'_> {
             && sil.horizon_edges(
                 sp.p,
                 sp.n,
-                &mut scratch.silhouette_cache,
                 &mut scratch.silhouette_ids,
+                &mut scratch.silhouette_pairs,
                 &mut scratch.silhouette_edges64,
             )
         {

@@ -129,10 +129,10 @@ pub struct Scratch {
     blocked: Vec<bool>,
     fan: Fan,
     poly_candidates: Vec<u32>,
-    /// A convex emitter's silhouette edges (vertex pairs), the silhouettes of recent points,
-    /// and the edges clipped to the horizon (the exact integrator's closed form).
-    silhouette_ids: Vec<[u32; 2]>,
-    silhouette_cache: crate::prepared::SilhouetteCache,
+    /// A convex emitter's silhouette edges (indices, then vertex pairs), and the edges clipped
+    /// to the horizon (the exact integrator's closed form).
+    silhouette_ids: Vec<u32>,
+    silhouette_pairs: Vec<[u32; 2]>,
     silhouette_edges64: Vec<[glam::DVec3; 2]>,
     exact: ExactScratch,
     live: Vec<u32>,

@@ -14,7 +14,7 @@ use glam::{DVec3, Vec3};
 mod shells;
 mod silhouette;
 pub use shells::{ClosedShells, SHELL_SCENE_LIMIT, Shell};
-pub use silhouette::{Silhouette, SilhouetteCache};
+pub use silhouette::Silhouette;
 
 /// What a primitive of the BVH is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

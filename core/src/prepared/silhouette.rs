@@ -22,9 +22,11 @@
 //! cross, holds no silhouette edge and is not opened. A ball of `n` triangles shows `O(√n)`
 //! silhouette edges, and the search opens `O(√n)` nodes.
 //!
-//! Shading points come in runs of neighbours, whose silhouettes differ by a few edges: a
-//! [`SilhouetteCache`] keeps the last few silhouettes, and a point near one of them tracks it
-//! ([`Silhouette::edges_from`]) instead of searching.
+//! The silhouette is a function of the point alone (no cache of neighbours' silhouettes), so
+//! that images do not depend on the order threads meet points in: tracking a neighbour's
+//! silhouette was tried, and besides saving only ~10 % it could differ from the search by a
+//! triangle seen edge-on (rounding decides its facing; a flood from the old silhouette does not
+//! reach it).
 
 use crate::geometry::Triangle;
 use glam::{DVec3, Vec3};
@@ -75,14 +77,7 @@ enum Facing {
 /// A convex emitter's edges, for its silhouette from any point (see the module docs).
 #[derive(Clone, Debug)]
 pub struct Silhouette {
-    /// Unique per built structure, so that a [`SilhouetteCache`] never mixes two.
-    id: u64,
-    /// The centre and radius of a sphere around the light.
-    centre: Vec3,
-    radius: f32,
     verts: Vec<Vec3>,
-    /// Per triangle: its three edges (indices into `edges`).
-    face_edges: Vec<[u32; 3]>,
     /// Per triangle: unit normal and first vertex (facing `p`: `n . (p - v0) > 0`, as the
     /// samplers decide it).
     faces: Vec<(Vec3, Vec3)>,
@@ -124,13 +119,11 @@ impl Silhouette {
         }
         let mut edge_of: HashMap<(u32, u32), u32> = HashMap::with_capacity(tris.len() * 3 / 2);
         let mut edges: Vec<Edge> = Vec::with_capacity(tris.len() * 3 / 2);
-        let mut face_edges = vec![[0u32; 3]; corners.len()];
         for (f, c) in corners.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (c[k], c[(k + 1) % 3]);
                 match edge_of.entry((a.min(b), a.max(b))) {
                     std::collections::hash_map::Entry::Vacant(e) => {
-                        face_edges[f][k] = edges.len() as u32;
                         e.insert(edges.len() as u32);
                         edges.push(Edge {
                             v: [a, b],
@@ -138,7 +131,6 @@ impl Silhouette {
                         });
                     }
                     std::collections::hash_map::Entry::Occupied(e) => {
-                        face_edges[f][k] = *e.get();
                         let edge = &mut edges[*e.get() as usize];
                         // The second triangle must run the other way, and be the last one.
                         if edge.f[1] != OPEN || edge.v != [b, a] {
@@ -149,17 +141,8 @@ impl Silhouette {
                 }
             }
         }
-        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
-        let (lo, hi) = verts.iter().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(l, h), v| (l.min(*v), h.max(*v)),
-        );
         let mut s = Silhouette {
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
-            centre: 0.5 * (lo + hi),
-            radius: 0.5 * (hi - lo).length(),
             verts,
-            face_edges,
             faces,
             edges: Vec::with_capacity(edges.len()),
             nodes: Vec::with_capacity(2 * edges.len().div_ceil(LEAF_EDGES)),
@@ -169,29 +152,12 @@ impl Silhouette {
             .iter()
             .map(|e| 0.5 * (s.verts[e.v[0] as usize] + s.verts[e.v[1] as usize]))
             .collect();
-        let mut placed = Vec::with_capacity(edges.len());
-        s.build(&edges, &mid, &mut order, &corners, &mut placed);
-        // The triangles' edges by their place in the leaves.
-        let mut at = vec![0u32; edges.len()];
-        for (new, &old) in placed.iter().enumerate() {
-            at[old as usize] = new as u32;
-        }
-        for fe in &mut s.face_edges {
-            *fe = fe.map(|e| at[e as usize]);
-        }
+        s.build(&edges, &mid, &mut order, &corners);
         Some(s)
     }
 
-    /// Appends the node over edges `order` and, below it, its subtree; `placed` receives the
-    /// edges' input indices in leaf order.
-    fn build(
-        &mut self,
-        edges: &[Edge],
-        mid: &[Vec3],
-        order: &mut [u32],
-        corners: &[[u32; 3]],
-        placed: &mut Vec<u32>,
-    ) {
+    /// Appends the node over edges `order` and, below it, its subtree.
+    fn build(&mut self, edges: &[Edge], mid: &[Vec3], order: &mut [u32], corners: &[[u32; 3]]) {
         let at = self.nodes.len();
         let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         let mut nsum = DVec3::ZERO;
@@ -238,7 +204,6 @@ impl Silhouette {
         if order.len() <= LEAF_EDGES {
             self.nodes[at].count = order.len() as u32;
             self.edges.extend(order.iter().map(|&i| edges[i as usize]));
-            placed.extend_from_slice(order);
             return;
         }
         let (clo, chi) = order.iter().fold(
@@ -258,9 +223,9 @@ impl Silhouette {
             mid[a as usize][axis].total_cmp(&mid[b as usize][axis])
         });
         let (left, right) = order.split_at_mut(half);
-        self.build(edges, mid, left, corners, placed);
+        self.build(edges, mid, left, corners);
         self.nodes[at].first = self.nodes.len() as u32;
-        self.build(edges, mid, right, corners, placed);
+        self.build(edges, mid, right, corners);
     }
 
     /// How the triangles under `node` face `p`.
@@ -357,117 +322,12 @@ impl Silhouette {
     }
 
     /// The silhouette edges from `p` into `out` (cleared first), each as its two vertex
-    /// indices in the winding of the triangle that faces `p`: from the silhouette of a nearby
-    /// point that `cache` holds when there is one (see [`SilhouetteCache`]), else by the BVH.
-    pub fn edges_from(&self, p: Vec3, cache: &mut SilhouetteCache, out: &mut Vec<[u32; 2]>) {
-        let mut ids = std::mem::take(&mut cache.ids);
-        if !self.track(p, cache, &mut ids) {
-            self.search(p, &mut ids);
-            cache.store(self.id, p, &ids);
-        }
+    /// indices in the winding of the triangle that faces `p`, in the BVH's order; `ids` is
+    /// scratch.
+    pub fn edges_from(&self, p: Vec3, ids: &mut Vec<u32>, out: &mut Vec<[u32; 2]>) {
+        self.search(p, ids);
         out.clear();
         out.extend(ids.iter().map(|&e| self.oriented(e, p)));
-        cache.ids = ids;
-    }
-
-    /// The silhouette from `p` in `out` (as indices) from the nearest cached one, when it is
-    /// near enough: the triangles whose facing differs between the two points are found by a
-    /// flood from the cached silhouette's triangles (each region between two silhouettes
-    /// borders the old one, as long as the two sets overlap and so do their complements,
-    /// which is checked), and the new silhouette lies on the old one's edges and the edges of
-    /// those triangles. `false`: no cached silhouette near enough, sets not shown to overlap,
-    /// or too many triangles changed.
-    fn track(&self, p: Vec3, cache: &mut SilhouetteCache, out: &mut Vec<u32>) -> bool {
-        let Some(k) = cache.nearest(self.id, p) else {
-            return false;
-        };
-        let p0 = cache.entries[k].p;
-        // A flood only from a silhouette (an empty one borders nothing), and only over a short
-        // move (a long one changes many triangles: the search is cheaper).
-        let gap = (p0 - self.centre).length() - self.radius;
-        let moved = (p - p0).length();
-        if cache.entries[k].edges.is_empty() || moved.is_nan() || moved >= 0.25 * gap {
-            return false;
-        }
-        cache.begin(self.faces.len(), self.edges.len());
-        let SilhouetteCache {
-            entries,
-            face_mark,
-            edge_mark,
-            mark,
-            queue,
-            ..
-        } = cache;
-        let mark = *mark;
-        let old = &entries[k].edges;
-        let budget = 4 * old.len() + 64;
-        out.clear();
-        queue.clear();
-        // What the flood knows of a triangle: whether it was in the old set (the triangles
-        // the old silhouette bounds), in the low bit beside the mark. A triangle of an old
-        // edge was in if it faced `p0` (the edge's two triangles did differ there); one
-        // reached across any other edge keeps the state of the triangle it was reached from,
-        // so the flood follows the old set itself, not a fresh rounding of facings at `p0`
-        // (which can differ for a triangle seen edge-on).
-        //
-        // Every region between the two silhouettes borders the old one when the two sets
-        // overlap and so do their complements (each is connected: the visible part of a convex
-        // surface is a disk): a triangle of an old edge that stays in, and one that stays out
-        // (an open edge's missing side always does), prove both.
-        let (fresh, was_in) = (mark << 1, 1u32);
-        let (mut stays_in, mut stays_out) = (false, false);
-        for &e in old.iter() {
-            edge_mark[e as usize] = mark;
-            if self.on_silhouette(e, p) {
-                out.push(e);
-            }
-            for f in self.edges[e as usize].f {
-                if f == OPEN {
-                    stays_out = true;
-                } else if face_mark[f as usize] & !was_in != fresh {
-                    let inside = self.faces_point(f, p0);
-                    face_mark[f as usize] = fresh | inside as u32;
-                    let now = self.faces_point(f, p);
-                    stays_in |= inside && now;
-                    stays_out |= !inside && !now;
-                    if inside != now {
-                        queue.push(f);
-                    }
-                }
-            }
-        }
-        if !(stays_in && stays_out) {
-            return false;
-        }
-        let mut seen = 0;
-        while let Some(f) = queue.pop() {
-            seen += 1;
-            if seen > budget {
-                return false;
-            }
-            let inside = face_mark[f as usize] & was_in;
-            for e in self.face_edges[f as usize] {
-                if edge_mark[e as usize] != mark {
-                    edge_mark[e as usize] = mark;
-                    if self.on_silhouette(e, p) {
-                        out.push(e);
-                    }
-                }
-                for g in self.edges[e as usize].f {
-                    if g != OPEN && face_mark[g as usize] & !was_in != fresh {
-                        face_mark[g as usize] = fresh | inside;
-                        if (inside == was_in) != self.faces_point(g, p) {
-                            queue.push(g);
-                        }
-                    }
-                }
-            }
-        }
-        let entry = &mut cache.entries[k];
-        entry.p = p;
-        entry.edges.clear();
-        entry.edges.extend_from_slice(out);
-        true
     }
 
     /// Every silhouette edge from `p`, oriented, by testing every edge (the reference for
@@ -477,13 +337,6 @@ impl Silhouette {
             .filter(|&e| self.on_silhouette(e, p))
             .map(|e| self.oriented(e, p))
             .collect()
-    }
-
-    /// [`Self::edges_from`] by the BVH alone (no cache; for tests).
-    pub fn edges_from_search(&self, p: Vec3) -> Vec<[u32; 2]> {
-        let mut ids = Vec::new();
-        self.search(p, &mut ids);
-        ids.iter().map(|&e| self.oriented(e, p)).collect()
     }
 
     /// Vertex `i`.
@@ -496,7 +349,6 @@ impl Silhouette {
     pub fn heap_bytes(&self) -> usize {
         self.verts.capacity() * std::mem::size_of::<Vec3>()
             + self.faces.capacity() * std::mem::size_of::<(Vec3, Vec3)>()
-            + self.face_edges.capacity() * std::mem::size_of::<[u32; 3]>()
             + self.edges.capacity() * std::mem::size_of::<Edge>()
             + self.nodes.capacity() * std::mem::size_of::<Node>()
     }
@@ -504,22 +356,22 @@ impl Silhouette {
     /// The silhouette from `p` clipped to the upper half-space of `n` and closed along the
     /// horizon, as edges (start relative to `p`, edge vector; in `f64`) into `out`, ready for
     /// [`crate::radiometry::lambert_edges`]; `false` when the clipped boundary does not cross
-    /// the horizon exactly zero or two times (then `out` is meaningless). `ids` receives the
-    /// oriented silhouette edges.
+    /// the horizon exactly zero or two times (then `out` is meaningless). `pairs` receives the
+    /// oriented silhouette edges; `ids` is scratch.
     pub fn horizon_edges(
         &self,
         p: Vec3,
         n: Vec3,
-        cache: &mut SilhouetteCache,
-        ids: &mut Vec<[u32; 2]>,
+        ids: &mut Vec<u32>,
+        pairs: &mut Vec<[u32; 2]>,
         out: &mut Vec<[DVec3; 2]>,
     ) -> bool {
-        self.edges_from(p, cache, ids);
+        self.edges_from(p, ids, pairs);
         let (p, n) = (p.as_dvec3(), n.as_dvec3());
         out.clear();
         let (mut exit, mut entry) = (None, None);
         let mut crossings = 0;
-        for &[a, b] in ids.iter() {
+        for &[a, b] in pairs.iter() {
             // The edge vector from the two relative vertices (not from the vertices), so
             // that consecutive edges meet exactly: a chain whose ends miss each other by a
             // rounding adds an error per vertex.
@@ -551,80 +403,6 @@ impl Silhouette {
                 true
             }
             _ => false,
-        }
-    }
-}
-
-/// Silhouettes cached per thread: shading points come in runs of neighbours (a tile's pixels,
-/// each depth of their mirror paths), whose silhouettes differ by a few edges.
-#[derive(Clone, Debug, Default)]
-pub struct SilhouetteCache {
-    entries: Vec<CacheEntry>,
-    face_mark: Vec<u32>,
-    edge_mark: Vec<u32>,
-    mark: u32,
-    queue: Vec<u32>,
-    ids: Vec<u32>,
-    clock: u64,
-}
-
-/// A silhouette seen from `p`.
-#[derive(Clone, Debug)]
-struct CacheEntry {
-    id: u64,
-    p: Vec3,
-    edges: Vec<u32>,
-    used: u64,
-}
-
-/// Silhouettes a [`SilhouetteCache`] keeps: one per depth of a mirror path and a few more.
-const CACHE_ENTRIES: usize = 8;
-
-impl SilhouetteCache {
-    /// The entry of structure `id` nearest `p`.
-    fn nearest(&mut self, id: u64, p: Vec3) -> Option<usize> {
-        self.clock += 1;
-        let k = (0..self.entries.len())
-            .filter(|&k| self.entries[k].id == id)
-            .min_by(|&a, &b| {
-                let d = |k: usize| (self.entries[k].p - p).length_squared();
-                d(a).total_cmp(&d(b))
-            })?;
-        self.entries[k].used = self.clock;
-        Some(k)
-    }
-
-    /// Keeps the silhouette `edges` of structure `id` from `p`, in place of the least recently
-    /// used entry.
-    fn store(&mut self, id: u64, p: Vec3, edges: &[u32]) {
-        self.clock += 1;
-        let entry = CacheEntry {
-            id,
-            p,
-            edges: edges.to_vec(),
-            used: self.clock,
-        };
-        if self.entries.len() < CACHE_ENTRIES {
-            self.entries.push(entry);
-        } else if let Some(old) = self.entries.iter_mut().min_by_key(|e| e.used) {
-            *old = entry;
-        }
-    }
-
-    /// A fresh mark for a flood over `faces` triangles and `edges` edges.
-    fn begin(&mut self, faces: usize, edges: usize) {
-        if self.face_mark.len() < faces {
-            self.face_mark.resize(faces, 0);
-        }
-        if self.edge_mark.len() < edges {
-            self.edge_mark.resize(edges, 0);
-        }
-        // Marks are shifted left by one in the triangles' marks (their low bit holds a state).
-        self.mark = (self.mark + 1) & (u32::MAX >> 1);
-        if self.mark == 0 {
-            self.face_mark.fill(0);
-            self.edge_mark.fill(0);
-            self.mark = 1;
         }
     }
 }

@@ -43,18 +43,6 @@ fn brute_force(light: &[Triangle], p: Vec3, n: Vec3) -> f64 {
         .sum()
 }
 
-/// Lambert's edge sum over oriented edges `ids` from `p` (signed, no clipping, f64).
-fn loop_sum(s: &Silhouette, p: Vec3, n: Vec3, ids: &[[u32; 2]]) -> f64 {
-    let e: Vec<[DVec3; 2]> = ids
-        .iter()
-        .map(|&[a, b]| {
-            let ra = (s.vertex(a) - p).as_dvec3();
-            [ra, (s.vertex(b) - p).as_dvec3() - ra]
-        })
-        .collect();
-    lambert_edges(&e, n.as_dvec3())
-}
-
 fn sorted(mut e: Vec<[u32; 2]>) -> Vec<[u32; 2]> {
     e.sort_unstable();
     e
@@ -66,70 +54,22 @@ fn the_edge_bvh_finds_every_silhouette_edge() {
     let light = tris(&ball(24, 48, 0.3), c);
     let s = Silhouette::new(&light).expect("a closed sphere");
     let mut r = Rng::new(3);
-    let mut cache = SilhouetteCache::default();
-    let mut ids = Vec::new();
+    let (mut ids, mut pairs) = (Vec::new(), Vec::new());
     for it in 0..3000 {
         // From just outside the surface to far away, and inside.
         let dist = [0.0, 0.29, 0.301, 0.35, 0.6, 2.0, 20.0][it % 7];
         let p = (c.as_vec3()) + unit(&mut r) * dist as f32;
-        let naive = sorted(s.edges_from_naive(p));
-        assert_eq!(sorted(s.edges_from_search(p)), naive, "from {p}");
-        s.edges_from(p, &mut cache, &mut ids);
-        assert_eq!(sorted(ids.clone()), naive, "from {p}, cached");
+        s.edges_from(p, &mut ids, &mut pairs);
+        assert_eq!(
+            sorted(pairs.clone()),
+            sorted(s.edges_from_naive(p)),
+            "from {p}"
+        );
         if dist < 0.3 {
-            assert!(ids.is_empty(), "inside, every triangle faces away");
+            assert!(pairs.is_empty(), "inside, every triangle faces away");
         } else {
-            assert!(!ids.is_empty());
+            assert!(!pairs.is_empty());
         }
-    }
-}
-
-#[test]
-fn silhouettes_tracked_from_a_neighbour_equal_the_searched_ones() {
-    // Runs of nearby points (a row of pixels on a floor, and on a wall), interleaved as the
-    // depths of mirror paths are, then jumps: every silhouette equals the one tested edge by
-    // edge, and most come from the cache.
-    for (rings, segments) in [(70, 72), (5, 7)] {
-        let c = DVec3::new(0.0, 2.8, -0.6);
-        let light = tris(&ball(rings, segments, 0.2), c);
-        let s = Silhouette::new(&light).expect("a closed sphere");
-        let mut cache = SilhouetteCache::default();
-        let mut ids = Vec::new();
-        let mut r = Rng::new(17);
-        let (mut tracked, mut total, mut differ) = (0, 0, 0);
-        for run in 0..40 {
-            let starts = [
-                Vec3::new(r.uniform() * 4.0 - 2.0, 0.0, r.uniform() * 6.0 - 3.0),
-                Vec3::new(-2.0, r.uniform() * 3.0, r.uniform() * 6.0 - 3.0),
-                c.as_vec3() + unit(&mut r) * (0.21 + r.uniform()),
-            ];
-            let step = [0.004f32, 0.02, 0.1][run % 3];
-            for i in 0..60 {
-                for (k, p0) in starts.iter().enumerate() {
-                    let dir = [Vec3::X, Vec3::Z, Vec3::Y][k];
-                    let p = *p0 + dir * step * i as f32;
-                    let before = cache.clone();
-                    s.edges_from(p, &mut cache, &mut ids);
-                    total += 1;
-                    let searched = s.edges_from_search(p);
-                    let mut search_cache = before;
-                    if s.track(p, &mut search_cache, &mut Vec::new()) {
-                        tracked += 1;
-                    }
-                    if sorted(ids.clone()) != sorted(searched.clone()) {
-                        // Only a triangle seen edge-on may differ (rounding decides its facing,
-                        // and it covers no solid angle): the sums agree.
-                        let n = (c.as_vec3() - p).normalize();
-                        let (a, b) = (loop_sum(&s, p, n, &ids), loop_sum(&s, p, n, &searched));
-                        assert!((a - b).abs() <= 1e-6 * b.abs(), "from {p}: {a} vs {b}");
-                        differ += 1;
-                    }
-                }
-            }
-        }
-        println!("{rings} x {segments}: {tracked} of {total} tracked, {differ} differ");
-        assert!(tracked * 2 > total, "{tracked} of {total}");
-        assert!(differ * 100 <= total, "{differ} of {total}");
     }
 }
 
@@ -148,8 +88,7 @@ fn the_silhouette_gives_lambert_over_the_triangles_facing_the_point() {
         let light = tris(&mesh, c);
         assert!(convex_outward(&light), "{name}");
         let s = Silhouette::new(&light).expect("closed and oriented");
-        let (mut ids, mut e64) = (Vec::new(), Vec::new());
-        let mut cache = SilhouetteCache::default();
+        let (mut ids, mut pairs, mut e64) = (Vec::new(), Vec::new(), Vec::new());
         let (mut declined, mut worst) = (0, 0.0f64);
         let k = 4000;
         for it in 0..k {
@@ -159,7 +98,7 @@ fn the_silhouette_gives_lambert_over_the_triangles_facing_the_point() {
             let n = (-(p - c.as_vec3()).normalize() + unit(&mut r) * [0.2, 1.0, 3.0][it % 3])
                 .normalize();
             let want = brute_force(&light, p, n);
-            if !s.horizon_edges(p, n, &mut cache, &mut ids, &mut e64) {
+            if !s.horizon_edges(p, n, &mut ids, &mut pairs, &mut e64) {
                 declined += 1;
                 continue;
             }
@@ -180,9 +119,10 @@ fn the_silhouette_gives_lambert_over_the_triangles_facing_the_point() {
 }
 
 #[test]
-fn tracking_across_a_flat_lights_plane_starts_over() {
-    // A flat light of 8 x 8 cells facing down: from below its silhouette is its rim, from
-    // above nothing; points walk up through its plane and back, beside it and through it.
+fn a_flat_sheets_silhouette_is_its_rim_from_the_front_only() {
+    // A flat light of 8 x 8 cells facing down: from below its silhouette is its rim (the
+    // open edges), from above nothing; points walk up through its plane, beside it and
+    // through it.
     let (k, size) = (8, 1.0);
     let at = |i: usize, j: usize| {
         DVec3::new(
@@ -202,15 +142,14 @@ fn tracking_across_a_flat_lights_plane_starts_over() {
     let light = tris(&cells, DVec3::ZERO);
     assert!(light.iter().all(|t| t.n.y < 0.0));
     let s = Silhouette::new(&light).expect("an open sheet");
-    let mut cache = SilhouetteCache::default();
-    let mut ids = Vec::new();
+    let (mut ids, mut pairs) = (Vec::new(), Vec::new());
     for x in [0.1f32, 0.7, -2.0] {
-        for i in (0..80).chain((0..80).rev()) {
+        for i in 0..80 {
             let p = Vec3::new(x, 0.2 + 0.02 * i as f32, 0.05);
-            s.edges_from(p, &mut cache, &mut ids);
+            s.edges_from(p, &mut ids, &mut pairs);
             let want = sorted(s.edges_from_naive(p));
-            assert_eq!(sorted(ids.clone()), want, "from {p}");
-            assert_eq!(want.is_empty(), p.y >= 1.0, "from {p}");
+            assert_eq!(sorted(pairs.clone()), want, "from {p}");
+            assert_eq!(want.len(), if p.y >= 1.0 { 0 } else { 4 * k }, "from {p}");
         }
     }
 }
@@ -227,17 +166,14 @@ fn open_convex_meshes_count_their_open_edges() {
     assert!(convex_outward(&light));
     let s = Silhouette::new(&light).expect("an open cap is fine");
     let mut r = Rng::new(8);
-    let (mut ids, mut e) = (Vec::new(), Vec::new());
-    let mut cache = SilhouetteCache::default();
+    let (mut ids, mut pairs, mut e) = (Vec::new(), Vec::new(), Vec::new());
     let mut checked = 0;
     for _ in 0..2000 {
         let p = c.as_vec3() + unit(&mut r) * 1.2;
         let n = (c.as_vec3() - p).normalize();
-        assert_eq!(
-            sorted(s.edges_from_search(p)),
-            sorted(s.edges_from_naive(p))
-        );
-        if !s.horizon_edges(p, n, &mut cache, &mut ids, &mut e) {
+        let ok = s.horizon_edges(p, n, &mut ids, &mut pairs, &mut e);
+        assert_eq!(sorted(pairs.clone()), sorted(s.edges_from_naive(p)));
+        if !ok {
             continue;
         }
         let want = brute_force(&light, p, n);
