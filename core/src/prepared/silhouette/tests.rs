@@ -2,7 +2,8 @@ use super::*;
 use crate::lights::convex_outward;
 use crate::radiometry::{lambert_edges, unoccluded_irradiance};
 use crate::sampling::Rng;
-use crate::scene::procedural::uv_sphere;
+use crate::scene::TriangleMesh;
+use crate::scene::procedural::{subdivide, uv_sphere};
 use crate::test_support::box_triangles;
 
 fn tris(mesh: &[[DVec3; 3]], at: DVec3) -> Vec<Triangle> {
@@ -123,22 +124,22 @@ fn a_flat_sheets_silhouette_is_its_rim_from_the_front_only() {
     // A flat light of 8 x 8 cells facing down: from below its silhouette is its rim (the
     // open edges), from above nothing; points walk up through its plane, beside it and
     // through it.
-    let (k, size) = (8, 1.0);
-    let at = |i: usize, j: usize| {
-        DVec3::new(
-            size * (i as f64 / k as f64 - 0.5),
-            1.0,
-            size * (j as f64 / k as f64 - 0.5),
-        )
+    let square = TriangleMesh {
+        positions: vec![
+            DVec3::new(-0.5, 1.0, -0.5),
+            DVec3::new(0.5, 1.0, -0.5),
+            DVec3::new(0.5, 1.0, 0.5),
+            DVec3::new(-0.5, 1.0, 0.5),
+        ],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
     };
-    let mut cells = Vec::new();
-    for i in 0..k {
-        for j in 0..k {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            cells.push([a, b, c]);
-            cells.push([a, c, d]);
-        }
-    }
+    let sheet = subdivide(&square, 3);
+    let k = 8; // cells a side
+    let cells: Vec<[DVec3; 3]> = sheet
+        .indices
+        .iter()
+        .map(|f| f.map(|i| sheet.positions[i as usize]))
+        .collect();
     let light = tris(&cells, DVec3::ZERO);
     assert!(light.iter().all(|t| t.n.y < 0.0));
     let s = Silhouette::new(&light).expect("an open sheet");
