@@ -22,11 +22,9 @@
 //! cross, holds no silhouette edge and is not opened. A ball of `n` triangles shows `O(√n)`
 //! silhouette edges, and the search opens `O(√n)` nodes.
 //!
-//! The silhouette is a function of the point alone (no cache of neighbours' silhouettes), so
-//! that images do not depend on the order threads meet points in: tracking a neighbour's
-//! silhouette was tried, and besides saving only ~10 % it could differ from the search by a
-//! triangle seen edge-on (rounding decides its facing; a flood from the old silhouette does not
-//! reach it).
+//! The silhouette is a function of the point alone, never derived from a neighbouring point's:
+//! one tracked from a neighbour can miss a triangle seen edge-on (rounding decides its facing),
+//! and images would then depend on the order threads meet points in.
 
 use crate::geometry::Triangle;
 use glam::{DVec3, Vec3};
@@ -324,7 +322,7 @@ impl Silhouette {
     /// The silhouette edges from `p` into `out` (cleared first), each as its two vertex
     /// indices in the winding of the triangle that faces `p`, in the BVH's order; `ids` is
     /// scratch.
-    pub fn edges_from(&self, p: Vec3, ids: &mut Vec<u32>, out: &mut Vec<[u32; 2]>) {
+    fn edges_from(&self, p: Vec3, ids: &mut Vec<u32>, out: &mut Vec<[u32; 2]>) {
         self.search(p, ids);
         out.clear();
         out.extend(ids.iter().map(|&e| self.oriented(e, p)));
@@ -332,17 +330,12 @@ impl Silhouette {
 
     /// Every silhouette edge from `p`, oriented, by testing every edge (the reference for
     /// tests).
-    pub fn edges_from_naive(&self, p: Vec3) -> Vec<[u32; 2]> {
+    #[cfg(test)]
+    fn edges_from_naive(&self, p: Vec3) -> Vec<[u32; 2]> {
         (0..self.edges.len() as u32)
             .filter(|&e| self.on_silhouette(e, p))
             .map(|e| self.oriented(e, p))
             .collect()
-    }
-
-    /// Vertex `i`.
-    #[inline]
-    pub fn vertex(&self, i: u32) -> Vec3 {
-        self.verts[i as usize]
     }
 
     /// Bytes held on the heap.

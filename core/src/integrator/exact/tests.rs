@@ -209,6 +209,30 @@ fn floor_point(
     ))
 }
 
+/// Shading points of the seed room: a grid of `n[0] x n[1]` on the floor at `x0 + dx i`,
+/// `z0 + dz j` (`g = [x0, dx, z0, dz]`; under the hexahedron: its shadow and penumbra), and
+/// `dirs` points on walls and on the hexahedron, seen along random directions.
+fn room_points(
+    accel: &PreparedScene,
+    r: &mut Rng,
+    n: [usize; 2],
+    g: [f64; 4],
+    dirs: usize,
+) -> Vec<(ShadingPoint, u32)> {
+    let mut points = Vec::new();
+    for i in 0..n[0] {
+        for j in 0..n[1] {
+            let (x, z) = (g[0] + g[1] * i as f64, g[2] + g[3] * j as f64);
+            points.extend(floor_point(accel, x, 0.04, z, -Vec3::Y));
+        }
+    }
+    for _ in 0..dirs {
+        let d = Vec3::new(r.uniform() - 0.5, r.uniform() - 0.7, r.uniform() - 0.5).normalize();
+        points.extend(floor_point(accel, 0.0, 1.5, 0.5, d));
+    }
+    points
+}
+
 /// Brute-force Monte Carlo of the area mean with shadow rays: (mean, standard error).
 fn mc_occluded(
     accel: &PreparedScene,
@@ -254,19 +278,7 @@ fn exact_with_occluders_matches_monte_carlo_in_the_seed_scene() {
     let accel = PreparedScene::new(&scene, LightMode::Area);
     let mut r = Rng::new(99);
     let mut s = ExactScratch::default();
-    let mut points = Vec::new();
-    // A grid on the floor under the hexahedron (its shadow and penumbra) ...
-    for i in 0..8 {
-        for j in 0..6 {
-            let (x, z) = (-0.9 + 0.25 * i as f64, -1.5 + 0.3 * j as f64);
-            points.extend(floor_point(&accel, x, 0.04, z, -Vec3::Y));
-        }
-    }
-    // ... and points on walls and on the hexahedron, seen along random directions.
-    for _ in 0..16 {
-        let d = Vec3::new(r.uniform() - 0.5, r.uniform() - 0.7, r.uniform() - 0.5).normalize();
-        points.extend(floor_point(&accel, 0.0, 1.5, 0.5, d));
-    }
+    let points = room_points(&accel, &mut r, [8, 6], [-0.9, 0.25, -1.5, 0.3], 16);
     assert!(points.len() >= 60);
     let (mut penumbra, mut checked) = (0, 0);
     for (sp, prim) in &points {
@@ -571,17 +583,7 @@ fn closed_shells_leave_the_exact_light_unchanged() {
         assert_eq!(accel.shells.len(), shells);
         let mut plain = PreparedScene::new(&scene, LightMode::Area);
         plain.shells = crate::prepared::ClosedShells::default();
-        let mut points = Vec::new();
-        for i in 0..30 {
-            for j in 0..24 {
-                let (x, z) = (-1.0 + 0.07 * i as f64, -1.7 + 0.08 * j as f64);
-                points.extend(floor_point(&accel, x, 0.04, z, -Vec3::Y));
-            }
-        }
-        for _ in 0..200 {
-            let d = Vec3::new(r.uniform() - 0.5, r.uniform() - 0.7, r.uniform() - 0.5).normalize();
-            points.extend(floor_point(&accel, 0.0, 1.5, 0.5, d));
-        }
+        let points = room_points(&accel, &mut r, [30, 24], [-1.0, 0.07, -1.7, 0.08], 200);
         let mut penumbra = 0;
         for (sp, prim) in &points {
             for lt in &accel.lights.area_tris {
