@@ -595,25 +595,12 @@ fn closed_shells_leave_the_exact_light_unchanged() {
                         }
                         ShadingModel::Classic => unoccluded_classic(sp.p, sp.n, &lt.tri),
                     };
-                    let got = light_mean(
-                        &accel,
-                        &accel.area_occluders[li],
-                        sp,
-                        *prim,
-                        &lt.tri,
-                        model,
-                        &mut s,
-                    );
+                    let mean = |a: &PreparedScene, s: &mut ExactScratch| {
+                        light_mean(a, &a.area_occluders[li], sp, *prim, &lt.tri, model, s)
+                    };
+                    let got = mean(&accel, &mut s);
                     penumbra += (s.class == Some(ShadowClass::Penumbra)) as usize;
-                    let want = light_mean(
-                        &plain,
-                        &plain.area_occluders[li],
-                        sp,
-                        *prim,
-                        &lt.tri,
-                        model,
-                        &mut s,
-                    );
+                    let want = mean(&plain, &mut s);
                     assert!(
                         (got - want).abs() <= 1e-8 * open + 1e-12,
                         "{model:?} at {}: {got} with shells, {want} without (open {open})",
