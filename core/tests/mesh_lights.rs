@@ -3,7 +3,8 @@
 //! average) for a finely tessellated square (sampled on its square), an emissive sphere and
 //! twenty separate lights of different radiance (sampled through the light BVH), with and
 //! without the shadow classification; in penumbra, a folded light's estimate converges to the
-//! exact visible-polygon integral of the same light.
+//! exact visible-polygon integral of the same light, and so do a sphere's and a cube's, sampled
+//! through the cones of their bounding spheres.
 
 use glam::{DVec3, Vec3};
 use penumbra_core::geometry::{ShadingPoint, WatertightIntersector};
@@ -242,6 +243,9 @@ fn an_emissive_sphere_gives_the_sum_of_its_triangles_closed_forms() {
     // silhouette (convex, closed): the sum of its triangles' closed forms, to f64 roundings,
     // from points whose horizon cuts the sphere too.
     assert!(s.accel.area_silhouettes[0].is_some());
+    // Convex, closed and filling its bounding sphere: physical samples take the sphere's cone.
+    let cone = s.accel.area_cones[0].as_ref().expect("a cone light");
+    assert!(cone.clear && cone.inner > 0.99 * cone.sphere.radius);
     for x in [
         Vec3::ZERO,
         Vec3::new(1.5, 0.0, 0.8),
@@ -459,4 +463,113 @@ fn the_seed_with_its_light_as_an_emissive_mesh_renders_the_seed_image() {
     eprintln!("relative RMSE {rel}, mean {mean}");
     assert!(mean < 1e-3, "image means differ by {mean}");
     assert!(rel < 5e-3, "relative RMSE {rel}");
+}
+
+/// A cube of side `size` centred at `c`, its faces wound to face out.
+fn cube(c: DVec3, size: f64) -> Vec<[DVec3; 3]> {
+    let h = size / 2.0;
+    let corner = |i: usize| {
+        c + DVec3::new(
+            if i & 1 == 0 { -h } else { h },
+            if i & 2 == 0 { -h } else { h },
+            if i & 4 == 0 { -h } else { h },
+        )
+    };
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    faces
+        .iter()
+        .flat_map(|f| {
+            let [a, b, cc, d] = f.map(corner);
+            [[a, b, cc], [a, cc, d]]
+        })
+        .map(|t| {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            let mid = (t[0] + t[1] + t[2]) / 3.0;
+            if n.dot(mid - c) > 0.0 {
+                t
+            } else {
+                [t[0], t[2], t[1]]
+            }
+        })
+        .collect()
+}
+
+/// Sampled through the cone of its bounding sphere, a convex light's estimate converges to
+/// the exact visible integral in penumbra, with and without the classification (which tests
+/// occluders only up to the sphere when none reaches into it, else finds each direction's
+/// first hit): a sphere behind the square blocker, and a cube whose sphere holds a sliver of
+/// an occluder beside the cube.
+#[test]
+fn convex_lights_sampled_through_their_cones_converge_to_the_exact_integral() {
+    let sphere: Vec<[DVec3; 3]> = {
+        let c = DVec3::new(0.0, 1.2, 0.0);
+        let mesh = uv_sphere(24, 48, |_| 0.35);
+        mesh.indices
+            .iter()
+            .map(|f| f.map(|i| c + mesh.positions[i as usize]))
+            .collect()
+    };
+    let c = DVec3::new(0.1, 1.3, 0.0);
+    let mut cube_scene = base(true);
+    cube_scene
+        .area_lights
+        .push(light(cube(c, 0.5), 2.0, Vec3::ONE));
+    // A sliver inside the cube's bounding sphere (radius 0.43) but outside the cube, below it.
+    let m = cube_scene.triangles[0].material;
+    cube_scene
+        .triangles
+        .push(penumbra_core::scene::SceneTriangle {
+            v: [
+                c + DVec3::new(-0.3, -0.3, -0.05),
+                c + DVec3::new(0.3, -0.3, -0.05),
+                c + DVec3::new(0.0, -0.3, 0.05),
+            ],
+            material: m,
+        });
+    let mut sphere_scene = base(true);
+    sphere_scene.area_lights.push(light(sphere, 2.0, Vec3::ONE));
+    for (what, scene, clear) in [("sphere", sphere_scene, true), ("cube", cube_scene, false)] {
+        let s = Setup::new(scene);
+        let cone = s.accel.area_cones[0].as_ref().expect("a cone light");
+        assert_eq!(cone.clear, clear, "{what}");
+        for x in [Vec3::new(0.2, 0.0, 0.1), Vec3::new(-0.1, 0.0, 0.05)] {
+            let (exact, _) = s.estimate(
+                ShadingModel::Physical,
+                SamplerKind::Halton,
+                true,
+                LightIntegrator::Exact,
+                x,
+                1,
+            );
+            let open = s.closed_form(ShadingModel::Physical, x);
+            assert!(
+                exact < 0.95 * open && exact > 0.05 * open,
+                "{what}: {x} is in penumbra ({exact} of {open})"
+            );
+            for classify in [true, false] {
+                for sampler in [SamplerKind::Sobol, SamplerKind::Random] {
+                    let est = s.estimate(
+                        ShadingModel::Physical,
+                        sampler,
+                        classify,
+                        LightIntegrator::Sampled,
+                        x,
+                        8000,
+                    );
+                    assert_converges(
+                        &format!("{what} {sampler:?} classify {classify} at {x}"),
+                        est,
+                        exact,
+                    );
+                }
+            }
+        }
+    }
 }

@@ -39,7 +39,8 @@ pub struct SceneOptions {
     pub light: Option<LightMode>,
     /// Shadow samples per light triangle (a flat light of more than 8 triangles: per triangle of
     /// its outline's fan; any other such light, or all lights of a scene with more than 8: per
-    /// point, spread by a light BVH).
+    /// point, spread by a light BVH or, for a convex light under the physical model, over the
+    /// cone of directions its bounding sphere subtends).
     #[arg(long)]
     pub light_samples: Option<u32>,
     /// Placement of light samples.

@@ -365,7 +365,9 @@ impl Integrator<'_> {
 
     /// The light term of a light sampled through its own BVH (more than
     /// [`crate::lights::SEED_RULE_TRIANGLES`] triangles that do not tile a flat polygon): no
-    /// shadow ray where nothing can block it, else each sample's ray against its occluders.
+    /// shadow ray where nothing can block it, else each sample's ray against its occluders;
+    /// or, physical, a convex light that fills its bounding sphere, seen from outside it,
+    /// through the sphere's cone of directions ([`super::cone`]).
     #[allow(clippy::too_many_arguments)]
     fn large_light<I: Intersector>(
         &self,
@@ -379,6 +381,13 @@ impl Integrator<'_> {
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) -> Vec3 {
+        if self.shade.model == ShadingModel::Physical
+            && let Some(cone) = &self.accel.area_cones[light]
+            && let Some(v) =
+                self.cone_light::<I>(sp, up, self_prim, bary, light, cone, key, counts, scratch)
+        {
+            return v;
+        }
         let vis = if self.settings.classify_shadows && self.accel.unblocked(light, self_prim, bary)
         {
             Visibility::Free

@@ -24,10 +24,10 @@ use crate::geometry::lanes::reflect;
 use crate::geometry::{Intersector, Ray, ShadingPoint};
 use crate::lights::MAX_POLYGON;
 use crate::prepared::Prim;
-use crate::sampling::{PointSetKey, hash, sobol2};
+use crate::sampling::{PointSetKey, concentric_disk, hash, sobol2};
 use crate::shading::MaterialParams;
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
+use std::f32::consts::FRAC_1_PI;
 
 /// Bounces after which Russian roulette may end a path (on its throughput).
 pub const GI_RR_DEPTH: u32 = 3;
@@ -54,30 +54,7 @@ pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
 /// A direction about `n` with density `cos θ / π`, from `u` in [0, 1)^2 by Shirley's concentric
 /// map (which keeps the Sobol points' stratification).
 pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
-    let (a, b) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
-    // The concentric map's angle is `theta` (|theta| <= pi/4) from the x axis, or from the y
-    // axis the other way: cosine and sine of `theta` by their Taylor series, whose error there
-    // is below 4e-7 (exact enough for a direction, and no libm call).
-    let (r, theta, x_axis) = if a == 0.0 && b == 0.0 {
-        (0.0, 0.0, true)
-    } else if a.abs() > b.abs() {
-        (a, FRAC_PI_4 * (b / a), true)
-    } else {
-        (b, FRAC_PI_4 * (a / b), false)
-    };
-    // The series' divisions by constants as products with their reciprocals (a division is
-    // not turned into one by the compiler, and each costs a dependent divide).
-    let t2 = theta * theta;
-    let sin =
-        theta * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
-    let cos = 1.0
-        - t2 * 0.5
-            * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0) * (1.0 - t2 * (1.0 / 56.0))));
-    let (x, y) = if x_axis {
-        (r * cos, r * sin)
-    } else {
-        (r * sin, r * cos)
-    };
+    let Vec2 { x, y } = concentric_disk(u);
     let z = (1.0 - x * x - y * y).max(0.0).sqrt();
     // `t`, `s` and `n` are orthonormal, so the direction is a unit vector (to rounding).
     let (t, s) = n.any_orthonormal_pair();

@@ -4,6 +4,7 @@
 //! rays ([`area`]) or exactly ([`exact`]).
 
 mod area;
+mod cone;
 mod counts;
 mod direct;
 pub mod exact;

@@ -1,9 +1,11 @@
 //! Lights in local (camera-relative) coordinates: point lights and the triangles of area lights.
 
 pub(crate) mod polygon;
+pub mod sphere;
 pub mod tree;
 
 pub use polygon::{LightPolygon, MAX_POLYGON, Outline, convex_outward, flat};
+pub use sphere::LightSphere;
 pub use tree::{ClusterWeights, LightTree};
 
 use crate::geometry::Triangle;

@@ -5,8 +5,8 @@
 //! the query API the integrators use.
 
 use crate::bvh::Bvh;
-use crate::geometry::Triangle;
-use crate::lights::{LightPolygon, Lights, convex_outward, flat};
+use crate::geometry::{Bounds3, Triangle};
+use crate::lights::{LightPolygon, LightSphere, Lights, convex_outward, flat};
 use crate::scene::{LightMode, Scene};
 use crate::visibility::{Occluders, UnblockedMap, unblocked_surfaces};
 use glam::{DVec3, Vec3};
@@ -23,6 +23,56 @@ pub enum Prim {
     Surface(u32),
     /// A triangle of an area light: index into [`Lights::area_tris`].
     Emitter(u32),
+}
+
+/// A closed convex area light that fills its bounding sphere, sampled through the cone of
+/// directions the sphere subtends.
+#[derive(Debug)]
+pub struct ConeLight {
+    /// Holds every point of the light.
+    pub sphere: LightSphere,
+    /// The light's own triangles: from a point that sees the light unblocked, a direction of
+    /// the cone brings light if and only if it meets them (closed and convex, the light is
+    /// entered through a face that faces the point).
+    pub bvh: Bvh,
+    /// A radius about the sphere's centre within which the light is solid (the distance to
+    /// its nearest face plane, less a margin for rounding; 0: none): a direction whose line
+    /// passes closer meets the light without a search.
+    pub inner: f32,
+    /// Whether no occluder of the light reaches into its sphere: then a ray meets an occluder
+    /// before the light if and only if it meets one before the sphere's centre.
+    pub clear: bool,
+}
+
+impl ConeLight {
+    fn new(tris: Vec<Triangle>, sphere: LightSphere, bvh: &Bvh, occ: &Occluders) -> ConeLight {
+        let c = sphere.centre;
+        // Faces point out of the convex region, so the centre is inside where every plane has it
+        // behind.
+        let inner = tris
+            .iter()
+            .map(|t| t.n.dot(t.v[0] - c))
+            .fold(f32::INFINITY, f32::min);
+        let inner = if inner > 0.0 {
+            (inner * (1.0 - 1e-4) - 1e-6 * c.abs().max_element()).max(0.0)
+        } else {
+            0.0
+        };
+        let r = sphere.radius;
+        let sphere_box = Bounds3::new(c - Vec3::splat(r), c + Vec3::splat(r));
+        let mut near = Vec::new();
+        bvh.query_box(
+            &sphere_box,
+            |k, t| occ.contains(k) && t.n.dot(c - t.v[0]).abs() < r * (1.0 + 1e-4),
+            &mut near,
+        );
+        ConeLight {
+            sphere,
+            bvh: Bvh::new(tris),
+            inner,
+            clear: near.is_empty(),
+        }
+    }
 }
 
 /// The acceleration structure and lights of a scene for one light mode.
@@ -52,6 +102,10 @@ pub struct PreparedScene {
     /// whose triangles bound a convex region and face out of it, for its closed form where it
     /// is seen unblocked (`prepared::silhouette`).
     pub area_silhouettes: Vec<Option<Silhouette>>,
+    /// Per area light with a closed silhouette that fills its bounding sphere
+    /// ([`LightSphere::filled_by`]): what the sampled integrator needs to sample the sphere's
+    /// cone of directions in place of the light BVH (physical model, `integrator::cone`).
+    pub area_cones: Vec<Option<ConeLight>>,
     /// Per area light, per surface triangle (BVH input index): where no occluder of the light
     /// meets the convex hull of the triangle (or a cell of it) and the light, so that the
     /// points there see the whole light (above their horizon) and need no shadow
@@ -151,6 +205,16 @@ impl PreparedScene {
                     .then(|| Silhouette::new(&light_tris(li)))
                     .flatten()
             })
+            .collect::<Vec<_>>();
+        let area_cones = (0..lights.areas.len())
+            .map(|li| {
+                let tris = light_tris(li);
+                let sphere = area_silhouettes[li]
+                    .as_ref()
+                    .filter(|s| s.closed())
+                    .and_then(|_| LightSphere::filled_by(&tris))?;
+                Some(ConeLight::new(tris, sphere, &bvh, &area_occluders[li]))
+            })
             .collect();
         let area_unblocked = (0..lights.areas.len())
             .map(|li| {
@@ -189,6 +253,7 @@ impl PreparedScene {
             area_ranges,
             area_polygons,
             area_silhouettes,
+            area_cones,
             area_unblocked,
             point_unblocked,
         }
@@ -243,6 +308,12 @@ impl PreparedScene {
                 .iter()
                 .flatten()
                 .map(Silhouette::heap_bytes)
+                .sum::<usize>()
+            + self
+                .area_cones
+                .iter()
+                .flatten()
+                .map(|c| c.bvh.heap_bytes())
                 .sum::<usize>()
     }
 

@@ -338,6 +338,11 @@ impl Silhouette {
             .collect()
     }
 
+    /// Whether every edge joins two triangles (the light bounds a closed region).
+    pub fn closed(&self) -> bool {
+        self.edges.iter().all(|e| e.f[1] != OPEN)
+    }
+
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
         self.verts.capacity() * std::mem::size_of::<Vec3>()

@@ -1,10 +1,11 @@
 //! Sample generation: deterministic hashing into per-pixel random streams, the four light-sample
-//! point sets (Halton, random, stratified, Sobol), pixel sample positions, and the square to
-//! triangle map.
+//! point sets (Halton, random, stratified, Sobol), pixel sample positions, the square to
+//! triangle map, and the square to the disk, the cosine hemisphere's disk and the cone.
 //!
 //! Every point set is randomized so that each point is uniformly distributed on the unit square;
 //! with an area-preserving map to the triangle this makes every estimator unbiased.
 
+mod directions;
 mod hash;
 mod light_points;
 mod pixel;
@@ -12,6 +13,7 @@ mod radical_inverse;
 mod sobol;
 mod triangle_map;
 
+pub use directions::{UniformCone, concentric_disk, cone_one_minus_cos};
 pub use hash::{Rng, hash, mix64};
 pub use light_points::{PointSetKey, light_points, selection_points};
 pub use pixel::{pixel_sample, pixel_samples4};
