@@ -9,7 +9,8 @@
 //! What a direction meets is decided as cheaply as is exact: where nothing can block the light
 //! (the unblocked map), a direction whose line passes through the light's solid core (the ball
 //! inside all its face planes) meets it with no search, any other by an any-hit query of the
-//! light's own triangles (closed and convex, the light is met if and only if it is entered);
+//! light's own triangles in the scene's BVH (closed and convex, the light is met if and only
+//! if it is entered);
 //! elsewhere, when no occluder reaches into the sphere, by an any-hit query of the occluders up
 //! to the sphere's centre first; else, and under `--naive`, by the direction's first hit in the
 //! scene. The directions are made eight at a time in vector lanes.
@@ -127,7 +128,10 @@ impl Integrator<'_> {
                         true
                     } else {
                         counts.shadow += free as u64;
-                        cone.bvh.any_hit::<I>(&ray, t_max)
+                        let own = &cone.own;
+                        self.accel
+                            .bvh
+                            .any_hit_filtered::<I>(&ray, t_max, |p| !own.contains(&p))
                     }
                 } else {
                     counts.shadow += 1;

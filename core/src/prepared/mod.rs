@@ -31,10 +31,10 @@ pub enum Prim {
 pub struct ConeLight {
     /// Holds every point of the light.
     pub sphere: LightSphere,
-    /// The light's own triangles: from a point that sees the light unblocked, a direction of
-    /// the cone brings light if and only if it meets them (closed and convex, the light is
-    /// entered through a face that faces the point).
-    pub bvh: Bvh,
+    /// The light's own triangles (BVH input indices): from a point that sees the light
+    /// unblocked, a direction of the cone brings light if and only if it meets them (closed and
+    /// convex, the light is entered through a face that faces the point).
+    pub own: std::ops::Range<u32>,
     /// A radius about the sphere's centre within which the light is solid (the distance to
     /// its nearest face plane, less a margin for rounding; 0: none): a direction whose line
     /// passes closer meets the light without a search.
@@ -45,7 +45,13 @@ pub struct ConeLight {
 }
 
 impl ConeLight {
-    fn new(tris: Vec<Triangle>, sphere: LightSphere, bvh: &Bvh, occ: &Occluders) -> ConeLight {
+    fn new(
+        tris: &[Triangle],
+        own: std::ops::Range<u32>,
+        sphere: LightSphere,
+        bvh: &Bvh,
+        occ: &Occluders,
+    ) -> ConeLight {
         let c = sphere.centre;
         // Faces point out of the convex region, so the centre is inside where every plane has it
         // behind.
@@ -68,7 +74,7 @@ impl ConeLight {
         );
         ConeLight {
             sphere,
-            bvh: Bvh::new(tris),
+            own,
             inner,
             clear: near.is_empty(),
         }
@@ -213,7 +219,15 @@ impl PreparedScene {
                     .as_ref()
                     .filter(|s| s.closed())
                     .and_then(|_| LightSphere::filled_by(&tris))?;
-                Some(ConeLight::new(tris, sphere, &bvh, &area_occluders[li]))
+                let own =
+                    (nsurf + area_ranges[li].start) as u32..(nsurf + area_ranges[li].end) as u32;
+                Some(ConeLight::new(
+                    &tris,
+                    own,
+                    sphere,
+                    &bvh,
+                    &area_occluders[li],
+                ))
             })
             .collect();
         let area_unblocked = (0..lights.areas.len())
@@ -308,12 +322,6 @@ impl PreparedScene {
                 .iter()
                 .flatten()
                 .map(Silhouette::heap_bytes)
-                .sum::<usize>()
-            + self
-                .area_cones
-                .iter()
-                .flatten()
-                .map(|c| c.bvh.heap_bytes())
                 .sum::<usize>()
     }
 
