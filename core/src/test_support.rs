@@ -21,26 +21,4 @@ pub fn segment_hits(a: DVec3, b: DVec3, t: &[DVec3; 3]) -> bool {
     u >= 0.0 && v >= 0.0 && u + v <= 1.0 && (0.0..=1.0).contains(&w)
 }
 
-/// The 12 triangles of the box `[lo, hi]`, counter-clockwise seen from outside (normals out).
-pub fn box_triangles(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
-    let c = |i: usize| {
-        DVec3::new(
-            if i & 1 == 0 { lo.x } else { hi.x },
-            if i & 2 == 0 { lo.y } else { hi.y },
-            if i & 4 == 0 { lo.z } else { hi.z },
-        )
-    };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .map(|t| t.map(c))
-        .collect()
-}
+pub use crate::scene::procedural::box_triangles;

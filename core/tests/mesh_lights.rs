@@ -13,7 +13,7 @@ use penumbra_core::lights::{SEED_RULE_LIGHTS, SEED_RULE_TRIANGLES, convex_outwar
 use penumbra_core::prepared::PreparedScene;
 use penumbra_core::radiometry::{unoccluded_classic, unoccluded_irradiance};
 use penumbra_core::sampling::{PointSetKey, hash};
-use penumbra_core::scene::procedural::uv_sphere;
+use penumbra_core::scene::procedural::{box_triangles, uv_sphere};
 use penumbra_core::scene::{AreaLight, LightMode, SamplerKind, Scene, ShadingModel, parse_scene};
 use penumbra_core::shading::ShadeParams;
 
@@ -465,42 +465,6 @@ fn the_seed_with_its_light_as_an_emissive_mesh_renders_the_seed_image() {
     assert!(rel < 5e-3, "relative RMSE {rel}");
 }
 
-/// A cube of side `size` centred at `c`, its faces wound to face out.
-fn cube(c: DVec3, size: f64) -> Vec<[DVec3; 3]> {
-    let h = size / 2.0;
-    let corner = |i: usize| {
-        c + DVec3::new(
-            if i & 1 == 0 { -h } else { h },
-            if i & 2 == 0 { -h } else { h },
-            if i & 4 == 0 { -h } else { h },
-        )
-    };
-    let faces = [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ];
-    faces
-        .iter()
-        .flat_map(|f| {
-            let [a, b, cc, d] = f.map(corner);
-            [[a, b, cc], [a, cc, d]]
-        })
-        .map(|t| {
-            let n = (t[1] - t[0]).cross(t[2] - t[0]);
-            let mid = (t[0] + t[1] + t[2]) / 3.0;
-            if n.dot(mid - c) > 0.0 {
-                t
-            } else {
-                [t[0], t[2], t[1]]
-            }
-        })
-        .collect()
-}
-
 /// Sampled through the cone of its bounding sphere, a convex light's estimate converges to
 /// the exact visible integral in penumbra, with and without the classification (which tests
 /// occluders only up to the sphere when none reaches into it, else finds each direction's
@@ -520,7 +484,7 @@ fn convex_lights_sampled_through_their_cones_converge_to_the_exact_integral() {
     let mut cube_scene = base(true);
     cube_scene
         .area_lights
-        .push(light(cube(c, 0.5), 2.0, Vec3::ONE));
+        .push(light(box_triangles(c - 0.25, c + 0.25), 2.0, Vec3::ONE));
     // A sliver inside the cube's bounding sphere (radius 0.43) but outside the cube, below it.
     let m = cube_scene.triangles[0].material;
     cube_scene

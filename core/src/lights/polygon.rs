@@ -137,7 +137,8 @@ pub fn flat(tris: &[Triangle]) -> bool {
 /// between a point and a sample on a triangle that faces the point: the open segment from `p`
 /// to `y` lies strictly in front of `y`'s plane, the whole light on or behind it. Tested
 /// pairwise over the distinct vertices, in parallel, for lights of up to
-/// [`CONVEX_PAIRS`] triangle-vertex pairs; a larger light counts as not convex.
+/// [`CONVEX_PAIRS`] triangle-vertex pairs; a larger light only if it is closed, by
+/// [`convex_closed`]'s local tests.
 pub fn convex_outward(tris: &[Triangle]) -> bool {
     use rayon::prelude::*;
     if tris.is_empty() {
@@ -150,9 +151,6 @@ pub fn convex_outward(tris: &[Triangle]) -> bool {
         .collect();
     verts.sort_unstable();
     verts.dedup();
-    if tris.len().saturating_mul(verts.len()) > CONVEX_PAIRS {
-        return false;
-    }
     let verts: Vec<glam::DVec3> = verts
         .iter()
         .map(|b| glam::DVec3::from_array(b.map(|x| f32::from_bits(x) as f64)))
@@ -161,6 +159,9 @@ pub fn convex_outward(tris: &[Triangle]) -> bool {
         .iter()
         .fold(0.0f64, |m, v| m.max(v.abs().max_element()));
     let tol = gamma(4) as f64 * mag;
+    if tris.len().saturating_mul(verts.len()) > CONVEX_PAIRS {
+        return convex_closed(tris, tol);
+    }
     tris.par_iter().all(|t| {
         let v = t.v.map(|v| v.as_dvec3());
         let n = (v[1] - v[0]).cross(v[2] - v[0]);
@@ -172,6 +173,88 @@ pub fn convex_outward(tris: &[Triangle]) -> bool {
         let d = n.dot(v[0]);
         verts.iter().all(|p| n.dot(*p) - d <= tol)
     })
+}
+
+/// Whether `tris` form a closed surface that bounds a convex region and faces out of it, by
+/// tests local to triangles and edges, linear in their number: every edge joins two triangles
+/// wound oppositely (closed, oriented), the centre of the vertices' box lies strictly behind
+/// every triangle's plane, the solid angles of the triangles seen from it add up to 4π (each
+/// direction from it crosses the surface once: it is a radial graph, so embedded and
+/// star-shaped), and at every edge each triangle's opposite vertex lies on or behind the other's
+/// plane (within `tol`: locally convex). A star-shaped region locally convex at every point of
+/// its boundary is convex (Tietze–Nakajima), so then every vertex lies behind every plane, to
+/// the same tolerances, as [`convex_outward`]'s pairwise test asks. Degenerate triangles and
+/// open surfaces fail (conservatively: an open convex cap passes the pairwise test).
+pub(crate) fn convex_closed(tris: &[Triangle], tol: f64) -> bool {
+    use glam::DVec3;
+    use rayon::prelude::*;
+    use std::collections::HashMap;
+    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity(tris.len() / 2 + 2);
+    let mut verts: Vec<DVec3> = Vec::with_capacity(tris.len() / 2 + 2);
+    let mut corners: Vec<[u32; 3]> = Vec::with_capacity(tris.len());
+    for t in tris {
+        let c = t.v.map(|v| {
+            *ids.entry(v.to_array().map(f32::to_bits))
+                .or_insert_with(|| {
+                    verts.push(v.as_dvec3());
+                    (verts.len() - 1) as u32
+                })
+        });
+        if c[0] == c[1] || c[1] == c[2] || c[2] == c[0] {
+            return false;
+        }
+        corners.push(c);
+    }
+    // Directed edge -> (its triangle, the triangle's third vertex); a repeat is a wrong winding.
+    let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(3 * tris.len());
+    for (f, c) in corners.iter().enumerate() {
+        for k in 0..3 {
+            let e = (c[k], c[(k + 1) % 3]);
+            if edges.insert(e, (f as u32, c[(k + 2) % 3])).is_some() {
+                return false;
+            }
+        }
+    }
+    let planes: Vec<Option<(DVec3, f64)>> = corners
+        .par_iter()
+        .map(|c| {
+            let [a, b, d] = c.map(|i| verts[i as usize]);
+            let n = (b - a).cross(d - a);
+            let len = n.length();
+            (len.is_finite() && len > 0.0).then(|| (n / len, (n / len).dot(a)))
+        })
+        .collect();
+    let Some(planes) = planes.into_iter().collect::<Option<Vec<_>>>() else {
+        return false; // degenerate
+    };
+    let (lo, hi) = verts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    );
+    let centre = 0.5 * (lo + hi);
+    let behind = planes.par_iter().all(|(n, d)| n.dot(centre) - d < -tol);
+    let convex_edges = edges.par_iter().all(|(&(a, b), &(f, _))| {
+        let Some(&(_, opp)) = edges.get(&(b, a)) else {
+            return false; // open
+        };
+        let (n, d) = planes[f as usize];
+        n.dot(verts[opp as usize]) - d <= tol
+    });
+    if !(behind && convex_edges) {
+        return false;
+    }
+    // Van Oosterom and Strackee's solid angle of each triangle from the centre.
+    let solid: f64 = corners
+        .par_iter()
+        .map(|c| {
+            let [a, b, d] = c.map(|i| verts[i as usize] - centre);
+            let (la, lb, ld) = (a.length(), b.length(), d.length());
+            let num = a.dot(b.cross(d));
+            let den = la * lb * ld + a.dot(b) * ld + a.dot(d) * lb + b.dot(d) * la;
+            2.0 * num.atan2(den)
+        })
+        .sum();
+    (solid - 4.0 * std::f64::consts::PI).abs() <= 1e-6 * 4.0 * std::f64::consts::PI
 }
 
 /// The most triangle-vertex pairs [`convex_outward`] tests (a 10 000-triangle ball has ~5·10^7).
@@ -259,7 +342,17 @@ mod tests {
     use crate::scene::procedural::uv_sphere;
 
     fn sphere(outward: bool, radius: impl FnMut(glam::DVec3) -> f64) -> Vec<Triangle> {
-        let mesh = uv_sphere(12, 24, radius);
+        sphere_of(12, 24, outward, radius)
+    }
+
+    /// A uv sphere of `rings` x `segments` about (0.3, 1.2, -0.2), facing out or in.
+    fn sphere_of(
+        rings: usize,
+        segments: usize,
+        outward: bool,
+        radius: impl FnMut(glam::DVec3) -> f64,
+    ) -> Vec<Triangle> {
+        let mesh = uv_sphere(rings, segments, radius);
         let c = Vec3::new(0.3, 1.2, -0.2);
         mesh.indices
             .iter()
@@ -274,6 +367,18 @@ mod tests {
             .collect()
     }
 
+    /// The ball with a dent: its north pole pushed in.
+    fn dented() -> Vec<Triangle> {
+        let mut first = true;
+        sphere(true, |_| {
+            if std::mem::replace(&mut first, false) {
+                0.3
+            } else {
+                0.35
+            }
+        })
+    }
+
     #[test]
     fn convexity_needs_every_vertex_behind_every_emitting_plane() {
         let ball = sphere(true, |_| 0.35);
@@ -282,16 +387,7 @@ mod tests {
         assert!(ball.iter().all(|t| t.n.dot(t.v[0] - c) > 0.0));
         assert!(convex_outward(&ball));
         assert!(!convex_outward(&sphere(false, |_| 0.35)), "facing in");
-        // A dent: the north pole pushed in.
-        let mut first = true;
-        let dented = sphere(true, |_| {
-            if std::mem::replace(&mut first, false) {
-                0.3
-            } else {
-                0.35
-            }
-        });
-        assert!(!convex_outward(&dented), "dented");
+        assert!(!convex_outward(&dented()), "dented");
         let bumpy = sphere(true, |d| 0.35 + 0.02 * (7.0 * d.x).sin());
         assert!(!convex_outward(&bumpy), "a bumpy ball is not convex");
         // A roof (ridge up, both halves facing up and out) is; a valley is not.
@@ -305,5 +401,52 @@ mod tests {
         assert!(valley.iter().all(|t| t.n.y > 0.0));
         assert!(!convex_outward(&valley));
         assert!(!convex_outward(&[]));
+    }
+
+    fn tol_of(tris: &[Triangle]) -> f64 {
+        let mag = tris
+            .iter()
+            .flat_map(|t| t.v)
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element())) as f64;
+        gamma(4) as f64 * mag
+    }
+
+    #[test]
+    fn the_local_test_agrees_with_the_pairwise_one_on_closed_surfaces() {
+        let cases = [
+            ("ball", sphere(true, |_| 0.35)),
+            ("facing in", sphere(false, |_| 0.35)),
+            ("dented", dented()),
+            ("bumpy", sphere(true, |d| 0.35 + 0.02 * (7.0 * d.x).sin())),
+            (
+                "egg",
+                sphere(true, |d| 0.35 * (1.0 + 0.3 * d.y.max(0.0).powi(2))),
+            ),
+        ];
+        for (name, tris) in cases {
+            assert_eq!(
+                convex_closed(&tris, tol_of(&tris)),
+                convex_outward(&tris),
+                "{name}"
+            );
+        }
+        // Open: the pairwise test takes a convex cap, the local one refuses it.
+        let cap: Vec<Triangle> = sphere(true, |_| 0.35)
+            .into_iter()
+            .filter(|t| t.n.y > 0.5)
+            .collect();
+        assert!(convex_outward(&cap) && !convex_closed(&cap, tol_of(&cap)));
+        // Two copies of the ball: every edge meets three or four triangles' worth of windings.
+        let twice: Vec<Triangle> = [sphere(true, |_| 0.35), sphere(true, |_| 0.35)].concat();
+        assert!(!convex_closed(&twice, tol_of(&twice)));
+    }
+
+    #[test]
+    fn a_ball_beyond_the_pairwise_limit_is_convex() {
+        let ball = sphere_of(130, 260, true, |_| 0.35);
+        assert!(ball.len() * ball.len() / 2 > CONVEX_PAIRS, "{}", ball.len());
+        assert!(convex_outward(&ball));
+        let bumpy = sphere_of(130, 260, true, |d| 0.35 + 0.01 * (9.0 * d.z).sin());
+        assert!(!convex_outward(&bumpy));
     }
 }

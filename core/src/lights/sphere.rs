@@ -63,29 +63,10 @@ mod tests {
     }
 
     fn box_tris(size: Vec3) -> Vec<Triangle> {
-        let h = size / 2.0;
-        let corner = |i: usize| {
-            Vec3::new(
-                if i & 1 == 0 { -h.x } else { h.x },
-                if i & 2 == 0 { -h.y } else { h.y },
-                if i & 4 == 0 { -h.z } else { h.z },
-            )
-        };
-        // Two triangles per face (winding does not matter here).
-        let faces = [
-            [0, 1, 3, 2],
-            [4, 6, 7, 5],
-            [0, 4, 5, 1],
-            [2, 3, 7, 6],
-            [0, 2, 6, 4],
-            [1, 5, 7, 3],
-        ];
-        faces
+        let h = (size / 2.0).as_dvec3();
+        crate::scene::procedural::box_triangles(-h, h)
             .iter()
-            .flat_map(|f| {
-                let [a, b, c, d] = f.map(corner);
-                [Triangle::new(a, b, c), Triangle::new(a, c, d)]
-            })
+            .map(|t| Triangle::new(t[0].as_vec3(), t[1].as_vec3(), t[2].as_vec3()))
             .collect()
     }
 

@@ -1,10 +1,34 @@
-//! Meshes built in code: UV spheres, a scanned-looking bunny, midpoint subdivision (the same
+//! Meshes built in code: boxes, UV spheres, a scanned-looking bunny, midpoint subdivision (the same
 //! surface, four times the triangles) and a finely tessellated displaced sphere.
 
 use super::polygonize::polygonize;
 use crate::scene::TriangleMesh;
 use glam::DVec3;
 use std::collections::HashMap;
+
+/// The 12 triangles of the box `[lo, hi]`, counter-clockwise seen from outside (normals out).
+pub fn box_triangles(lo: DVec3, hi: DVec3) -> Vec<[DVec3; 3]> {
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .map(|t| t.map(c))
+        .collect()
+}
 
 /// A closed UV sphere around the origin with shared vertices: a vertex at each pole and
 /// `rings - 1` rings of `segments` vertices, the vertex in unit direction `d` at distance

@@ -7,7 +7,7 @@
 mod meshes;
 mod polygonize;
 
-pub use meshes::{bunny, displaced_sphere, subdivide, uv_sphere};
+pub use meshes::{box_triangles, bunny, displaced_sphere, subdivide, uv_sphere};
 pub use polygonize::polygonize;
 
 use super::{
