@@ -10,10 +10,10 @@
 //! (the unblocked map), a direction whose line passes through the light's solid core (the ball
 //! inside all its face planes) meets it with no search, any other by an any-hit query of the
 //! light's own triangles in the scene's BVH (closed and convex, the light is met if and only
-//! if it is entered);
-//! elsewhere, when no occluder reaches into the sphere, by an any-hit query of the occluders up
-//! to the sphere's centre first; else, and under `--naive`, by the direction's first hit in the
-//! scene. The directions are made eight at a time in vector lanes.
+//! if it is entered); elsewhere, when no occluder reaches into the sphere, by an any-hit query
+//! of the occluders up to the sphere's centre first (a blocker of the light lies before the
+//! sphere, so before its centre); else, and under `--naive`, by the direction's first hit in
+//! the scene. The directions are made eight at a time in vector lanes.
 
 use super::{Integrator, RayCounts, Scratch, class_bits};
 use crate::geometry::ray8::LANES;
