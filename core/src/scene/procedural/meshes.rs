@@ -1,5 +1,5 @@
-//! Meshes built in code: boxes, UV spheres, a scanned-looking bunny, midpoint subdivision (the same
-//! surface, four times the triangles) and a finely tessellated displaced sphere.
+//! Meshes built in code: boxes, UV spheres, a scanned-looking bunny, midpoint subdivision (the
+//! same surface, four times the triangles) and a finely tessellated displaced sphere.
 
 use super::polygonize::polygonize;
 use crate::scene::TriangleMesh;
