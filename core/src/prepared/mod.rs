@@ -189,14 +189,12 @@ impl PreparedScene {
                 flat(&tris) || convex_outward(&tris)
             })
             .collect();
+        // A light's own triangles as BVH input indices (emitters follow the surfaces).
+        let own_prims = |li: usize| nsurf + area_ranges[li].start..nsurf + area_ranges[li].end;
         let area_occluders: Vec<Occluders> = (0..lights.areas.len())
             .map(|li| {
                 let pts: Vec<Vec3> = light_tris(li).iter().flat_map(|t| t.v).collect();
-                let own = if self_free[li] {
-                    nsurf + area_ranges[li].start..nsurf + area_ranges[li].end
-                } else {
-                    0..0
-                };
+                let own = if self_free[li] { own_prims(li) } else { 0..0 };
                 Occluders::new(&bvh, &scene_box, &pts, own)
             })
             .collect();
@@ -214,16 +212,14 @@ impl PreparedScene {
             .collect::<Vec<_>>();
         let area_cones = (0..lights.areas.len())
             .map(|li| {
+                // Only a closed silhouette's light is convex and closed.
+                area_silhouettes[li].as_ref().filter(|s| s.closed())?;
                 let tris = light_tris(li);
-                let sphere = area_silhouettes[li]
-                    .as_ref()
-                    .filter(|s| s.closed())
-                    .and_then(|_| LightSphere::filled_by(&tris))?;
-                let own =
-                    (nsurf + area_ranges[li].start) as u32..(nsurf + area_ranges[li].end) as u32;
+                let sphere = LightSphere::filled_by(&tris)?;
+                let own = own_prims(li);
                 Some(ConeLight::new(
                     &tris,
-                    own,
+                    own.start as u32..own.end as u32,
                     sphere,
                     &bvh,
                     &area_occluders[li],
