@@ -16,15 +16,24 @@
 //!
 //! Depth: a vertex `D` bounces after the first hit is still shaded, and emission reached by the
 //! rays leaving it counts; these are the paths of Mitsuba 3's `path` with `max_depth = D + 2`.
+//! A ray leaving that last vertex by its diffuse lobe is traced only where NEE there sampled a
+//! light triangle (elsewhere the emission it reaches weighs 0), and Russian roulette decides
+//! before a ray is traced.
+//!
+//! A batch's paths advance together, one bounce a round ([`Integrator::trace_gi`]): the
+//! round's rays trace as 8-ray packets of one dominant axis, then its vertices are shaded, then
+//! the diffuse directions they chose are drawn in one loop.
 
+use super::packets::PACKET_MIN;
 use super::path::{Path, SURFACE_WEIGHT, fold_surface, surface_key};
 use super::{Integrator, RayCounts, Scratch};
 use crate::bvh::Hit;
 use crate::geometry::lanes::reflect;
+use crate::geometry::ray8::LANES;
 use crate::geometry::{Intersector, Ray, ShadingPoint};
 use crate::lights::MAX_POLYGON;
 use crate::prepared::Prim;
-use crate::sampling::{PointSetKey, concentric_disk, hash, sobol2};
+use crate::sampling::{PointSetKey, concentric_disk, hash, sobol2, sobol2x4};
 use crate::shading::MaterialParams;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -67,6 +76,19 @@ fn unit_f32(h: u64) -> f32 {
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
+/// The axis of `d`'s largest component (ties to the later axis, as the watertight test's).
+#[inline]
+fn dominant_axis(d: Vec3) -> u8 {
+    let a = d.abs();
+    if a.x > a.y && a.x > a.z {
+        0
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    }
+}
+
 /// Where a vertex lies in the path tree.
 #[derive(Clone, Copy)]
 struct Vertex {
@@ -89,40 +111,212 @@ impl Vertex {
     }
 }
 
+/// What the emission a GI ray reaches is weighted by (its MIS weight).
+#[derive(Clone, Copy)]
+enum EmitWeight {
+    /// A fixed weight: 1 for camera and mirror rays.
+    Fixed(f32),
+    /// A diffuse direction from `p` (normal `n`), whose lobe its vertex followed with
+    /// probability `pd`, against that vertex's NEE: `samples` shadow rays on each sampling
+    /// triangle of `sampled` (a range of its round's [`Round::sampled`]).
+    Bsdf {
+        p: Vec3,
+        n: Vec3,
+        pd: f32,
+        samples: u32,
+        sampled: (u32, u32),
+    },
+}
+
+/// A ray of a GI path in flight: the path it belongs to, the throughput to the vertex it will
+/// hit, and where that vertex lies in the path tree.
+#[derive(Clone, Copy)]
+struct Segment {
+    path: u32,
+    ray: Ray,
+    beta: Vec3,
+    v: Vertex,
+    emit: EmitWeight,
+    /// The dominant axis of `ray.d` (packets hold rays of one).
+    axis: u8,
+}
+
+impl Segment {
+    fn new(path: u32, ray: Ray, beta: Vec3, v: Vertex, emit: EmitWeight) -> Segment {
+        let axis = dominant_axis(ray.d);
+        Segment {
+            path,
+            ray,
+            beta,
+            v,
+            emit,
+            axis,
+        }
+    }
+}
+
+/// A diffuse ray of the next round still without a direction: its segment, the normal about
+/// which it is drawn, and the Sobol index and seed that draw it.
+#[derive(Clone, Copy)]
+struct Pending {
+    segment: u32,
+    n: Vec3,
+    index: u64,
+    seed: u64,
+}
+
+/// One round of a batch's GI rays.
+#[derive(Default)]
+struct Round {
+    segments: Vec<Segment>,
+    /// NEE's sampled triangles at the vertices the diffuse segments leave (each segment's
+    /// [`EmitWeight::Bsdf::sampled`] range).
+    sampled: Vec<u32>,
+    pending: Vec<Pending>,
+}
+
+impl Round {
+    fn clear(&mut self) {
+        self.segments.clear();
+        self.sampled.clear();
+        self.pending.clear();
+    }
+}
+
+/// The rays of a batch's GI paths, traced one round (one bounce) at a time.
+#[derive(Default)]
+pub(super) struct GiQueues {
+    cur: Round,
+    next: Round,
+    hits: Vec<Option<Hit>>,
+    /// `cur`'s segments in the order they trace.
+    order: Vec<u32>,
+}
+
 impl Integrator<'_> {
-    /// Traces `path` (just started, its camera ray set) to its end with global illumination.
+    /// Traces the live paths of `paths` (just started, camera rays set) to their ends with
+    /// global illumination. The paths advance together one bounce a round: a round's rays are
+    /// independent, so they trace as 8-ray packets and their vertices' long dependent chains
+    /// (hit, shading, light, next direction) overlap in the CPU, where one path alone waits on
+    /// each step. A path's result does not depend on the batch (its samples are keyed by pixel,
+    /// sample and vertex), up to the order in which its terms are summed.
     pub(super) fn trace_gi<I: Intersector>(
         &self,
-        path: &mut Path,
+        paths: &mut [Path],
         counts: &mut RayCounts,
         scratch: &mut Scratch,
     ) {
-        let ray = path.ray;
-        let hit = self.accel.bvh.closest::<I>(&ray, f32::INFINITY);
-        let v = Vertex {
+        let mut q = std::mem::take(&mut scratch.gi);
+        q.cur.clear();
+        let root = Vertex {
             depth: 0,
             diffuse: 0,
             chain: true,
             chain_weight: 1.0,
         };
-        path.radiance = self.gi_hit::<I>(path, &ray, hit, Vec3::ONE, 1.0, v, counts, scratch);
-        path.end();
+        for (i, p) in paths.iter().enumerate().filter(|(_, p)| !p.done) {
+            let emit = EmitWeight::Fixed(1.0);
+            let s = Segment::new(i as u32, p.ray, Vec3::ONE, root, emit);
+            q.cur.segments.push(s);
+        }
+        let bvh = &self.accel.bvh;
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::ONE); LANES];
+        while !q.cur.segments.is_empty() {
+            // Packets of rays with one dominant axis (the watertight test's shear takes the
+            // packet kernel only then): the round's rays bucketed by it (a counting sort).
+            let mut ends = [0usize; 3];
+            for s in &q.cur.segments {
+                ends[s.axis as usize] += 1;
+            }
+            ends = [ends[0], ends[0] + ends[1], q.cur.segments.len()];
+            let mut at = [0, ends[0], ends[1]];
+            q.order.clear();
+            q.order.resize(q.cur.segments.len(), 0);
+            for (i, s) in q.cur.segments.iter().enumerate() {
+                let a = &mut at[s.axis as usize];
+                q.order[*a] = i as u32;
+                *a += 1;
+            }
+            q.hits.clear();
+            q.hits.resize(q.cur.segments.len(), None);
+            let buckets = [0..ends[0], ends[0]..ends[1], ends[1]..ends[2]];
+            for group in buckets.into_iter().flat_map(|b| q.order[b].chunks(LANES)) {
+                if group.len() < PACKET_MIN {
+                    for &i in group {
+                        q.hits[i as usize] =
+                            bvh.closest::<I>(&q.cur.segments[i as usize].ray, f32::INFINITY);
+                    }
+                    continue;
+                }
+                for (r, &i) in rays.iter_mut().zip(group) {
+                    *r = q.cur.segments[i as usize].ray;
+                }
+                let h = bvh.closest8::<I>(&rays[..group.len()], f32::INFINITY);
+                for (&i, h) in group.iter().zip(h) {
+                    q.hits[i as usize] = h;
+                }
+            }
+            q.next.clear();
+            for (s, hit) in q.cur.segments.iter().zip(&q.hits) {
+                let w = match s.emit {
+                    EmitWeight::Fixed(w) => w,
+                    EmitWeight::Bsdf {
+                        p,
+                        n,
+                        pd,
+                        samples,
+                        sampled: (a, b),
+                    } => {
+                        let sampled = &q.cur.sampled[a as usize..b as usize];
+                        self.bsdf_emission_weight(p, n, s.ray.d, *hit, pd, samples, sampled)
+                    }
+                };
+                let path = &mut paths[s.path as usize];
+                let l = self.gi_vertex::<I>(path, s, *hit, w, counts, scratch, &mut q.next);
+                path.radiance += l;
+            }
+            // The round's diffuse directions in one tight loop, four Sobol points at a time
+            // (`sobol2x4` gives `sobol2`'s points lane by lane).
+            let next = &mut q.next;
+            for chunk in next.pending.chunks(4) {
+                let u: [Vec2; 4] = match chunk {
+                    [a, b, c, d] => sobol2x4(
+                        [a.index, b.index, c.index, d.index],
+                        [a.seed, b.seed, c.seed, d.seed],
+                    ),
+                    _ => std::array::from_fn(|k| {
+                        chunk.get(k).map_or(Vec2::ZERO, |p| sobol2(p.index, p.seed))
+                    }),
+                };
+                for (p, u) in chunk.iter().zip(u) {
+                    let s = &mut next.segments[p.segment as usize];
+                    s.ray.d = cosine_hemisphere(u, p.n);
+                    s.axis = dominant_axis(s.ray.d);
+                }
+            }
+            std::mem::swap(&mut q.cur, &mut q.next);
+        }
+        for p in paths.iter_mut().filter(|p| !p.done) {
+            p.end();
+        }
+        scratch.gi = q;
     }
 
-    /// The radiance `ray` brings back from `hit`, times the throughput `beta`, for a vertex `v`
-    /// there; `emit_w` weights the emission it reaches (its MIS weight).
+    /// The radiance that segment `s` brings back from `hit` (its throughput included; `emit_w`
+    /// weights the emission it reaches), shading the vertex there and queueing the rays that
+    /// leave it in `out` (with their NEE's sampled triangles).
     #[allow(clippy::too_many_arguments)]
-    fn gi_hit<I: Intersector>(
+    fn gi_vertex<I: Intersector>(
         &self,
         p: &mut Path,
-        ray: &Ray,
+        s: &Segment,
         hit: Option<Hit>,
-        beta: Vec3,
         emit_w: f32,
-        v: Vertex,
         counts: &mut RayCounts,
         scratch: &mut Scratch,
+        out: &mut Round,
     ) -> Vec3 {
+        let (ray, beta, v) = (&s.ray, s.beta, s.v);
         let sign = self.settings.signatures && v.chain && v.chain_weight >= SURFACE_WEIGHT;
         let Some(hit) = hit else {
             if sign {
@@ -222,12 +416,6 @@ impl Integrator<'_> {
             (u < kd && diffuse_on, u >= kd)
         };
         if take_d {
-            let u = sobol2(p.sample, hash(&[p.pixel, stream, 0x4749]));
-            let dir = cosine_hemisphere(u, sp.n);
-            let r = Ray::new(up, dir);
-            counts.indirect += 1;
-            let h = bvh.closest::<I>(&r, f32::INFINITY);
-            let w = self.bsdf_emission_weight(&sp, dir, h, pd, light_samples, scratch);
             // f cos / pdf of the diffuse lobe: (1-ks) albedo / pd.
             let next = Vertex {
                 depth: v.depth + 1,
@@ -235,15 +423,34 @@ impl Integrator<'_> {
                 chain: false,
                 chain_weight: 0.0,
             };
-            if let Some(b) = self.roulette(beta * mat.albedo * (kd / pd), next, p, 0) {
-                l += self.gi_hit::<I>(p, &r, h, b, w, next, counts, scratch);
+            // Where NEE sampled no triangle the emission this ray reaches weighs 0, so a ray
+            // beyond the last vertex, which only gathers emission, would bring nothing.
+            let useful = next.depth <= self.settings.max_depth || !scratch.mis.sampled.is_empty();
+            if useful && let Some(b) = self.roulette(beta * mat.albedo * (kd / pd), next, p, 0) {
+                // The direction comes after the round's vertices (`pending`).
+                let seed = hash(&[p.pixel, stream, 0x4749]);
+                out.pending.push(Pending {
+                    segment: out.segments.len() as u32,
+                    n: sp.n,
+                    index: p.sample,
+                    seed,
+                });
+                let a = out.sampled.len() as u32;
+                out.sampled.extend_from_slice(&scratch.mis.sampled);
+                counts.indirect += 1;
+                let emit = EmitWeight::Bsdf {
+                    p: sp.p,
+                    n: sp.n,
+                    pd,
+                    samples: light_samples,
+                    sampled: (a, out.sampled.len() as u32),
+                };
+                out.segments
+                    .push(Segment::new(s.path, Ray::new(up, sp.n), b, next, emit));
             }
         }
         if take_m {
             let d = Vec3::from(reflect(&ray.d.to_array(), &sp.n.to_array()));
-            let r = Ray::new(up, d);
-            counts.reflection += 1;
-            let h = bvh.closest::<I>(&r, f32::INFINITY);
             let pm = if v.chain { 1.0 } else { mat.ks };
             let next = Vertex {
                 depth: v.depth + 1,
@@ -251,7 +458,10 @@ impl Integrator<'_> {
                 ..v
             };
             if let Some(b) = self.roulette(beta * (mat.ks / pm), next, p, 1) {
-                l += self.gi_hit::<I>(p, &r, h, b, 1.0, next, counts, scratch);
+                counts.reflection += 1;
+                let emit = EmitWeight::Fixed(1.0);
+                out.segments
+                    .push(Segment::new(s.path, Ray::new(up, d), b, next, emit));
             }
         }
         l
@@ -271,18 +481,20 @@ impl Integrator<'_> {
         (u < q).then(|| beta / q)
     }
 
-    /// The MIS weight of the emission that the diffuse direction `dir` from `sp` reaches at
-    /// `hit`, given what NEE at `sp` sampled (`scratch.mis.sampled`, `n` samples a triangle)
-    /// and the probability `pd` that the vertex samples its diffuse lobe: the power heuristic
+    /// The MIS weight of the emission that the diffuse direction `dir` from `x` (normal `nx`)
+    /// reaches at `hit`, given the triangles NEE at `x` sampled (`sampled`, `n` samples each)
+    /// and the probability `pd` that the vertex sampled its diffuse lobe: the power heuristic
     /// against NEE's `n` samples where NEE sampled that triangle, else 0.
+    #[allow(clippy::too_many_arguments)]
     fn bsdf_emission_weight(
         &self,
-        sp: &ShadingPoint,
+        x: Vec3,
+        nx: Vec3,
         dir: Vec3,
         hit: Option<Hit>,
         pd: f32,
         n: u32,
-        scratch: &Scratch,
+        sampled: &[u32],
     ) -> f32 {
         let Some(hit) = hit else { return 0.0 };
         let Prim::Emitter(i) = self.accel.prims[hit.prim as usize] else {
@@ -304,17 +516,17 @@ impl Integrator<'_> {
             }
             _ => (i, lt.area),
         };
-        if !scratch.mis.sampled.contains(&li) {
+        if !sampled.contains(&li) {
             return 0.0;
         }
-        let w = y - sp.p;
+        let w = y - x;
         let d2 = w.length_squared();
         let cos_y = lt.tri.n.dot(-w) / d2.sqrt();
         if !(cos_y > 0.0 && area > 0.0) {
             return 0.0;
         }
         let n = n as f32;
-        let pb = pd * sp.n.dot(dir).max(0.0) * FRAC_1_PI;
+        let pb = pd * nx.dot(dir).max(0.0) * FRAC_1_PI;
         let pl = n * d2 / (area * cos_y);
         power_heuristic(pb, pl)
     }

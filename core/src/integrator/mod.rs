@@ -138,6 +138,7 @@ pub struct Scratch {
     exact: ExactScratch,
     live: Vec<u32>,
     mis: gi::MisScratch,
+    gi: gi::GiQueues,
     /// Instant radiosity's VPL sets for the pixel samples being traced (`--gi radiosity`).
     pub vpls: VplSets,
 }

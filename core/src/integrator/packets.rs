@@ -12,7 +12,7 @@ use crate::prepared::Prim;
 use glam::Vec3;
 
 /// Up to this many paths trace their next rays one by one instead of as a packet.
-const PACKET_MIN: usize = 3;
+pub(super) const PACKET_MIN: usize = 3;
 
 impl Integrator<'_> {
     /// Traces every path of `paths` to its end ([`Integrator::radiance`] for each), the next
@@ -28,11 +28,8 @@ impl Integrator<'_> {
         scratch: &mut Scratch,
     ) {
         if self.settings.gi == super::GiMode::Path {
-            // Diffuse bounces scatter rays apart: one path at a time.
-            for p in paths.iter_mut().filter(|p| !p.done) {
-                self.trace_gi::<I>(p, counts, scratch);
-            }
-            return;
+            // One bounce a round for all paths (the GI paths' own packets).
+            return self.trace_gi::<I>(paths, counts, scratch);
         }
         let bvh = &self.accel.bvh;
         let mut live = std::mem::take(&mut scratch.live);

@@ -112,7 +112,7 @@ impl Integrator<'_> {
     ) -> Vec3 {
         let mut path = self.start(ray, pixel, sample, counts);
         if self.settings.gi == super::GiMode::Path {
-            self.trace_gi::<I>(&mut path, counts, scratch);
+            self.trace_gi::<I>(std::slice::from_mut(&mut path), counts, scratch);
         }
         while !path.done {
             let hit = self.accel.bvh.closest::<I>(&path.ray, f32::INFINITY);

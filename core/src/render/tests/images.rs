@@ -292,13 +292,14 @@ fn isolated_lights_end_shadow_rays_at_their_samples_and_keep_the_image() {
 /// Paths traced together as ray packets (what tiles do) give each path exactly what tracing it
 /// alone gives: radiance, first-hit class, signature and ray counts, for both light modes,
 /// models and intersectors, with and without signatures (and so with and without shading in
-/// vector lanes).
+/// vector lanes), and for path-traced global illumination (a batch's paths advance together,
+/// one bounce a round, their rays in packets of one dominant axis).
 #[test]
 fn packet_paths_equal_paths_traced_alone() {
     use crate::geometry::{Intersector, ProjectedIntersector, WatertightIntersector};
     use crate::integrator::*;
     use crate::render::PinholeCamera;
-    fn check<I: Intersector>(light: LightMode, model: ShadingModel, signatures: bool) {
+    fn check<I: Intersector>(light: LightMode, model: ShadingModel, signatures: bool, gi: GiMode) {
         let scene = seed_scene();
         let accel = PreparedScene::new(&scene, light);
         let shade = crate::shading::ShadeParams::from_scene(&scene, model);
@@ -313,7 +314,7 @@ fn packet_paths_equal_paths_traced_alone() {
                 light_integrator: Default::default(),
                 russian_roulette: false,
                 signatures,
-                gi: Default::default(),
+                gi,
             },
         };
         let (w, h) = (80u32, 60u32);
@@ -352,9 +353,16 @@ fn packet_paths_equal_paths_traced_alone() {
         for model in [ShadingModel::Classic, ShadingModel::Physical] {
             // Without signatures, point-light scenes shade eight paths in vector lanes.
             for signatures in [true, false] {
-                check::<WatertightIntersector>(light, model, signatures);
-                check::<ProjectedIntersector>(light, model, signatures);
+                check::<WatertightIntersector>(light, model, signatures, GiMode::Off);
+                check::<ProjectedIntersector>(light, model, signatures, GiMode::Off);
             }
+        }
+    }
+    for signatures in [true, false] {
+        for light in [LightMode::Area, LightMode::Point] {
+            let m = ShadingModel::Physical;
+            check::<WatertightIntersector>(light, m, signatures, GiMode::Path);
+            check::<ProjectedIntersector>(light, m, signatures, GiMode::Path);
         }
     }
 }
