@@ -195,6 +195,18 @@ impl Integrator<'_> {
         // Nothing can block the light from anywhere on this triangle: no classification.
         let poly_class = self.polygon_class(sp, self_prim, bary, light, poly, scratch);
         if poly_class == ShadowClass::Lit
+            && scratch.defer_lit
+            && self.shade.model == ShadingModel::Physical
+            && poly.verts.len() == 4
+            && poly.verts.iter().all(|v| sp.n.dot(*v - sp.p) > 0.0)
+        {
+            // `lit_polygon`'s case, evaluated later by the caller (`Scratch::defer_lit`).
+            scratch.classes |= class_bits::LIT;
+            counts.shadow_skipped += (n * tris.len()) as u64;
+            scratch.deferred_lit.push(light as u32);
+            return Vec3::ZERO;
+        }
+        if poly_class == ShadowClass::Lit
             && let Some(v) = self.lit_polygon(sp, poly, &lights.areas[light])
         {
             // The closed form over the whole polygon (every triangle faces the point).

@@ -22,7 +22,8 @@
 //!
 //! A batch's paths advance together, one bounce a round ([`Integrator::trace_gi`]): the
 //! round's rays trace as 8-ray packets of one dominant axis, then its vertices are shaded, then
-//! the diffuse directions they chose are drawn in one loop.
+//! the closed forms of the lit quad lights they see run two per 8-lane pass and the diffuse
+//! directions they chose are drawn, each in one loop.
 
 use super::packets::PACKET_MIN;
 use super::path::{Path, SURFACE_WEIGHT, fold_surface, surface_key};
@@ -33,6 +34,7 @@ use crate::geometry::ray8::LANES;
 use crate::geometry::{Intersector, Ray, ShadingPoint};
 use crate::lights::MAX_POLYGON;
 use crate::prepared::Prim;
+use crate::radiometry::lambert_quads_f32;
 use crate::sampling::{PointSetKey, concentric_disk, hash, sobol2, sobol2x4};
 use crate::shading::MaterialParams;
 use glam::{Vec2, Vec3};
@@ -165,6 +167,18 @@ struct Pending {
     seed: u64,
 }
 
+/// A lit flat quad light's closed form left for the end of the round
+/// ([`Scratch::defer_lit`]): the path, the factor its irradiance is taken by (throughput,
+/// diffuse BSDF, radiance), the shading point and normal, and the light.
+#[derive(Clone, Copy)]
+struct LitJob {
+    path: u32,
+    w: Vec3,
+    p: Vec3,
+    n: Vec3,
+    light: u32,
+}
+
 /// One round of a batch's GI rays.
 #[derive(Default)]
 struct Round {
@@ -173,6 +187,8 @@ struct Round {
     /// [`EmitWeight::Bsdf::sampled`] range).
     sampled: Vec<u32>,
     pending: Vec<Pending>,
+    /// The lit closed forms of the vertices that leave these segments.
+    lit: Vec<LitJob>,
 }
 
 impl Round {
@@ -180,6 +196,7 @@ impl Round {
         self.segments.clear();
         self.sampled.clear();
         self.pending.clear();
+        self.lit.clear();
     }
 }
 
@@ -274,6 +291,22 @@ impl Integrator<'_> {
                 let path = &mut paths[s.path as usize];
                 let l = self.gi_vertex::<I>(path, s, *hit, w, counts, scratch, &mut q.next);
                 path.radiance += l;
+            }
+            // The round's lit closed forms, two quads per 8-lane pass (each result has the bits
+            // it has alone, so a path's radiance does not depend on its batch).
+            let polygons = &self.accel.area_polygons;
+            let quad = |j: &LitJob| {
+                let v = polygons[j.light as usize]
+                    .as_ref()
+                    .map_or(&[][..], |p| &p.verts[..]);
+                std::array::from_fn(|k| v.get(k).map_or(Vec3::ZERO, |&x| x - j.p))
+            };
+            for pair in q.next.lit.chunks(2) {
+                let (a, b) = (&pair[0], pair.last().unwrap_or(&pair[0]));
+                let e = lambert_quads_f32([quad(a), quad(b)], [a.n, b.n]);
+                for (j, e) in pair.iter().zip(e) {
+                    paths[j.path as usize].radiance += j.w * e;
+                }
             }
             // The round's diffuse directions in one tight loop, four Sobol points at a time
             // (`sobol2x4` gives `sobol2`'s points lane by lane).
@@ -379,6 +412,8 @@ impl Integrator<'_> {
         } else {
             self.settings.light_samples
         };
+        scratch.defer_lit = true;
+        scratch.deferred_lit.clear();
         let nee = Integrator {
             accel: self.accel,
             shade: self.shade,
@@ -401,6 +436,17 @@ impl Integrator<'_> {
             scratch,
         );
         scratch.mis.pd = 0.0;
+        scratch.defer_lit = false;
+        let w = beta * mat.albedo * (kd * FRAC_1_PI);
+        for &light in &scratch.deferred_lit {
+            out.lit.push(LitJob {
+                path: s.path,
+                w: w * self.accel.lights.areas[light as usize].radiance,
+                p: sp.p,
+                n: sp.n,
+                light,
+            });
+        }
         if v.depth == 0 {
             p.primary_class = scratch.classes;
         }
@@ -408,7 +454,7 @@ impl Integrator<'_> {
             p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
         }
         // The physical model's diffuse term; GI replaces the ambient term (never added).
-        l += beta * mat.albedo * (kd * FRAC_1_PI) * direct;
+        l += w * direct;
         let (take_d, take_m) = if v.chain || mat.ks <= 0.0 {
             (diffuse_on, v.chain && mat.ks > 0.0)
         } else {

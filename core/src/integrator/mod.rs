@@ -138,6 +138,11 @@ pub struct Scratch {
     exact: ExactScratch,
     live: Vec<u32>,
     mis: gi::MisScratch,
+    /// Path tracing's vertices leave a flat light's lit closed form for later (it runs for a
+    /// whole round in vector lanes): the lights so left at the current shading point, which
+    /// then add nothing to the direct term returned.
+    defer_lit: bool,
+    deferred_lit: Vec<u32>,
     gi: gi::GiQueues,
     /// Instant radiosity's VPL sets for the pixel samples being traced (`--gi radiosity`).
     pub vpls: VplSets,

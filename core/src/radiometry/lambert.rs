@@ -95,6 +95,52 @@ fn lambert_lanes<const L: usize>(poly: &[Vec3], n: Vec3) -> f32 {
     (0.5 * term.iter().sum::<f32>()).abs()
 }
 
+/// [`lambert_polygon_f32`] of two quads at once, each relative to its own shading point and
+/// above the horizon of its own unit normal: their eight edges in one 8-lane pass. Lane by lane
+/// the operations are [`lambert_polygon_f32`]'s, and each quad's four terms are summed in the
+/// same order, so each result has the bits that function gives the quad alone (tested).
+#[inline]
+pub fn lambert_quads_f32(quads: [[Vec3; 4]; 2], n: [Vec3; 2]) -> [f32; 2] {
+    const L: usize = 8;
+    let (mut a, mut b) = ([[0.0f32; L]; 3], [[0.0f32; L]; 3]);
+    let mut nl = [[0.0f32; L]; 3];
+    for (q, (quad, nq)) in quads.iter().zip(n).enumerate() {
+        for (j, v) in quad.iter().enumerate() {
+            // The edge from vertex `j` to the next, in lane `4q + j`.
+            let w = quad[(j + 1) % 4];
+            for c in 0..3 {
+                a[c][4 * q + j] = v[c];
+                b[c][4 * q + j] = w[c];
+                nl[c][4 * q + j] = nq[c];
+            }
+        }
+    }
+    // Unit vertex directions, as `lambert_lanes` computes them (each vertex once as a start,
+    // once as an end: the same operations on the same value).
+    for v in [&mut a, &mut b] {
+        for i in 0..L {
+            let l2 = v[0][i] * v[0][i] + v[1][i] * v[1][i] + v[2][i] * v[2][i];
+            let inv = if l2 > 0.0 { l2.sqrt().recip() } else { 0.0 };
+            for c in v.iter_mut() {
+                c[i] *= inv;
+            }
+        }
+    }
+    let ([ax, ay, az], [bx, by, bz], [nx, ny, nz]) = (a, b, nl);
+    let mut term = [0.0f32; L];
+    for i in 0..L {
+        let cx = ay[i] * bz[i] - az[i] * by[i];
+        let cy = az[i] * bx[i] - ax[i] * bz[i];
+        let cz = ax[i] * by[i] - ay[i] * bx[i];
+        let len = (cx * cx + cy * cy + cz * cz).sqrt();
+        let dot = ax[i] * bx[i] + ay[i] * by[i] + az[i] * bz[i];
+        let nc = nx[i] * cx + ny[i] * cy + nz[i] * cz;
+        let t = atan2_upper(len, dot) * nc / len;
+        term[i] = if len > 0.0 { t } else { 0.0 };
+    }
+    [0, 1].map(|q| (0.5 * term[4 * q..4 * q + 4].iter().sum::<f32>()).abs())
+}
+
 /// Lambert's formula over a region's oriented boundary given as edges `[start, edge]` (the
 /// start relative to the shading point, the edge vector from it to the end), above the horizon
 /// of `n`: `|sum of angle x n . unit(start x end)| / 2`. Both factors are scale-free, so no
@@ -179,6 +225,38 @@ mod tests {
                 (got64 - want).abs() <= 1e-9 * want + 1e-14 * perimeter,
                 "{got64} vs {want}"
             );
+        }
+    }
+
+    /// Two quads in one pass give each the bits of `lambert_polygon_f32` alone, near and far,
+    /// in both orientations, whichever quad they are paired with.
+    #[test]
+    fn lambert_quads_equal_lambert_polygon_bit_for_bit() {
+        let mut r = Rng::new(5);
+        let mut quads = Vec::new();
+        while quads.len() < 2000 {
+            let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
+            let dist = [0.05f32, 0.5, 3.0, 30.0][quads.len() % 4];
+            let c = Vec3::new(0.0, dist, 0.0) + u() * 0.2 * dist;
+            let (e1, e2) = (u() * 0.3, u() * 0.3);
+            let n = (Vec3::Y + 0.5 * u()).normalize();
+            let mut q = [c, c + e1, c + e1 + e2, c + e2];
+            if quads.len() % 2 == 1 {
+                q.reverse();
+            }
+            if q.iter().all(|v| n.dot(*v) > 0.0) {
+                quads.push((q, n));
+            }
+        }
+        for (k, &(q, n)) in quads.iter().enumerate() {
+            let want = lambert_polygon_f32(&q, n);
+            assert!(want > 0.0);
+            let (p, m) = quads[(k * 7 + 3) % quads.len()];
+            let [x, y] = lambert_quads_f32([q, p], [n, m]);
+            let [y2, x2] = lambert_quads_f32([p, q], [m, n]);
+            assert_eq!([x, x2].map(f32::to_bits), [want.to_bits(); 2], "{q:?}");
+            assert_eq!(y.to_bits(), y2.to_bits());
+            assert_eq!(y.to_bits(), lambert_polygon_f32(&p, m).to_bits());
         }
     }
 

@@ -14,5 +14,6 @@ pub use classic::{
 };
 pub use clip::{clip_to_half_space, clip_to_half_space_into};
 pub use lambert::{
-    lambert, lambert_edges, lambert_polygon_f32, unoccluded_irradiance, unoccluded_irradiance_f32,
+    lambert, lambert_edges, lambert_polygon_f32, lambert_quads_f32, unoccluded_irradiance,
+    unoccluded_irradiance_f32,
 };
