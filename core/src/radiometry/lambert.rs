@@ -79,8 +79,16 @@ fn lambert_lanes<const L: usize>(poly: &[Vec3], n: Vec3) -> f32 {
             b[c][k - 1] = a[c][0];
         }
     }
-    let [ax, ay, az] = a;
-    let [bx, by, bz] = b;
+    let n = n.to_array().map(|x| [x; L]);
+    let term = edge_terms(&a, &b, &n);
+    (0.5 * term.iter().sum::<f32>()).abs()
+}
+
+/// Lambert's edge terms lane by lane: `angle(a, b) * n . unit(a x b)` for the unit edge ends
+/// `a`, `b` and the normal `n` of each lane (0 for a zero edge).
+#[inline(always)]
+fn edge_terms<const L: usize>(a: &[[f32; L]; 3], b: &[[f32; L]; 3], n: &[[f32; L]; 3]) -> [f32; L] {
+    let ([ax, ay, az], [bx, by, bz], [nx, ny, nz]) = (a, b, n);
     let mut term = [0.0f32; L];
     for i in 0..L {
         let cx = ay[i] * bz[i] - az[i] * by[i];
@@ -88,11 +96,11 @@ fn lambert_lanes<const L: usize>(poly: &[Vec3], n: Vec3) -> f32 {
         let cz = ax[i] * by[i] - ay[i] * bx[i];
         let len = (cx * cx + cy * cy + cz * cz).sqrt();
         let dot = ax[i] * bx[i] + ay[i] * by[i] + az[i] * bz[i];
-        let nc = n.x * cx + n.y * cy + n.z * cz;
+        let nc = nx[i] * cx + ny[i] * cy + nz[i] * cz;
         let t = atan2_upper(len, dot) * nc / len;
         term[i] = if len > 0.0 { t } else { 0.0 };
     }
-    (0.5 * term.iter().sum::<f32>()).abs()
+    term
 }
 
 /// [`lambert_polygon_f32`] of two quads at once, each relative to its own shading point and
@@ -126,18 +134,7 @@ pub fn lambert_quads_f32(quads: [[Vec3; 4]; 2], n: [Vec3; 2]) -> [f32; 2] {
             }
         }
     }
-    let ([ax, ay, az], [bx, by, bz], [nx, ny, nz]) = (a, b, nl);
-    let mut term = [0.0f32; L];
-    for i in 0..L {
-        let cx = ay[i] * bz[i] - az[i] * by[i];
-        let cy = az[i] * bx[i] - ax[i] * bz[i];
-        let cz = ax[i] * by[i] - ay[i] * bx[i];
-        let len = (cx * cx + cy * cy + cz * cz).sqrt();
-        let dot = ax[i] * bx[i] + ay[i] * by[i] + az[i] * bz[i];
-        let nc = nx[i] * cx + ny[i] * cy + nz[i] * cz;
-        let t = atan2_upper(len, dot) * nc / len;
-        term[i] = if len > 0.0 { t } else { 0.0 };
-    }
+    let term = edge_terms(&a, &b, &nl);
     [0, 1].map(|q| (0.5 * term[4 * q..4 * q + 4].iter().sum::<f32>()).abs())
 }
 
