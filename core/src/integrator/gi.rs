@@ -215,8 +215,8 @@ impl Integrator<'_> {
     /// global illumination. The paths advance together one bounce a round: a round's rays are
     /// independent, so they trace as 8-ray packets and their vertices' long dependent chains
     /// (hit, shading, light, next direction) overlap in the CPU, where one path alone waits on
-    /// each step. A path's result does not depend on the batch (its samples are keyed by pixel,
-    /// sample and vertex), up to the order in which its terms are summed.
+    /// each step. A path's result does not depend on the batch, to the bit: its samples are
+    /// keyed by pixel, sample and vertex, and its terms are summed in the same order.
     pub(super) fn trace_gi<I: Intersector>(
         &self,
         paths: &mut [Path],
