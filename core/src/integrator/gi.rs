@@ -144,8 +144,9 @@ struct Segment {
 }
 
 impl Segment {
-    fn new(path: u32, ray: Ray, beta: Vec3, v: Vertex, emit: EmitWeight) -> Segment {
-        let axis = dominant_axis(ray.d);
+    /// A segment along `ray`; a diffuse ray's direction (and axis) is drawn later
+    /// ([`Round::draw_directions`]), so `axis` is then a placeholder.
+    fn new(path: u32, ray: Ray, beta: Vec3, v: Vertex, emit: EmitWeight, axis: u8) -> Segment {
         Segment {
             path,
             ray,
@@ -192,6 +193,27 @@ struct Round {
 }
 
 impl Round {
+    /// The pending diffuse directions in one tight loop, four Sobol points at a time
+    /// (`sobol2x4` gives `sobol2`'s points lane by lane).
+    fn draw_directions(&mut self) {
+        for chunk in self.pending.chunks(4) {
+            let u: [Vec2; 4] = match chunk {
+                [a, b, c, d] => sobol2x4(
+                    [a.index, b.index, c.index, d.index],
+                    [a.seed, b.seed, c.seed, d.seed],
+                ),
+                _ => std::array::from_fn(|k| {
+                    chunk.get(k).map_or(Vec2::ZERO, |p| sobol2(p.index, p.seed))
+                }),
+            };
+            for (p, u) in chunk.iter().zip(u) {
+                let s = &mut self.segments[p.segment as usize];
+                s.ray.d = cosine_hemisphere(u, p.n);
+                s.axis = dominant_axis(s.ray.d);
+            }
+        }
+    }
+
     fn clear(&mut self) {
         self.segments.clear();
         self.sampled.clear();
@@ -208,6 +230,50 @@ pub(super) struct GiQueues {
     hits: Vec<Option<Hit>>,
     /// `cur`'s segments in the order they trace.
     order: Vec<u32>,
+}
+
+impl GiQueues {
+    /// The closest hits of the current round's rays into `hits`, as packets of rays with one
+    /// dominant axis (the watertight test's shear takes the packet kernel only then): the
+    /// round's rays bucketed by it (a counting sort).
+    fn trace_round<I: Intersector>(&mut self, bvh: &crate::bvh::Bvh) {
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::ONE); LANES];
+        let mut ends = [0usize; 3];
+        for s in &self.cur.segments {
+            ends[s.axis as usize] += 1;
+        }
+        ends = [ends[0], ends[0] + ends[1], self.cur.segments.len()];
+        let mut at = [0, ends[0], ends[1]];
+        self.order.clear();
+        self.order.resize(self.cur.segments.len(), 0);
+        for (i, s) in self.cur.segments.iter().enumerate() {
+            let a = &mut at[s.axis as usize];
+            self.order[*a] = i as u32;
+            *a += 1;
+        }
+        self.hits.clear();
+        self.hits.resize(self.cur.segments.len(), None);
+        let buckets = [0..ends[0], ends[0]..ends[1], ends[1]..ends[2]];
+        for group in buckets
+            .into_iter()
+            .flat_map(|b| self.order[b].chunks(LANES))
+        {
+            if group.len() < PACKET_MIN {
+                for &i in group {
+                    self.hits[i as usize] =
+                        bvh.closest::<I>(&self.cur.segments[i as usize].ray, f32::INFINITY);
+                }
+                continue;
+            }
+            for (r, &i) in rays.iter_mut().zip(group) {
+                *r = self.cur.segments[i as usize].ray;
+            }
+            let h = bvh.closest8::<I>(&rays[..group.len()], f32::INFINITY);
+            for (&i, h) in group.iter().zip(h) {
+                self.hits[i as usize] = h;
+            }
+        }
+    }
 }
 
 impl Integrator<'_> {
@@ -233,46 +299,19 @@ impl Integrator<'_> {
         };
         for (i, p) in paths.iter().enumerate().filter(|(_, p)| !p.done) {
             let emit = EmitWeight::Fixed(1.0);
-            let s = Segment::new(i as u32, p.ray, Vec3::ONE, root, emit);
+            let s = Segment::new(
+                i as u32,
+                p.ray,
+                Vec3::ONE,
+                root,
+                emit,
+                dominant_axis(p.ray.d),
+            );
             q.cur.segments.push(s);
         }
         let bvh = &self.accel.bvh;
-        let mut rays = [Ray::new(Vec3::ZERO, Vec3::ONE); LANES];
         while !q.cur.segments.is_empty() {
-            // Packets of rays with one dominant axis (the watertight test's shear takes the
-            // packet kernel only then): the round's rays bucketed by it (a counting sort).
-            let mut ends = [0usize; 3];
-            for s in &q.cur.segments {
-                ends[s.axis as usize] += 1;
-            }
-            ends = [ends[0], ends[0] + ends[1], q.cur.segments.len()];
-            let mut at = [0, ends[0], ends[1]];
-            q.order.clear();
-            q.order.resize(q.cur.segments.len(), 0);
-            for (i, s) in q.cur.segments.iter().enumerate() {
-                let a = &mut at[s.axis as usize];
-                q.order[*a] = i as u32;
-                *a += 1;
-            }
-            q.hits.clear();
-            q.hits.resize(q.cur.segments.len(), None);
-            let buckets = [0..ends[0], ends[0]..ends[1], ends[1]..ends[2]];
-            for group in buckets.into_iter().flat_map(|b| q.order[b].chunks(LANES)) {
-                if group.len() < PACKET_MIN {
-                    for &i in group {
-                        q.hits[i as usize] =
-                            bvh.closest::<I>(&q.cur.segments[i as usize].ray, f32::INFINITY);
-                    }
-                    continue;
-                }
-                for (r, &i) in rays.iter_mut().zip(group) {
-                    *r = q.cur.segments[i as usize].ray;
-                }
-                let h = bvh.closest8::<I>(&rays[..group.len()], f32::INFINITY);
-                for (&i, h) in group.iter().zip(h) {
-                    q.hits[i as usize] = h;
-                }
-            }
+            q.trace_round::<I>(bvh);
             q.next.clear();
             for (s, hit) in q.cur.segments.iter().zip(&q.hits) {
                 let w = match s.emit {
@@ -292,47 +331,33 @@ impl Integrator<'_> {
                 let l = self.gi_vertex::<I>(path, s, *hit, w, counts, scratch, &mut q.next);
                 path.radiance += l;
             }
-            // The round's lit closed forms, two quads per 8-lane pass (each result has the bits
-            // it has alone, so a path's radiance does not depend on its batch).
-            let polygons = &self.accel.area_polygons;
-            let quad = |j: &LitJob| {
-                let v = polygons[j.light as usize]
-                    .as_ref()
-                    .map_or(&[][..], |p| &p.verts[..]);
-                std::array::from_fn(|k| v.get(k).map_or(Vec3::ZERO, |&x| x - j.p))
-            };
-            for pair in q.next.lit.chunks(2) {
-                let (a, b) = (&pair[0], pair.last().unwrap_or(&pair[0]));
-                let e = lambert_quads_f32([quad(a), quad(b)], [a.n, b.n]);
-                for (j, e) in pair.iter().zip(e) {
-                    paths[j.path as usize].radiance += j.w * e;
-                }
-            }
-            // The round's diffuse directions in one tight loop, four Sobol points at a time
-            // (`sobol2x4` gives `sobol2`'s points lane by lane).
-            let next = &mut q.next;
-            for chunk in next.pending.chunks(4) {
-                let u: [Vec2; 4] = match chunk {
-                    [a, b, c, d] => sobol2x4(
-                        [a.index, b.index, c.index, d.index],
-                        [a.seed, b.seed, c.seed, d.seed],
-                    ),
-                    _ => std::array::from_fn(|k| {
-                        chunk.get(k).map_or(Vec2::ZERO, |p| sobol2(p.index, p.seed))
-                    }),
-                };
-                for (p, u) in chunk.iter().zip(u) {
-                    let s = &mut next.segments[p.segment as usize];
-                    s.ray.d = cosine_hemisphere(u, p.n);
-                    s.axis = dominant_axis(s.ray.d);
-                }
-            }
+            self.add_lit(&q.next.lit, paths);
+            q.next.draw_directions();
             std::mem::swap(&mut q.cur, &mut q.next);
         }
         for p in paths.iter_mut().filter(|p| !p.done) {
             p.end();
         }
         scratch.gi = q;
+    }
+
+    /// Adds the lit closed forms `jobs` to their paths, two quads per 8-lane pass (each result
+    /// has the bits it has alone, so a path's radiance does not depend on its batch).
+    fn add_lit(&self, jobs: &[LitJob], paths: &mut [Path]) {
+        let polygons = &self.accel.area_polygons;
+        let quad = |j: &LitJob| {
+            let v = polygons[j.light as usize]
+                .as_ref()
+                .map_or(&[][..], |p| &p.verts[..]);
+            std::array::from_fn(|k| v.get(k).map_or(Vec3::ZERO, |&x| x - j.p))
+        };
+        for pair in jobs.chunks(2) {
+            let (a, b) = (&pair[0], pair.last().unwrap_or(&pair[0]));
+            let e = lambert_quads_f32([quad(a), quad(b)], [a.n, b.n]);
+            for (j, e) in pair.iter().zip(e) {
+                paths[j.path as usize].radiance += j.w * e;
+            }
+        }
     }
 
     /// The radiance that segment `s` brings back from `hit` (its throughput included; `emit_w`
@@ -492,7 +517,7 @@ impl Integrator<'_> {
                     sampled: (a, out.sampled.len() as u32),
                 };
                 out.segments
-                    .push(Segment::new(s.path, Ray::new(up, sp.n), b, next, emit));
+                    .push(Segment::new(s.path, Ray::new(up, sp.n), b, next, emit, 0));
             }
         }
         if take_m {
@@ -506,8 +531,14 @@ impl Integrator<'_> {
             if let Some(b) = self.roulette(beta * (mat.ks / pm), next, p, 1) {
                 counts.reflection += 1;
                 let emit = EmitWeight::Fixed(1.0);
-                out.segments
-                    .push(Segment::new(s.path, Ray::new(up, d), b, next, emit));
+                out.segments.push(Segment::new(
+                    s.path,
+                    Ray::new(up, d),
+                    b,
+                    next,
+                    emit,
+                    dominant_axis(d),
+                ));
             }
         }
         l
