@@ -72,12 +72,6 @@ pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
     t * x + s * y + n * z
 }
 
-/// A uniform number in [0, 1) from the top 24 bits of a hash.
-#[inline]
-fn unit_f32(h: u64) -> f32 {
-    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
-}
-
 /// The axis of `d`'s largest component (ties to the later axis, as the watertight test's).
 #[inline]
 fn dominant_axis(d: Vec3) -> u8 {
@@ -483,7 +477,8 @@ impl Integrator<'_> {
         let (take_d, take_m) = if v.chain || mat.ks <= 0.0 {
             (diffuse_on, v.chain && mat.ks > 0.0)
         } else {
-            let u = unit_f32(hash(&[p.pixel, p.sample, stream, 0x4C42]));
+            // Stratified over the pixel's samples, as the roulette.
+            let u = sobol2(p.sample, hash(&[p.pixel, stream, 0x4C42])).x;
             (u < kd && diffuse_on, u >= kd)
         };
         if take_d {
@@ -544,17 +539,23 @@ impl Integrator<'_> {
         l
     }
 
-    /// Russian roulette before vertex `next`: past [`GI_RR_DEPTH`] bounces a throughput below 1
-    /// survives with probability its largest component and is divided by it (unbiased).
+    /// Russian roulette before vertex `next`: past [`GI_RR_DEPTH`] bounces a throughput whose
+    /// largest component `m` is below 1 survives with probability `√m` and is divided by it
+    /// (unbiased for any probability). Not `m` itself: after a few bounces between differently
+    /// coloured surfaces `m` is 0.1–0.3, and a survivor scaled by `1/m` brings back about a
+    /// camera vertex's direct light in one of the pixel's few samples; scaled by `1/√m` its
+    /// spike is smaller, for a few more rays. The uniform is a Sobol point of the pixel's
+    /// sample, so the pixel's survivors are stratified, not counted by a coin per sample.
     fn roulette(&self, beta: Vec3, next: Vertex, p: &Path, branch: u64) -> Option<Vec3> {
-        let q = beta.max_element();
-        if q.is_nan() || q <= 0.0 {
+        let m = beta.max_element();
+        if m.is_nan() || m <= 0.0 {
             return None;
         }
-        if next.depth <= GI_RR_DEPTH || q >= 1.0 {
+        if next.depth <= GI_RR_DEPTH || m >= 1.0 {
             return Some(beta);
         }
-        let u = unit_f32(hash(&[p.pixel, p.sample, next.stream(), 0x5252, branch]));
+        let q = m.sqrt();
+        let u = sobol2(p.sample, hash(&[p.pixel, next.stream(), 0x5252, branch])).x;
         (u < q).then(|| beta / q)
     }
 
