@@ -66,15 +66,24 @@ impl Lane for f32 {
     fn select(m: bool, a: f32, b: f32) -> f32 {
         if m { a } else { b }
     }
+    /// Branch-free (as `F8::next_along`): the offset's sign is a coin toss for incoherent
+    /// rays, and a branch on it mispredicted on every other axis of every spawned ray.
     #[inline(always)]
     fn next_along(self, dir: f32) -> f32 {
-        if dir > 0.0 {
-            self.next_up()
-        } else if dir < 0.0 {
-            self.next_down()
-        } else {
-            self
-        }
+        let (up, down) = (dir > 0.0, dir < 0.0);
+        let (pos, neg) = (self > 0.0, self < 0.0);
+        // Away from zero the bit pattern grows by one (infinity stays), toward zero it shrinks
+        // by one; a zero becomes the smallest subnormal of `dir`'s sign; a NaN stays.
+        let away = (up & pos) | (down & neg);
+        let toward = (up & neg) | (down & pos);
+        let grow = away & (self.abs() != f32::INFINITY);
+        let moved = self
+            .to_bits()
+            .wrapping_add(grow as u32)
+            .wrapping_sub(toward as u32);
+        let tiny = 1 | (down as u32) << 31;
+        let at_zero = (self == 0.0) & (up | down);
+        f32::from_bits(if at_zero { tiny } else { moved })
     }
 }
 
@@ -144,4 +153,48 @@ pub fn map<L: Lane>(a: &V3<L>, f: impl Fn(L) -> L) -> V3<L> {
 #[inline(always)]
 pub fn zip<L: Lane>(a: &V3<L>, b: &V3<L>, f: impl Fn(L, L) -> L) -> V3<L> {
     [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Lane;
+
+    #[test]
+    fn scalar_next_along_is_next_up_or_next_down() {
+        let specials = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            f32::from_bits(0x8000_0001),
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            3.5e-12,
+            -7.25e9,
+        ];
+        let random = (0..4000u64).map(|i| f32::from_bits(crate::sampling::mix64(i) as u32));
+        for x in specials.into_iter().chain(random) {
+            for d in [1.0f32, -1.0, 0.0, -0.0, f32::NAN, 1e-30, -1e30] {
+                let want = if d > 0.0 {
+                    x.next_up()
+                } else if d < 0.0 {
+                    x.next_down()
+                } else {
+                    x
+                };
+                let got = Lane::next_along(x, d);
+                assert!(
+                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                    "{x:e} ({:#x}) along {d}: {got:e}, want {want:e}",
+                    x.to_bits()
+                );
+            }
+        }
+    }
 }

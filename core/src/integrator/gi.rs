@@ -31,11 +31,12 @@ use super::{Integrator, RayCounts, Scratch};
 use crate::bvh::Hit;
 use crate::geometry::lanes::reflect;
 use crate::geometry::ray8::LANES;
+use crate::geometry::simd::F8;
 use crate::geometry::{Intersector, Ray, ShadingPoint};
 use crate::lights::MAX_POLYGON;
 use crate::prepared::Prim;
 use crate::radiometry::lambert_quads_f32;
-use crate::sampling::{PointSetKey, concentric_disk, hash, sobol2, sobol2x4};
+use crate::sampling::{PointSetKey, concentric_disk, concentric_disk8, hash, sobol2, sobol2x4};
 use crate::shading::MaterialParams;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -66,6 +67,24 @@ pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
 /// map (which keeps the Sobol points' stratification).
 pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
     let Vec2 { x, y } = concentric_disk(u);
+    lift_to_hemisphere(x, y, n)
+}
+
+/// [`cosine_hemisphere`] of eight points about eight normals, lane by lane the same bits
+/// (tested): the disk map in vector lanes, without the scalar map's branch on the axis a point
+/// is nearer, a coin toss for every direction.
+pub fn cosine_hemisphere8(u: [Vec2; 8], n: [Vec3; 8]) -> [Vec3; 8] {
+    let (x, y) = concentric_disk8(
+        F8::from_array(u.map(|u| u.x)),
+        F8::from_array(u.map(|u| u.y)),
+    );
+    let (x, y) = (x.to_array(), y.to_array());
+    std::array::from_fn(|l| lift_to_hemisphere(x[l], y[l], n[l]))
+}
+
+/// The unit-disk point `(x, y)` lifted to the hemisphere about `n` (Malley's method).
+#[inline(always)]
+fn lift_to_hemisphere(x: f32, y: f32, n: Vec3) -> Vec3 {
     let z = (1.0 - x * x - y * y).max(0.0).sqrt();
     // `t`, `s` and `n` are orthonormal, so the direction is a unit vector (to rounding).
     let (t, s) = n.any_orthonormal_pair();
@@ -75,14 +94,11 @@ pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
 /// The axis of `d`'s largest component (ties to the later axis, as the watertight test's).
 #[inline]
 fn dominant_axis(d: Vec3) -> u8 {
+    // Branch-free: for diffuse directions the axis is a coin toss.
     let a = d.abs();
-    if a.x > a.y && a.x > a.z {
-        0
-    } else if a.y > a.z {
-        1
-    } else {
-        2
-    }
+    let x = (a.x > a.y) & (a.x > a.z);
+    let y = !x & (a.y > a.z);
+    2 - 2 * x as u8 - y as u8
 }
 
 /// Where a vertex lies in the path tree.
@@ -187,23 +203,32 @@ struct Round {
 }
 
 impl Round {
-    /// The pending diffuse directions in one tight loop, four Sobol points at a time
-    /// (`sobol2x4` gives `sobol2`'s points lane by lane).
+    /// The pending diffuse directions in one tight loop, eight at a time (`sobol2x4` gives
+    /// `sobol2`'s points and `cosine_hemisphere8` `cosine_hemisphere`'s directions lane by
+    /// lane; a short chunk's spare lanes repeat its last direction).
     fn draw_directions(&mut self) {
-        for chunk in self.pending.chunks(4) {
-            let u: [Vec2; 4] = match chunk {
-                [a, b, c, d] => sobol2x4(
-                    [a.index, b.index, c.index, d.index],
-                    [a.seed, b.seed, c.seed, d.seed],
-                ),
-                _ => std::array::from_fn(|k| {
-                    chunk.get(k).map_or(Vec2::ZERO, |p| sobol2(p.index, p.seed))
-                }),
+        for chunk in self.pending.chunks(8) {
+            let p = |k: usize| &chunk[k.min(chunk.len() - 1)];
+            let quad = |at: usize| {
+                sobol2x4(
+                    std::array::from_fn(|k| p(at + k).index),
+                    std::array::from_fn(|k| p(at + k).seed),
+                )
             };
-            for (p, u) in chunk.iter().zip(u) {
+            let (lo, hi) = (
+                quad(0),
+                if chunk.len() > 4 {
+                    quad(4)
+                } else {
+                    [Vec2::ZERO; 4]
+                },
+            );
+            let u = std::array::from_fn(|k| if k < 4 { lo[k] } else { hi[k - 4] });
+            let d = cosine_hemisphere8(u, std::array::from_fn(|k| p(k).n));
+            for (p, d) in chunk.iter().zip(d) {
                 let s = &mut self.segments[p.segment as usize];
-                s.ray.d = cosine_hemisphere(u, p.n);
-                s.axis = dominant_axis(s.ray.d);
+                s.ray.d = d;
+                s.axis = dominant_axis(d);
             }
         }
     }
@@ -646,6 +671,43 @@ mod tests {
             c1 / k as f64
         );
         assert!((c2 / k as f64 - 0.5).abs() < 1e-3, "{}", c2 / k as f64);
+    }
+
+    #[test]
+    fn cosine_hemisphere8_is_cosine_hemisphere_lane_by_lane() {
+        let mut rng = crate::sampling::Rng::new(3);
+        for k in 0..2000u64 {
+            let mut u: [Vec2; 8] = std::array::from_fn(|_| rng.uniform2());
+            // The disk map's special points: the centre and both diagonals.
+            u[0] = [Vec2::splat(0.5), Vec2::new(0.25, 0.25), Vec2::new(0.9, 0.1)][k as usize % 3];
+            let n: [Vec3; 8] = std::array::from_fn(|_| {
+                let v = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
+                v.try_normalize().unwrap_or(Vec3::Z)
+            });
+            let d = cosine_hemisphere8(u, n);
+            for l in 0..8 {
+                let want = cosine_hemisphere(u[l], n[l]);
+                assert_eq!(
+                    d[l].to_array().map(f32::to_bits),
+                    want.to_array().map(f32::to_bits)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn dominant_axis_is_the_largest_component_ties_to_the_later() {
+        for (d, k) in [
+            (Vec3::new(3.0, -1.0, 2.0), 0),
+            (Vec3::new(-1.0, -4.0, 2.0), 1),
+            (Vec3::new(1.0, 1.0, -5.0), 2),
+            (Vec3::new(2.0, -2.0, 1.0), 1),
+            (Vec3::new(2.0, 1.0, -2.0), 2),
+            (Vec3::new(1.0, 2.0, 2.0), 2),
+            (Vec3::ZERO, 2),
+        ] {
+            assert_eq!(dominant_axis(d), k, "{d}");
+        }
     }
 
     #[test]

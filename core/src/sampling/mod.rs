@@ -13,7 +13,7 @@ mod radical_inverse;
 mod sobol;
 mod triangle_map;
 
-pub use directions::{UniformCone, concentric_disk, cone_one_minus_cos};
+pub use directions::{UniformCone, concentric_disk, concentric_disk8, cone_one_minus_cos};
 pub use hash::{Rng, hash, mix64};
 pub use light_points::{PointSetKey, light_points, selection_points};
 pub use pixel::{pixel_sample, pixel_samples4};
