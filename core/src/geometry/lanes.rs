@@ -158,9 +158,10 @@ pub fn zip<L: Lane>(a: &V3<L>, b: &V3<L>, f: impl Fn(L, L) -> L) -> V3<L> {
 #[cfg(test)]
 mod tests {
     use super::Lane;
+    use crate::geometry::simd::F4;
 
     #[test]
-    fn scalar_next_along_is_next_up_or_next_down() {
+    fn scalar_and_f4_next_along_are_next_up_or_next_down() {
         let specials = [
             0.0f32,
             -0.0,
@@ -188,12 +189,15 @@ mod tests {
                 } else {
                     x
                 };
-                let got = Lane::next_along(x, d);
-                assert!(
-                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                    "{x:e} ({:#x}) along {d}: {got:e}, want {want:e}",
-                    x.to_bits()
-                );
+                let one = Lane::next_along(x, d);
+                let four = F4::splat(x).next_along(F4::splat(d)).to_array();
+                for got in [one, four[0], four[3]] {
+                    assert!(
+                        got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                        "{x:e} ({:#x}) along {d}: {got:e}, want {want:e}",
+                        x.to_bits()
+                    );
+                }
             }
         }
     }

@@ -4,6 +4,7 @@
 //! with the coordinates' magnitude, so it works the same for millimetre and kilometre scenes.
 
 use super::lanes::{Lane, V3, dot, map, zip};
+use super::simd::F4;
 use super::{Ray, SHADOW_T_MAX};
 use glam::Vec3;
 
@@ -38,31 +39,37 @@ pub fn point_error(v: &[Vec3; 3], b0: f32, b1: f32, b2: f32) -> Vec3 {
 // callee's wide loads of the caller's scalar stores stall (no store forwarding).
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
-    Vec3::from(offset_ray_origin_lanes(
-        &p.to_array(),
-        &err.to_array(),
-        &n.to_array(),
-        &w.to_array(),
-    ))
+    let (po, offset) = offset_point(&p.to_array(), &err.to_array(), &n.to_array(), &w.to_array());
+    round_away(Vec3::from(po), Vec3::from(offset))
 }
 
-/// [`offset_ray_origin`] over [`Lane`]s: the one definition, for one point or eight.
+/// [`offset_ray_origin`] over [`Lane`]s, for one point or eight (the same bits).
 #[inline(always)]
 pub fn offset_ray_origin_lanes<L: Lane>(p: &V3<L>, err: &V3<L>, n: &V3<L>, w: &V3<L>) -> V3<L> {
+    let (po, offset) = offset_point(p, err, n, w);
+    zip(&po, &offset, |p, o| p.next_along(o))
+}
+
+/// [`offset_ray_origin`] before its last step: the moved point and the offset, the one
+/// definition for one point and for eight.
+#[inline(always)]
+fn offset_point<L: Lane>(p: &V3<L>, err: &V3<L>, n: &V3<L>, w: &V3<L>) -> (V3<L>, V3<L>) {
     let d = dot(&map(n, L::abs), err);
     let offset = map(n, |x| x * d);
     let flip = dot(w, n).lt(L::splat(0.0));
     let offset = map(&offset, |x| L::select(flip, x.neg(), x));
-    zip(p, &offset, |p, o| (p + o).next_along(o))
+    (zip(p, &offset, |p, o| p + o), offset)
 }
 
 /// `po` (a point just moved by `offset`) rounded one float further along `offset` on each axis
-/// it moved: the last step of [`offset_ray_origin`].
+/// it moved: the last step of [`offset_ray_origin`], its three axes in one SSE register (the
+/// offset's signs are coin tosses for incoherent rays, and one point's scalar steps are three
+/// chains of compares).
 #[inline(always)]
 pub fn round_away(po: Vec3, offset: Vec3) -> Vec3 {
-    Vec3::from(zip(&po.to_array(), &offset.to_array(), |p, o| {
-        p.next_along(o)
-    }))
+    let pad = |v: Vec3| F4::from_array([v.x, v.y, v.z, 0.0]);
+    let r = pad(po).next_along(pad(offset)).to_array();
+    Vec3::new(r[0], r[1], r[2])
 }
 
 /// A shadow segment from `o`, a point already spawned off its surface to the side of that

@@ -571,6 +571,7 @@ impl Integrator<'_> {
     /// camera vertex's direct light in one of the pixel's few samples; scaled by `1/√m` its
     /// spike is smaller, for a few more rays. The uniform is a Sobol point of the pixel's
     /// sample, so the pixel's survivors are stratified, not counted by a coin per sample.
+    #[inline]
     fn roulette(&self, beta: Vec3, next: Vertex, p: &Path, branch: u64) -> Option<Vec3> {
         let m = beta.max_element();
         if m.is_nan() || m <= 0.0 {

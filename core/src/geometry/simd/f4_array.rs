@@ -76,6 +76,21 @@ impl F4 {
     pub fn max(self, o: F4) -> F4 {
         F4(map2(self.0, o.0, |a, b| if a > b { a } else { b }))
     }
+    /// One float further along the sign of `dir`, lane by lane (`next_up` where `dir > 0`,
+    /// `next_down` where `dir < 0`, unchanged where `dir` is zero or NaN).
+    #[inline(always)]
+    pub fn next_along(self, dir: F4) -> F4 {
+        F4(std::array::from_fn(|i| {
+            let (x, d) = (self.0[i], dir.0[i]);
+            if d > 0.0 {
+                x.next_up()
+            } else if d < 0.0 {
+                x.next_down()
+            } else {
+                x
+            }
+        }))
+    }
     /// Absolute value (clears the sign bit).
     #[inline(always)]
     pub fn abs(self) -> F4 {

@@ -77,6 +77,41 @@ impl F4 {
     pub fn max(self, o: F4) -> F4 {
         F4(unsafe { _mm_max_ps(self.0, o.0) })
     }
+    /// One float further along the sign of `dir`, lane by lane (`next_up` where `dir > 0`,
+    /// `next_down` where `dir < 0`, unchanged where `dir` is zero or NaN): as
+    /// [`super::F8::next_along`], in SSE2 (selects by and/andnot/or, SSE4.1's blend not being
+    /// baseline).
+    #[inline(always)]
+    pub fn next_along(self, dir: F4) -> F4 {
+        unsafe {
+            let zero = _mm_setzero_ps();
+            let up = _mm_cmpgt_ps(dir.0, zero);
+            let down = _mm_cmplt_ps(dir.0, zero);
+            let pos = _mm_cmpgt_ps(self.0, zero);
+            let neg = _mm_cmplt_ps(self.0, zero);
+            // Away from zero the bit pattern grows by one (infinity stays), toward zero it
+            // shrinks by one; a zero becomes the smallest subnormal of `dir`'s sign; a NaN
+            // is neither positive nor negative nor zero and stays.
+            let away = _mm_or_ps(_mm_and_ps(up, pos), _mm_and_ps(down, neg));
+            let toward = _mm_or_ps(_mm_and_ps(up, neg), _mm_and_ps(down, pos));
+            let inf = _mm_cmpeq_ps(self.abs().0, _mm_set1_ps(f32::INFINITY));
+            let grow = _mm_castps_si128(_mm_andnot_ps(inf, away));
+            let bits = _mm_castps_si128(self.0);
+            // A set mask is -1: subtracting it adds one, adding it subtracts one.
+            let moved = _mm_castsi128_ps(_mm_add_epi32(
+                _mm_sub_epi32(bits, grow),
+                _mm_castps_si128(toward),
+            ));
+            let one = _mm_castsi128_ps(_mm_set1_epi32(1));
+            let sign = _mm_and_ps(down, _mm_set1_ps(-0.0));
+            let tiny = _mm_or_ps(one, sign);
+            let at_zero = _mm_and_ps(_mm_cmpeq_ps(self.0, zero), _mm_or_ps(up, down));
+            F4(_mm_or_ps(
+                _mm_and_ps(at_zero, tiny),
+                _mm_andnot_ps(at_zero, moved),
+            ))
+        }
+    }
     /// Absolute value (clears the sign bit).
     #[inline(always)]
     pub fn abs(self) -> F4 {
