@@ -66,24 +66,15 @@ impl Lane for f32 {
     fn select(m: bool, a: f32, b: f32) -> f32 {
         if m { a } else { b }
     }
-    /// Branch-free (as `F8::next_along`): the offset's sign is a coin toss for incoherent
-    /// rays, and a branch on it mispredicted on every other axis of every spawned ray.
     #[inline(always)]
     fn next_along(self, dir: f32) -> f32 {
-        let (up, down) = (dir > 0.0, dir < 0.0);
-        let (pos, neg) = (self > 0.0, self < 0.0);
-        // Away from zero the bit pattern grows by one (infinity stays), toward zero it shrinks
-        // by one; a zero becomes the smallest subnormal of `dir`'s sign; a NaN stays.
-        let away = (up & pos) | (down & neg);
-        let toward = (up & neg) | (down & pos);
-        let grow = away & (self.abs() != f32::INFINITY);
-        let moved = self
-            .to_bits()
-            .wrapping_add(grow as u32)
-            .wrapping_sub(toward as u32);
-        let tiny = 1 | (down as u32) << 31;
-        let at_zero = (self == 0.0) & (up | down);
-        f32::from_bits(if at_zero { tiny } else { moved })
+        if dir > 0.0 {
+            self.next_up()
+        } else if dir < 0.0 {
+            self.next_down()
+        } else {
+            self
+        }
     }
 }
 
