@@ -68,13 +68,7 @@ impl Lane for f32 {
     }
     #[inline(always)]
     fn next_along(self, dir: f32) -> f32 {
-        if dir > 0.0 {
-            self.next_up()
-        } else if dir < 0.0 {
-            self.next_down()
-        } else {
-            self
-        }
+        super::simd::next_along(self, dir)
     }
 }
 

@@ -81,14 +81,7 @@ impl F4 {
     #[inline(always)]
     pub fn next_along(self, dir: F4) -> F4 {
         F4(std::array::from_fn(|i| {
-            let (x, d) = (self.0[i], dir.0[i]);
-            if d > 0.0 {
-                x.next_up()
-            } else if d < 0.0 {
-                x.next_down()
-            } else {
-                x
-            }
+            super::next_along(self.0[i], dir.0[i])
         }))
     }
     /// Absolute value (clears the sign bit).

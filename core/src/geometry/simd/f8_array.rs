@@ -90,14 +90,7 @@ impl F8 {
     #[inline(always)]
     pub fn next_along(self, dir: F8) -> F8 {
         F8(std::array::from_fn(|i| {
-            let (x, d) = (self.0[i], dir.0[i]);
-            if d > 0.0 {
-                x.next_up()
-            } else if d < 0.0 {
-                x.next_down()
-            } else {
-                x
-            }
+            super::next_along(self.0[i], dir.0[i])
         }))
     }
     cmp!(lt, <);

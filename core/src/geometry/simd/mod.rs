@@ -96,6 +96,20 @@ mod imp8;
 /// follow `minps`/`maxps` as [`F4`]'s do.
 pub use imp8::{F8, M8};
 
+/// The next float after `x` in the direction of `dir`'s sign (`next_up` where `dir > 0`,
+/// `next_down` where `dir < 0`, unchanged where `dir` is zero or NaN): one lane of
+/// [`F4::next_along`] and [`F8::next_along`], and the step of [`crate::geometry::round_away`].
+#[inline(always)]
+pub fn next_along(x: f32, dir: f32) -> f32 {
+    if dir > 0.0 {
+        x.next_up()
+    } else if dir < 0.0 {
+        x.next_down()
+    } else {
+        x
+    }
+}
+
 impl F8 {
     /// Lane `i`.
     #[inline(always)]
