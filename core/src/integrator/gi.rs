@@ -73,7 +73,7 @@ pub fn cosine_hemisphere(u: Vec2, n: Vec3) -> Vec3 {
 /// [`cosine_hemisphere`] of eight points about eight normals, lane by lane the same bits
 /// (tested): the disk map in vector lanes, without the scalar map's branch on the axis a point
 /// is nearer, a coin toss for every direction.
-pub fn cosine_hemisphere8(u: [Vec2; 8], n: [Vec3; 8]) -> [Vec3; 8] {
+fn cosine_hemisphere8(u: [Vec2; 8], n: [Vec3; 8]) -> [Vec3; 8] {
     let (x, y) = concentric_disk8(
         F8::from_array(u.map(|u| u.x)),
         F8::from_array(u.map(|u| u.y)),
@@ -215,14 +215,7 @@ impl Round {
                     std::array::from_fn(|k| p(at + k).seed),
                 )
             };
-            let (lo, hi) = (
-                quad(0),
-                if chunk.len() > 4 {
-                    quad(4)
-                } else {
-                    [Vec2::ZERO; 4]
-                },
-            );
+            let (lo, hi) = (quad(0), quad(4));
             let u = std::array::from_fn(|k| if k < 4 { lo[k] } else { hi[k - 4] });
             let d = cosine_hemisphere8(u, std::array::from_fn(|k| p(k).n));
             for (p, d) in chunk.iter().zip(d) {
@@ -567,7 +560,7 @@ impl Integrator<'_> {
     /// Russian roulette before vertex `next`: past [`GI_RR_DEPTH`] bounces a throughput whose
     /// largest component `m` is below 1 survives with probability `√m` and is divided by it
     /// (unbiased for any probability). Not `m` itself: after a few bounces between differently
-    /// coloured surfaces `m` is 0.1–0.3, and a survivor scaled by `1/m` brings back about a
+    /// coloured surfaces `m` is small, and a survivor scaled by `1/m` brings back about a
     /// camera vertex's direct light in one of the pixel's few samples; scaled by `1/√m` its
     /// spike is smaller, for a few more rays. The uniform is a Sobol point of the pixel's
     /// sample, so the pixel's survivors are stratified, not counted by a coin per sample.

@@ -297,4 +297,47 @@ mod tests {
         assert_eq!(t.max_of(0), f32::NEG_INFINITY);
         assert_eq!(t.lane(6), 9.0);
     }
+
+    /// `F4::next_along` and the scalar `next_along` are `next_up` / `next_down` by `dir`'s
+    /// sign, on specials and on arbitrary bit patterns.
+    #[test]
+    fn f4_and_scalar_next_along_are_next_up_or_next_down() {
+        let specials = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            f32::from_bits(0x8000_0001),
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            3.5e-12,
+            -7.25e9,
+        ];
+        let random = (0..4000u64).map(|i| f32::from_bits(crate::sampling::mix64(i) as u32));
+        for x in specials.into_iter().chain(random) {
+            for d in [1.0f32, -1.0, 0.0, -0.0, f32::NAN, 1e-30, -1e30] {
+                let want = if d > 0.0 {
+                    x.next_up()
+                } else if d < 0.0 {
+                    x.next_down()
+                } else {
+                    x
+                };
+                let four = F4::splat(x).next_along(F4::splat(d)).to_array();
+                for got in [next_along(x, d), four[0], four[3]] {
+                    assert!(
+                        got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                        "{x:e} ({:#x}) along {d}: {got:e}, want {want:e}",
+                        x.to_bits()
+                    );
+                }
+            }
+        }
+    }
 }
