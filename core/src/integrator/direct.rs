@@ -300,12 +300,12 @@ impl Integrator<'_> {
             && let Some(poly) = self.accel.area_polygons[light].as_ref()
         {
             let l = &lights.areas[light];
-            // Physical, the polygon wholly above the horizon: Lambert's formula in f32 vector
-            // lanes, as the sampled integrator's lit points (within 2e-6 of f64, tested in
-            // `radiometry::lambert`); the f64 formula below takes the rest (clipped, classic).
-            if self.shade.model == ShadingModel::Physical
-                && let Some(v) = self.lit_polygon(sp, poly, l)
-            {
+            // The polygon wholly above the horizon, as the sampled integrator's lit points:
+            // physical, Lambert's formula in f32 vector lanes (within 2e-6 of f64, tested in
+            // `radiometry::lambert`); classic, a parallelogram farther than its size, the
+            // 16-point Gauss rule in f32 (within 4e-6 of the closed form, tested in
+            // `radiometry::classic`). The f64 formulas below take the rest.
+            if let Some(v) = self.lit_polygon(sp, poly, l) {
                 scratch.classes |= class_bits::LIT;
                 return v;
             }

@@ -235,15 +235,15 @@ mod tests {
         assert!(worst < 1e-9, "{worst:e}");
     }
 
-    /// The parallelogram rule of a fully lit flat light agrees with the adaptive f64
-    /// quadrature over its two triangles wherever it is used (the whole light above the
-    /// horizon, farther than its size).
+    /// The parallelogram rule of a fully lit flat light agrees with the closed form over its
+    /// two triangles to 4e-6 relative wherever it is used (the whole light above the horizon,
+    /// farther than its size), so the exact integrator takes it for such lit points.
     #[test]
-    fn parallelogram_classic_lit_value_matches_the_exact_quadrature() {
+    fn parallelogram_classic_lit_value_matches_the_closed_form() {
         let mut r = Rng::new(9);
         let mut used = 0;
         let mut worst = 0.0f64;
-        for _ in 0..4000 {
+        for _ in 0..40_000 {
             let mut u = || Vec3::new(r.uniform(), r.uniform(), r.uniform()) * 2.0 - 1.0;
             let c = Vec3::new(0.0, 2.5, 0.0) + u();
             let s = 0.2 + 1.5 * u().x.abs();
@@ -269,11 +269,11 @@ mod tests {
                 / (a1 + a2);
             worst = worst.max((fast - exact).abs() / exact);
             assert!(
-                (fast - exact).abs() <= 2e-4 * exact,
+                (fast - exact).abs() <= 4e-6 * exact,
                 "fast {fast} vs exact {exact} for {verts:?} seen from {p} n {n}"
             );
         }
-        assert!(used > 500, "only {used} configurations took the fast path");
+        assert!(used > 5000, "only {used} configurations took the fast path");
         println!("worst relative error {worst:e} over {used}");
     }
 
