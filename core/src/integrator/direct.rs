@@ -434,12 +434,16 @@ impl Integrator<'_> {
             ShadingModel::Classic => {
                 let [c, e1, e2] = poly.parallelogram?;
                 let c = c - sp.p;
+                // The nearest vertex's distance with one square root: a correctly rounded
+                // root is monotone, so this is the least of the vertices' `length()`s, bit
+                // for bit.
                 let near = r[..k]
                     .iter()
-                    .map(|v| v.length())
-                    .fold(f32::INFINITY, f32::min);
-                let size = (e1 + e2).length().max((e1 - e2).length());
-                (size < near).then(|| light.color * classic_mean_parallelogram(c, e1, e2, sp.n))
+                    .map(|v| v.length_squared())
+                    .fold(f32::INFINITY, f32::min)
+                    .sqrt();
+                (poly.diagonal < near)
+                    .then(|| light.color * classic_mean_parallelogram(c, e1, e2, sp.n))
             }
         }
     }

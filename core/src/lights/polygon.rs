@@ -21,6 +21,9 @@ pub struct LightPolygon {
     /// When the polygon is a parallelogram: a corner `c` and the edges `e1`, `e2` from it
     /// (the polygon is `c + s e1 + t e2`, `s, t` in [0, 1]).
     pub parallelogram: Option<[Vec3; 3]>,
+    /// With `parallelogram`, its size: the longer diagonal, `|e1 + e2|` or `|e1 - e2|` (in
+    /// f32, as the lit classic test compares it); 0 otherwise.
+    pub diagonal: f32,
     /// The vertices in SIMD form, for the shadow volume.
     pub outline: super::Outline,
 }
@@ -96,12 +99,17 @@ impl LightPolygon {
             ((v[0] + v[2] - v[1] - v[3]).length() <= 1e-6 * size)
                 .then(|| [hull[0], hull[1] - hull[0], hull[3] - hull[0]])
         });
+        let parallelogram = parallelogram.flatten();
+        let diagonal = parallelogram.map_or(0.0, |[_, e1, e2]| {
+            (e1 + e2).length().max((e1 - e2).length())
+        });
         Some(LightPolygon {
             outline: super::Outline::new(&hull),
             verts: hull,
             n,
             area: hull_area,
-            parallelogram: parallelogram.flatten(),
+            parallelogram,
+            diagonal,
         })
     }
 }
