@@ -64,6 +64,43 @@ fn render_writes_png_and_exr_and_reports_rays() {
     assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
 }
 
+/// `-o /dev/stdout` pipes the PNG: stdout holds exactly the image (the report goes to stderr),
+/// and a full device is a clear error with a non-zero exit that leaves the device as it was.
+#[cfg(target_os = "linux")]
+#[test]
+fn render_to_stdout_pipes_the_image_and_a_full_device_is_an_error() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    seed_copy(dir.path());
+    let args = |out: &'static str| {
+        [
+            "render",
+            "seed.toml",
+            "-o",
+            out,
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--spp",
+            "1",
+        ]
+    };
+    let o = penumbra(&args("/dev/stdout"), dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = image::load_from_memory(&o.stdout).expect("stdout is one PNG");
+    assert_eq!((png.width(), png.height()), (32, 24));
+    assert!(stderr(&o).contains("wall time"), "{}", stderr(&o));
+    let is_dev = |p: &str| std::fs::metadata(p).is_ok_and(|m| m.file_type().is_char_device());
+    if is_dev("/dev/full") {
+        let o = penumbra(&args("/dev/full"), dir.path());
+        assert!(!o.status.success());
+        let e = stderr(&o);
+        assert!(e.contains("/dev/full") && e.contains("write failed"), "{e}");
+        assert!(is_dev("/dev/full"));
+    }
+}
+
 fn expect_error(args: &[&str], dir: &Path, needle: &str) {
     let o = penumbra(args, dir);
     assert!(!o.status.success(), "{args:?} should fail");

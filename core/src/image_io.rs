@@ -193,16 +193,51 @@ fn aces_narkowicz(v: f32) -> f32 {
     (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)
 }
 
-/// Writes `bytes` to `path` atomically through `write`.
+/// Where [`write_atomically`] puts what it writes.
+#[derive(Debug, PartialEq, Eq)]
+enum Target {
+    /// A regular file (or none yet) at this path: a temporary file beside it is renamed over it.
+    /// A symbolic link is followed, so the link stays and the file it names is replaced.
+    File(PathBuf),
+    /// Something that exists and is not a regular file or a folder (`/dev/stdout`, a FIFO, a
+    /// device): written in place, since a rename would replace the device node itself.
+    InPlace(PathBuf),
+}
+
+fn target_of(path: &Path) -> Target {
+    // A dangling link (or a path that does not exist) is taken as it is.
+    let resolved = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    match std::fs::metadata(&resolved) {
+        Ok(m) if !m.is_file() && !m.is_dir() => Target::InPlace(resolved),
+        _ => Target::File(resolved),
+    }
+}
+
+/// Writes `bytes` to `path` atomically through `write`: into a temporary file beside it, then
+/// renamed over it, so that a failed write (a full disk) leaves any earlier file as it was.
+/// A symbolic link is followed; a device or FIFO (`/dev/stdout`) is written in place.
 pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
-    let dir = match path.parent() {
+    let target = match target_of(path) {
+        Target::InPlace(dev) => {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&dev)
+                .map_err(|e| werr(path, format!("cannot open: {e}")))?;
+            // No fsync: pipes and terminals refuse it.
+            return write(&mut f)
+                .and_then(|_| f.flush())
+                .map_err(|e| werr(path, format!("write failed: {e}")));
+        }
+        Target::File(t) => t,
+    };
+    let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    if path.is_dir() {
+    if target.is_dir() {
         return Err(werr(path, "is a directory"));
     }
     if !dir.is_dir() {
@@ -229,7 +264,7 @@ pub fn write_atomically(
         .and_then(|_| tmp.as_file().sync_all())
         .map_err(|e| werr(path, format!("write failed: {e}")))?;
     // The temporary file is removed if anything above failed (it is dropped).
-    tmp.persist(path)
+    tmp.persist(&target)
         .map_err(|e| werr(path, format!("cannot replace the file: {}", e.error)))?;
     Ok(())
 }
@@ -470,6 +505,55 @@ mod tests {
         let plain = dir.path().join("plain");
         std::fs::File::create(&plain).unwrap();
         assert_eq!(mode(&p), mode(&plain));
+    }
+
+    /// A symbolic link stays a link: the file it names gets the image.
+    #[cfg(unix)]
+    #[test]
+    fn writing_through_a_link_replaces_the_file_it_names() {
+        let dir = tempfile::tempdir().unwrap();
+        let (real, link) = (dir.path().join("real.png"), dir.path().join("link.png"));
+        std::fs::write(&real, b"old").unwrap();
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        write_png(&link, 1, 1, &[Vec3::ONE], 1.0, &[]).unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert!(std::fs::read(&real).unwrap().starts_with(b"\x89PNG"));
+        // Nothing else was left in the folder (no temporary file).
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    /// A device is written in place, never renamed over (as root, a rename would replace
+    /// `/dev/full` itself with a regular file); a full device is a clear error.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_device_is_written_in_place_and_a_full_one_is_an_error() {
+        use std::os::unix::fs::FileTypeExt;
+        let is_dev = |p: &str| std::fs::metadata(p).is_ok_and(|m| m.file_type().is_char_device());
+        for dev in ["/dev/null", "/dev/full"] {
+            if !is_dev(dev) {
+                continue; // (a sandbox without it)
+            }
+            // Decided before anything is written, so a wrong decision fails here.
+            assert_eq!(target_of(Path::new(dev)), Target::InPlace(dev.into()));
+        }
+        if is_dev("/dev/null") {
+            write_png(Path::new("/dev/null"), 1, 1, &[Vec3::ONE], 1.0, &[]).unwrap();
+            assert!(is_dev("/dev/null"));
+        }
+        if is_dev("/dev/full") {
+            let e = write_png(Path::new("/dev/full"), 1, 1, &[Vec3::ONE], 1.0, &[]).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.contains("/dev/full") && msg.contains("write failed"),
+                "{msg}"
+            );
+            assert!(is_dev("/dev/full"));
+        }
     }
 
     #[test]

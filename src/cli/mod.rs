@@ -12,15 +12,41 @@ pub mod stress;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
-/// `println!` that ignores a closed stdout (`penumbra render ... | head -1` must not panic).
+/// `println!` that ignores a closed stdout (`penumbra render ... | head -1` must not panic),
+/// and goes to stderr once [`log_to_stderr_if_stdout`] found an output file on stdout.
 macro_rules! outln {
     ($($t:tt)*) => {{
         use std::io::Write;
-        let _ = writeln!(std::io::stdout(), $($t)*);
+        if $crate::cli::LOG_TO_STDERR.load(std::sync::atomic::Ordering::Relaxed) {
+            let _ = writeln!(std::io::stderr(), $($t)*);
+        } else {
+            let _ = writeln!(std::io::stdout(), $($t)*);
+        }
     }};
 }
 
 pub(crate) use outln;
+
+/// Whether [`outln!`] writes to stderr: an image is being written to stdout.
+pub static LOG_TO_STDERR: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Sends [`outln!`]'s report to stderr if one of `outputs` is this process's stdout
+/// (`-o /dev/stdout | viewer`), so that the report does not end up inside the image.
+pub fn log_to_stderr_if_stdout(outputs: &[&std::path::Path]) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let id = |p: &std::path::Path| std::fs::metadata(p).ok().map(|m| (m.dev(), m.ino()));
+        let Some(stdout) = id(std::path::Path::new("/dev/stdout")) else {
+            return;
+        };
+        if outputs.iter().any(|p| id(p) == Some(stdout)) {
+            LOG_TO_STDERR.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = outputs;
+}
 
 #[derive(Parser, Debug)]
 #[command(
