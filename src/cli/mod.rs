@@ -32,7 +32,7 @@ pub static LOG_TO_STDERR: std::sync::atomic::AtomicBool = std::sync::atomic::Ato
 
 /// Sends [`outln!`]'s report to stderr if one of `outputs` is this process's stdout
 /// (`-o /dev/stdout | viewer`), so that the report does not end up inside the image.
-pub fn log_to_stderr_if_stdout(outputs: &[&std::path::Path]) {
+pub fn log_to_stderr_if_stdout<'a>(outputs: impl IntoIterator<Item = Option<&'a PathBuf>>) {
     #[cfg(unix)]
     {
         use std::os::unix::fs::MetadataExt;
@@ -40,7 +40,7 @@ pub fn log_to_stderr_if_stdout(outputs: &[&std::path::Path]) {
         let Some(stdout) = id(std::path::Path::new("/dev/stdout")) else {
             return;
         };
-        if outputs.iter().any(|p| id(p) == Some(stdout)) {
+        if outputs.into_iter().flatten().any(|p| id(p) == Some(stdout)) {
             LOG_TO_STDERR.store(true, std::sync::atomic::Ordering::Relaxed);
         }
     }

@@ -58,14 +58,7 @@ pub fn recolor(a: &RecolorArgs) -> Result<()> {
     if let Some(e) = &a.exr {
         check_output(e, &[&a.deep, &a.output])?;
     }
-    let outputs = [Some(&a.output), a.exr.as_ref()];
-    super::log_to_stderr_if_stdout(
-        &outputs
-            .iter()
-            .flatten()
-            .map(|p| p.as_path())
-            .collect::<Vec<_>>(),
-    );
+    super::log_to_stderr_if_stdout([Some(&a.output), a.exr.as_ref()]);
     let t_read = Instant::now();
     let (mut film, meta) = deep_file::read(&a.deep).map_err(|e| anyhow!("{e}"))?;
     let read_secs = t_read.elapsed().as_secs_f64();

@@ -64,19 +64,12 @@ pub fn render(a: &RenderArgs) -> Result<()> {
         );
     }
     check_output(&a.output, &[&a.scene])?;
-    let outputs = [
+    super::log_to_stderr_if_stdout([
         Some(&a.output),
         a.exr.as_ref(),
         a.deep.as_ref(),
         a.spp_map.as_ref(),
-    ];
-    super::log_to_stderr_if_stdout(
-        &outputs
-            .iter()
-            .flatten()
-            .map(|p| p.as_path())
-            .collect::<Vec<_>>(),
-    );
+    ]);
     let ext = |p: &std::path::Path, e: &str| {
         p.extension()
             .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case(e))
