@@ -176,6 +176,11 @@ pub struct VplSet {
     off: [Vec<f32>; 3],
     /// Per VPL: its bounces.
     bounces: Vec<u32>,
+    /// Per VPL: its weight, by component, padded with zeros to a multiple of 8 entries (the
+    /// gather sums them in eight lanes).
+    w: [Vec<f32>; 3],
+    /// The VPLs that lie on an interior occluder ([`Vpl::on_occluder`]), ascending.
+    on_occluder: Vec<u32>,
 }
 
 impl VplSet {
@@ -191,9 +196,23 @@ impl VplSet {
                 col(&|v| v.p_off.z),
             ],
             bounces: vpls.iter().map(|v| v.bounces).collect(),
+            w: [
+                padded(col(&|v| v.weight.x)),
+                padded(col(&|v| v.weight.y)),
+                padded(col(&|v| v.weight.z)),
+            ],
+            on_occluder: (0..vpls.len() as u32)
+                .filter(|&j| vpls[j as usize].on_occluder)
+                .collect(),
             vpls,
         }
     }
+}
+
+/// `v` padded with zeros to a multiple of 8 entries.
+fn padded(mut v: Vec<f32>) -> Vec<f32> {
+    v.resize(v.len().div_ceil(8) * 8, 0.0);
+    v
 }
 
 /// The VPL sets of a run of pixel samples (a tile's pass), with the clamp bound.
@@ -282,7 +301,6 @@ impl Integrator<'_> {
             segments,
             blocked,
             weights,
-            candidates,
             ..
         } = scratch;
         let Some(set) = vpls.set(sample) else {
@@ -331,57 +349,62 @@ impl Integrator<'_> {
             st[j] = if ok { t_max } else { 0.0 };
             ws[j] = if ok { g } else { 0.0 };
         }
-        // Keep the segments that count, in order, at the front.
-        let idx = candidates;
-        idx.clear();
-        for j in 0..m {
-            if ws[j] > 0.0 {
-                let k = idx.len();
-                (sx[k], sy[k], sz[k], st[k], ws[k]) = (sx[j], sy[j], sz[j], st[j], ws[j]);
-                idx.push(j as u32);
-            }
-        }
-        let k = idx.len();
-        let mut e = Vec3::ZERO;
+        // Every segment is tested, those that do not count too (their weight is 0, and a
+        // t_max of 0 blocks nothing): whether a VPL counts is a coin toss, and skipping the
+        // others cost more in mispredicted branches than their tests in vector lanes.
+        let k: usize = ws.iter().map(|&g| usize::from(g > 0.0)).sum();
+        // The lanes below run over whole eights: the weights are padded with zeros (the
+        // set's own weights are, too).
+        let m8 = m.div_ceil(8) * 8;
+        blocked.clear();
+        blocked.resize(m8, false);
         if occ.is_empty() {
             // Nothing inside the scene can block: no segment is tested.
             counts.shadow_skipped += k as u64;
-            for (&j, &g) in idx.iter().zip(weights.iter()) {
-                e += set.vpls[j as usize].weight * g;
+        } else if k > 0 {
+            let fan_cands = vpls.fan_candidates.as_ref().filter(|_| I::WATERTIGHT);
+            if let Some(cands) = fan_cands {
+                fan.reset(up);
+                for &c in cands {
+                    fan.push(bvh.triangle(c));
+                }
+                fan.occlude(segments, &mut blocked[..m]);
             }
-            return e;
-        }
-        for v in [
-            &mut segments.x,
-            &mut segments.y,
-            &mut segments.z,
-            &mut segments.t_max,
-        ] {
-            v.truncate(k);
-        }
-        blocked.clear();
-        blocked.resize(k, false);
-        let fan_cands = vpls.fan_candidates.as_ref().filter(|_| I::WATERTIGHT);
-        if let Some(cands) = fan_cands {
-            fan.reset(up);
-            for &c in cands {
-                fan.push(bvh.triangle(c));
-            }
-            fan.occlude(segments, blocked);
-        }
-        counts.shadow += k as u64;
-        for (i, &j) in idx.iter().enumerate() {
-            let v = &set.vpls[j as usize];
-            let hit = if fan_cands.is_some() && !v.on_occluder {
-                blocked[i]
-            } else {
-                let d = Vec3::new(segments.x[i], segments.y[i], segments.z[i]);
-                occ.any_hit::<I>(bvh, &Ray::new(up, d), segments.t_max[i])
+            counts.shadow += k as u64;
+            // A VPL on an occluder (the fan could meet its own triangle at the segment's far
+            // end), and every segment where the occluders are too many for the fan: ray by ray.
+            let mut by_ray = |j: usize| {
+                if weights[j] > 0.0 {
+                    let d = Vec3::new(segments.x[j], segments.y[j], segments.z[j]);
+                    blocked[j] = occ.any_hit::<I>(bvh, &Ray::new(up, d), segments.t_max[j]);
+                }
             };
-            if !hit {
-                e += v.weight * weights[i];
+            if fan_cands.is_some() {
+                set.on_occluder.iter().for_each(|&j| by_ray(j as usize));
+            } else {
+                (0..m).for_each(by_ray);
             }
         }
-        e
+        weights.resize(m8, 0.0);
+        weights[m..].fill(0.0);
+        // The unblocked segments' weights, summed in eight lanes per component (in a fixed
+        // order, so the sum does not depend on the batch or the thread).
+        let (b, g) = (&blocked[..m8], &weights[..m8]);
+        let [wr, wg, wb] = &set.w;
+        let (wr, wg, wb) = (&wr[..m8], &wg[..m8], &wb[..m8]);
+        let mut acc = [[0.0f32; 8]; 3];
+        for c in 0..m8 / 8 {
+            // Lane `l` of six arrays at once: an index, not six zipped iterators.
+            #[allow(clippy::needless_range_loop)]
+            for l in 0..8 {
+                let i = c * 8 + l;
+                let g = if b[i] { 0.0 } else { g[i] };
+                acc[0][l] += g * wr[i];
+                acc[1][l] += g * wg[i];
+                acc[2][l] += g * wb[i];
+            }
+        }
+        let sum = |a: &[f32; 8]| a.iter().sum::<f32>();
+        Vec3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2]))
     }
 }
