@@ -385,8 +385,7 @@ impl Integrator<'_> {
                 (0..m).for_each(by_ray);
             }
         }
-        weights.resize(m8, 0.0);
-        weights[m..].fill(0.0);
+        weights.resize(m8, 0.0); // it held `m`: the padding is zeros
         // The unblocked segments' weights, summed in eight lanes per component (in a fixed
         // order, so the sum does not depend on the batch or the thread).
         let (b, g) = (&blocked[..m8], &weights[..m8]);
