@@ -79,7 +79,10 @@ impl PixelGeo {
             *self = *other;
             return;
         }
-        self.mixed |= other.mixed || !self.continuous(other);
+        // (Once mixed, always mixed: no need to compare again.)
+        if !self.mixed {
+            self.mixed = other.mixed || !self.continuous(other);
+        }
         self.noisy |= other.noisy;
     }
 }
@@ -132,6 +135,20 @@ fn ring(x: usize, y: usize, w: usize, h: usize) -> impl Iterator<Item = Option<u
     })
 }
 
+/// Per pixel of the image (row-major), whether it is discontinuous with its right and lower
+/// neighbours, kept between one job's passes by [`active_mask`]: that depends only on the two
+/// pixels' first samples ([`PixelGeo::merge`] never changes them), so once both have one the
+/// answer is final, and recomputing it every pass cost 6-9 % of an adaptive render.
+#[derive(Debug, Default)]
+pub(super) struct EdgeCache(Vec<u8>);
+
+impl EdgeCache {
+    const RIGHT: u8 = 1;
+    const DOWN: u8 = 2;
+    /// Both neighbours (those inside the image) and the pixel had samples: final.
+    const KNOWN: u8 = 4;
+}
+
 /// Per pixel of the image (row-major), what it takes in the next pass.
 ///
 /// The first pass gives every pixel one sample. After it, a pixel's own samples never decide
@@ -158,6 +175,7 @@ pub(super) fn active_mask(
     tiles: &[Tile],
     stats: &[Mutex<Vec<PixelStats>>],
     s: &RenderSettings,
+    edges: &mut EdgeCache,
 ) -> Vec<PixelTake> {
     let (w, h) = (s.width as usize, s.height as usize);
     // Each pixel's statistics where they are, in its tile's (no copy of the whole image:
@@ -200,23 +218,43 @@ pub(super) fn active_mask(
         down: Option<f64>,
     }
     let mut px = vec![Px::default(); w * h];
-    px.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, o) in row.iter_mut().enumerate() {
-            let i = y * w + x;
-            let p = at(i);
-            let mean = |q: &PixelStats| q.sum / q.n.max(1) as f64;
-            let across =
-                |q: &PixelStats| (!p.geo.continuous(&q.geo)).then(|| (mean(p) - mean(q)).abs());
-            *o = Px {
-                n: p.n,
-                mean: mean(p),
-                unconverged: p.relative_error() > tau,
-                uneven: p.geo.mixed || p.geo.noisy,
-                right: if x + 1 < w { across(at(i + 1)) } else { None },
-                down: if y + 1 < h { across(at(i + w)) } else { None },
-            };
-        }
-    });
+    if edges.0.len() != w * h {
+        edges.0 = vec![0; w * h];
+    }
+    px.par_chunks_mut(w)
+        .zip(edges.0.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(y, (row, known))| {
+            for (x, (o, e)) in row.iter_mut().zip(known.iter_mut()).enumerate() {
+                let i = y * w + x;
+                let p = at(i);
+                let mean = |q: &PixelStats| q.sum / q.n.max(1) as f64;
+                let right = (x + 1 < w).then(|| at(i + 1));
+                let down = (y + 1 < h).then(|| at(i + w));
+                if *e & EdgeCache::KNOWN == 0 {
+                    let breaks =
+                        |q: Option<&PixelStats>| q.is_some_and(|q| !p.geo.continuous(&q.geo));
+                    let sampled = |q: Option<&PixelStats>| q.is_none_or(|q| q.n > 0);
+                    *e = if breaks(right) { EdgeCache::RIGHT } else { 0 }
+                        | if breaks(down) { EdgeCache::DOWN } else { 0 };
+                    if p.n > 0 && sampled(right) && sampled(down) {
+                        *e |= EdgeCache::KNOWN;
+                    }
+                }
+                let across = |q: Option<&PixelStats>, bit: u8| {
+                    q.filter(|_| *e & bit != 0)
+                        .map(|q| (mean(p) - mean(q)).abs())
+                };
+                *o = Px {
+                    n: p.n,
+                    mean: mean(p),
+                    unconverged: p.relative_error() > tau,
+                    uneven: p.geo.mixed || p.geo.noisy,
+                    right: across(right, EdgeCache::RIGHT),
+                    down: across(down, EdgeCache::DOWN),
+                };
+            }
+        });
     drop(guards);
     // The step between consecutive ring neighbours `a` and `b` (side by side or one above
     // the other): the difference of means if they are discontinuous.

@@ -3,7 +3,7 @@
 //! starting or cancelling bumps the counter; a worker whose generation is stale stops within one
 //! tile row, and receivers drop results tagged with an old generation.
 
-use super::adaptive::{PixelStats, active_mask};
+use super::adaptive::{EdgeCache, PixelStats, active_mask};
 use super::plan::PassPlan;
 use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::color::luminance;
@@ -235,6 +235,7 @@ fn run(
     } else {
         Vec::new()
     };
+    let mut edges = EdgeCache::default();
     let mut rays = RayCounts::default();
     let mut completed = true;
     for (pi, pass) in plan.iter().enumerate() {
@@ -252,7 +253,7 @@ fn run(
         // Which pixels still need samples, decided from every pass before this one.
         // (Every pixel takes the first sample.)
         let mask = (adaptive && pass.samples.start >= 1)
-            .then(|| pool.install(|| active_mask(&all, &stats, s)));
+            .then(|| pool.install(|| active_mask(&all, &stats, s, &mut edges)));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
             pass_tiles

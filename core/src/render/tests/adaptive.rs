@@ -175,7 +175,7 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     // Sides of 0.5 and 0.3: a missed sliver could be 0.2 / n, above 1 % of the 0.3 side for
     // n < 67.
     let color = |y: u32| if y < 20 { 0.5 } else { 0.3 };
-    let mask = active_mask(&all, &make(&two, &color, 4), &s);
+    let mask = active_mask(&all, &make(&two, &color, 4), &s, &mut Default::default());
     for (i, a) in mask.iter().enumerate() {
         let y = i / w;
         let want = if (19..=20).contains(&y) { All } else { Skip };
@@ -184,7 +184,7 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     // After the first sample the rows along the edge go on, the others complete their pairs;
     // after the pairs those stop.
     for (n, smooth) in [(1, Pair), (2, Skip)] {
-        let mask = active_mask(&all, &make(&two, &|_| 0.5, n), &s);
+        let mask = active_mask(&all, &make(&two, &|_| 0.5, n), &s, &mut Default::default());
         for (i, a) in mask.iter().enumerate() {
             let y = i / w;
             let want = if (19..=20).contains(&y) { All } else { smooth };
@@ -193,16 +193,66 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     }
     let none = |mask: Vec<PixelTake>| mask.iter().all(|a| *a == Skip);
     // Enough samples that a missed sliver is below the threshold.
-    assert!(none(active_mask(&all, &make(&two, &color, 80), &s)));
+    assert!(none(active_mask(
+        &all,
+        &make(&two, &color, 80),
+        &s,
+        &mut Default::default()
+    )));
     // One surface; two surfaces of one color.
-    assert!(none(active_mask(&all, &make(&|_| 7, &color, 4), &s)));
-    assert!(none(active_mask(&all, &make(&two, &|_| 0.5, 4), &s)));
+    assert!(none(active_mask(
+        &all,
+        &make(&|_| 7, &color, 4),
+        &s,
+        &mut Default::default()
+    )));
+    assert!(none(active_mask(
+        &all,
+        &make(&two, &|_| 0.5, 4),
+        &s,
+        &mut Default::default()
+    )));
     // A row whose own samples differ is left to its neighbours' variance: none here.
     let mixed = |y: u32| if y == 20 { MIXED } else { 7 };
-    assert!(none(active_mask(&all, &make(&mixed, &color, 4), &s)));
+    assert!(none(active_mask(
+        &all,
+        &make(&mixed, &color, 4),
+        &s,
+        &mut Default::default()
+    )));
+    // The edges a job's first mask found are kept for its later ones, where the means and
+    // counts have changed but the first samples have not: the same masks as found afresh. A
+    // tile without samples yet (a region render) is looked at again once it has some.
+    let mut kept = Default::default();
+    let mut first = make(&two, &|_| 0.5, 1);
+    let late = all
+        .iter()
+        .position(|t| t.y0 <= 20 && 20 < t.y0 + t.h)
+        .unwrap();
+    first[late] = std::sync::Mutex::new(Vec::new());
+    let cold = active_mask(&all, &first, &s, &mut kept);
+    assert_eq!(cold, active_mask(&all, &first, &s, &mut Default::default()));
+    for (n, value) in [
+        (1, &color as &dyn Fn(u32) -> f64),
+        (4, &color),
+        (80, &|_| 0.5),
+    ] {
+        let later = make(&two, value, n);
+        let warm = active_mask(&all, &later, &s, &mut kept);
+        assert_eq!(
+            warm,
+            active_mask(&all, &later, &s, &mut Default::default()),
+            "{n}"
+        );
+    }
     // At pixel centres every sample takes the same path: nothing more to find.
     s.pixel_center = true;
-    assert!(none(active_mask(&all, &make(&two, &color, 4), &s)));
+    assert!(none(active_mask(
+        &all,
+        &make(&two, &color, 4),
+        &s,
+        &mut Default::default()
+    )));
 }
 
 /// The physical seed room, direct light only, by the exact light integrator: no sampling noise,
