@@ -20,8 +20,17 @@ pub fn clip_to_half_space_into(poly: &[DVec3], n: DVec3, out: &mut Vec<DVec3>) {
             out.push(a);
         }
         if (da >= 0.0) != (db >= 0.0) {
-            let t = da / (da - db);
-            out.push(a + (b - a) * t);
+            // From the edge's lower end (by coordinates), so that two polygons sharing the edge
+            // (neighbouring faces, which run it opposite ways) cut it at the same bits: the
+            // exact integrator's union then cancels their shared edges
+            // (`integrator::exact::boundary_loops`).
+            let (p, q, dp, dq) = if (a.x, a.y, a.z) <= (b.x, b.y, b.z) {
+                (a, b, da, db)
+            } else {
+                (b, a, db, da)
+            };
+            let t = dp / (dp - dq);
+            out.push(p + (q - p) * t);
         }
     }
 }

@@ -195,8 +195,7 @@ pub(super) fn active_mask(
         .collect();
     // (A tile not rendered yet has no statistics: its pixels have no samples.)
     let empty = PixelStats::default();
-    let at = |i: usize| -> &PixelStats {
-        let (x, y) = (i % w, i / w);
+    let at = |x: usize, y: usize| -> &PixelStats {
         let k = grid[(y / ts) * ntx + x / ts];
         let t = &tiles[k];
         guards[k]
@@ -226,11 +225,10 @@ pub(super) fn active_mask(
         .enumerate()
         .for_each(|(y, (row, known))| {
             for (x, (o, e)) in row.iter_mut().zip(known.iter_mut()).enumerate() {
-                let i = y * w + x;
-                let p = at(i);
+                let p = at(x, y);
                 let mean = |q: &PixelStats| q.sum / q.n.max(1) as f64;
-                let right = (x + 1 < w).then(|| at(i + 1));
-                let down = (y + 1 < h).then(|| at(i + w));
+                let right = (x + 1 < w).then(|| at(x + 1, y));
+                let down = (y + 1 < h).then(|| at(x, y + 1));
                 if *e & EdgeCache::KNOWN == 0 {
                     let breaks =
                         |q: Option<&PixelStats>| q.is_some_and(|q| !p.geo.continuous(&q.geo));

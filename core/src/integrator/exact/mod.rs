@@ -7,7 +7,8 @@
 //! ([`crate::visibility::classify`]), less the near faces of closed meshes (whose far faces
 //! cast the same shadow, [`crate::prepared::ClosedShells`]); where the projections left do not
 //! overlap (a convex mesh's far faces) they are holes of the light as they are, else the
-//! polygon boolean is `i_overlay`'s. Then
+//! polygon boolean is `i_overlay`'s, given their union's boundary (neighbouring faces' shared
+//! edges cancelled, [`boundary_loops`]). Then
 //! - physical model: Lambert's closed form on each ring of the visible region, holes subtracting
 //!   ([`crate::radiometry::lambert`]);
 //! - classic model: the area average of `n.w` over the visible region, in closed form per ring
@@ -24,9 +25,16 @@ use glam::DVec3;
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
+use rustc_hash::FxHashMap;
+
+/// A 2D point by its coordinates' bits.
+type Key = (u64, u64);
 
 /// At most this many occluder rings are tested for pairwise overlap ([`pairwise_disjoint`]).
 const DISJOINT_TEST_RINGS: usize = 16;
+
+/// How much wider than the light the cone that occluders are cut to is ([`visible_known`]).
+const CONE_MARGIN: f64 = 3.0;
 
 /// Reusable buffers of the exact integrator (one per thread).
 #[derive(Default, Debug)]
@@ -35,6 +43,8 @@ pub struct ExactScratch {
     occluders: Vec<Vec<[f64; 2]>>,
     clip_a: Vec<DVec3>,
     clip_b: Vec<DVec3>,
+    loops: Vec<Vec<[f64; 2]>>,
+    open_edges: FxHashMap<(Key, Key), u32>,
     /// The shadow class [`visible`] found last (`None` where the light faces away or lies
     /// below the horizon, so no class applies).
     pub class: Option<ShadowClass>,
@@ -131,11 +141,24 @@ pub fn visible_known(
         ShadowClass::Umbra => return Visible::None,
         ShadowClass::Penumbra => {}
     }
-    // The shadow volume's side planes (through p, normals pointing inward).
+    // The side planes (through p, normals pointing inward) of a cone over the light enlarged
+    // [`CONE_MARGIN`] times about its centroid. Occluders are cut only where they leave that
+    // cone, so where the light's own cone crosses a fine mesh its faces stay whole (their
+    // shared edges cancel, [`boundary_loops`]) and no cut runs along the light's edges: such a
+    // cut, a polyline within rounding of the light's edge, left the boolean thousands of
+    // slivers (seconds per point on a million-triangle mesh). Every point of the cone lies in
+    // front of `p` (its projection is finite); parts outside the light's own cone, or below
+    // the horizon, project outside the light's region, which the clip to it removes.
+    let c0 = (l[0] + l[1] + l[2]) / 3.0;
+    let wide = l.map(|v| c0 + (v - c0) * CONE_MARGIN);
     let mut sides = [DVec3::ZERO; 3];
     for (k, m) in sides.iter_mut().enumerate() {
-        let c = l[k].cross(l[(k + 1) % 3]);
-        *m = if c.dot(l[(k + 2) % 3]) < 0.0 { -c } else { c };
+        let c = wide[k].cross(wide[(k + 1) % 3]);
+        *m = if c.dot(wide[(k + 2) % 3]) < 0.0 {
+            -c
+        } else {
+            c
+        };
     }
     // A frame on the light's plane for the 2D boolean.
     let e1 = (l[1] - l[0]).normalize();
@@ -162,15 +185,16 @@ pub fn visible_known(
             clip_to_half_space_into(&a, *m, &mut b);
             std::mem::swap(&mut a, &mut b);
         }
-        clip_to_half_space_into(&a, n, &mut b);
-        // In front of the light's plane: ln . (x - l0) >= 0, i.e. clip the translated polygon.
-        a.clear();
-        a.extend(b.iter().map(|x| *x - l[0]));
-        clip_to_half_space_into(&a, ln, &mut b);
-        for x in b.iter_mut() {
-            *x += l[0];
+        // In front of the light's plane: ln . (x - l0) >= 0 (unless the whole polygon is).
+        if a.iter().any(|x| ln.dot(*x - l[0]) < 0.0) {
+            b.clear();
+            b.extend(a.iter().map(|x| *x - l[0]));
+            clip_to_half_space_into(&b, ln, &mut a);
+            for x in a.iter_mut() {
+                *x += l[0];
+            }
         }
-        if b.len() < 3 {
+        if a.len() < 3 {
             continue;
         }
         if scratch.occluders.len() == rings {
@@ -180,7 +204,7 @@ pub fn visible_known(
         // cone every point has ln . x < 0; a vertex at p itself has no direction and is dropped.
         let ring = &mut scratch.occluders[rings];
         ring.clear();
-        ring.extend(b.iter().filter_map(|x| {
+        ring.extend(a.iter().filter_map(|x| {
             let d = ln.dot(*x);
             (d < 0.0).then(|| to2(*x * (-hp / d)))
         }));
@@ -203,22 +227,48 @@ pub fn visible_known(
         return Visible::Full(base);
     }
     let to3 = |q: &[f64; 2]| l[0] + e1 * q[0] + e2 * q[1];
-    // Every projection lies inside `base` (clipped to the cone over the light and the horizon),
-    // so where no two overlap the visible region is `base` with each one as a hole: no boolean.
-    // The pairwise test is quadratic, so only a few rings (a convex mesh's far faces in one
-    // shadow volume) take it; more go to the boolean, whose cost grows as n log n.
-    let size = (l[1] - l[0]).length().max((l[2] - l[0]).length());
-    if occluders.len() <= DISJOINT_TEST_RINGS && pairwise_disjoint(occluders, 1e-9 * size) {
-        let mut shape = Vec::with_capacity(occluders.len() + 1);
-        shape.push(base);
-        shape.extend(occluders.iter().map(|r| r.iter().map(to3).collect()));
-        return Visible::Partial(vec![shape]);
-    }
     let mut subj: Vec<[f64; 2]> = base.iter().map(|y| to2(*y)).collect();
     if signed_area(&subj) < 0.0 {
         subj.reverse();
     }
-    let shapes = subj.overlay(&occluders, OverlayRule::Difference, FillRule::NonZero);
+    // A few rings, cut to the light's region: where no two overlap (a convex mesh's far faces
+    // in one shadow volume) the visible region is the region with each one as a hole, no
+    // boolean. The pairwise test is quadratic, so more rings go to the boolean, whose cost
+    // grows as n log n.
+    if occluders.len() <= DISJOINT_TEST_RINGS {
+        let mut holes: Vec<Vec<[f64; 2]>> = Vec::with_capacity(occluders.len());
+        for r in occluders {
+            let h = clip_to_convex(r, &subj);
+            let area = signed_area(&h);
+            if h.len() >= 3 && area > 0.0 && area.is_finite() {
+                holes.push(h);
+            }
+        }
+        if holes.is_empty() {
+            return Visible::Full(base);
+        }
+        let size = (l[1] - l[0]).length().max((l[2] - l[0]).length());
+        if pairwise_disjoint(&holes, 1e-9 * size) {
+            let mut shape = Vec::with_capacity(holes.len() + 1);
+            shape.push(base);
+            shape.extend(holes.iter().map(|r| r.iter().map(to3).collect()));
+            return Visible::Partial(vec![shape]);
+        }
+    }
+    // The boolean's input is the rings' boundary once neighbouring faces' shared edges
+    // cancel: a fine mesh's silhouette and the cone's cut, not its every face.
+    let mut loops = std::mem::take(&mut scratch.loops);
+    let clip = if boundary_loops(occluders, &mut scratch.open_edges, &mut loops) {
+        &loops[..]
+    } else {
+        occluders
+    };
+    let shapes = if clip.is_empty() {
+        vec![vec![subj]]
+    } else {
+        subj.overlay(&clip, OverlayRule::Difference, FillRule::NonZero)
+    };
+    scratch.loops = loops;
     if shapes.is_empty() {
         return Visible::None;
     }
@@ -256,6 +306,103 @@ fn pairwise_disjoint(rings: &[Vec<[f64; 2]>], eps: f64) -> bool {
             .iter()
             .all(|b| separates(a, b) || separates(b, a))
     })
+}
+
+/// Writes to `out` the closed loops left of `rings` once every edge that also appears reversed
+/// (shared by two neighbouring faces' projections) is cancelled against it, and returns true;
+/// false (and `out` unspecified) only if the edges did not close into loops, which exact
+/// cancellation rules out. A pair of opposite edges adds nothing to any point's winding number,
+/// so the loops' non-zero union is the rings': a fine mesh's silhouette and the cone's cut
+/// instead of its every face. Edges match by their ends' exact bits (a shared vertex projects
+/// to the same bits, and [`clip_to_half_space_into`] cuts a shared edge at the same bits from
+/// either side; where bits still differ both edges stay, which is still right). Every point
+/// keeps as many edges leaving as arriving, so what is left splits into closed loops. `open`
+/// is scratch space. Deterministic: the map's hasher has no random state and only lookups
+/// and the survivors' sorted list decide the loops.
+fn boundary_loops(
+    rings: &[Vec<[f64; 2]>],
+    open: &mut FxHashMap<(Key, Key), u32>,
+    out: &mut Vec<Vec<[f64; 2]>>,
+) -> bool {
+    let key = |p: &[f64; 2]| (p[0].to_bits(), p[1].to_bits());
+    let point = |k: Key| [f64::from_bits(k.0), f64::from_bits(k.1)];
+    open.clear();
+    for r in rings {
+        for i in 0..r.len() {
+            let (a, b) = (key(&r[i]), key(&r[(i + 1) % r.len()]));
+            if a == b {
+                continue; // no length, no winding
+            }
+            match open.get_mut(&(b, a)) {
+                Some(n) if *n > 0 => *n -= 1,
+                _ => *open.entry((a, b)).or_insert(0) += 1,
+            }
+        }
+    }
+    // What is left, as (from, to), sorted by `from`.
+    let mut left: Vec<(Key, Key)> = Vec::new();
+    for (&e, &n) in open.iter() {
+        left.extend(std::iter::repeat_n(e, n as usize));
+    }
+    left.sort_unstable();
+    let mut used = vec![false; left.len()];
+    let mut n = 0;
+    for s in 0..left.len() {
+        if used[s] {
+            continue;
+        }
+        used[s] = true;
+        let start = left[s].0;
+        if out.len() == n {
+            out.push(Vec::new());
+        }
+        let ring = &mut out[n];
+        ring.clear();
+        ring.push(point(start));
+        let mut cur = left[s].1;
+        while cur != start {
+            let first = left.partition_point(|e| e.0 < cur);
+            let Some(j) = (first..left.len())
+                .take_while(|&j| left[j].0 == cur)
+                .find(|&j| !used[j])
+            else {
+                return false;
+            };
+            used[j] = true;
+            ring.push(point(cur));
+            cur = left[j].1;
+        }
+        n += 1;
+    }
+    out.truncate(n);
+    true
+}
+
+/// `ring` clipped to the convex counter-clockwise polygon `hull` (Sutherland–Hodgman).
+fn clip_to_convex(ring: &[[f64; 2]], hull: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut cur = ring.to_vec();
+    let mut next = Vec::with_capacity(ring.len() + hull.len());
+    for i in 0..hull.len() {
+        let (p, q) = (hull[i], hull[(i + 1) % hull.len()]);
+        let side = |v: &[f64; 2]| (q[0] - p[0]) * (v[1] - p[1]) - (q[1] - p[1]) * (v[0] - p[0]);
+        next.clear();
+        for k in 0..cur.len() {
+            let (a, b) = (cur[k], cur[(k + 1) % cur.len()]);
+            let (da, db) = (side(&a), side(&b));
+            if da >= 0.0 {
+                next.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                next.push([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
+            }
+        }
+        std::mem::swap(&mut cur, &mut next);
+        if cur.len() < 3 {
+            break;
+        }
+    }
+    cur
 }
 
 fn signed_area(ring: &[[f64; 2]]) -> f64 {

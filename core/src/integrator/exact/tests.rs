@@ -641,3 +641,155 @@ fn disjoint_rings_are_told_from_overlapping_ones() {
     repeated.insert(1, repeated[0]);
     assert!(!pairwise_disjoint(&[repeated, square(0.0, 0.0)], 1e-9));
 }
+
+/// The winding number of `rings` about `q` (each ring's crossings of the ray to +x).
+fn winding(rings: &[Vec<[f64; 2]>], q: [f64; 2]) -> i64 {
+    let mut w = 0;
+    for r in rings {
+        for i in 0..r.len() {
+            let (a, b) = (r[i], r[(i + 1) % r.len()]);
+            let side = (b[0] - a[0]) * (q[1] - a[1]) - (q[0] - a[0]) * (b[1] - a[1]);
+            if a[1] <= q[1] && b[1] > q[1] && side > 0.0 {
+                w += 1;
+            } else if a[1] > q[1] && b[1] <= q[1] && side < 0.0 {
+                w -= 1;
+            }
+        }
+    }
+    w
+}
+
+#[test]
+fn boundary_loops_keep_every_winding_number_and_drop_shared_edges() {
+    // A 12 x 12 grid of squares cut into triangles (vertices shared bit for bit, as one mesh's
+    // projected faces are), counter-clockwise, with a second grid over part of it and a few
+    // random triangles of either orientation, some repeated.
+    let grid = |n: usize, x0: f64, y0: f64, h: f64| {
+        let v = |i: usize, j: usize| [x0 + i as f64 * h, y0 + j as f64 * h];
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                t.push(vec![v(i, j), v(i + 1, j), v(i + 1, j + 1)]);
+                t.push(vec![v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            }
+        }
+        t
+    };
+    let mut loops = Vec::new();
+    let one = grid(12, 0.0, 0.0, 0.1);
+    let mut open = Default::default();
+    assert!(boundary_loops(&one, &mut open, &mut loops));
+    // Only the square's outline is left: 4 x 12 edges in one loop.
+    assert_eq!(loops.len(), 1);
+    assert_eq!(loops[0].len(), 48);
+    let mut rings = one;
+    rings.extend(grid(7, 0.35, 0.42, 0.13));
+    let mut rng = Rng::new(7);
+    for k in 0..20 {
+        let mut t: Vec<[f64; 2]> = (0..3)
+            .map(|_| {
+                [
+                    rng.uniform() as f64 * 1.6 - 0.3,
+                    rng.uniform() as f64 * 1.6 - 0.3,
+                ]
+            })
+            .collect();
+        if k % 3 == 0 {
+            t.reverse();
+        }
+        if k % 5 == 0 {
+            rings.push(t.clone());
+        }
+        rings.push(t);
+    }
+    assert!(boundary_loops(&rings, &mut open, &mut loops));
+    let edges = |r: &[Vec<[f64; 2]>]| r.iter().map(|r| r.len()).sum::<usize>();
+    assert!(
+        edges(&loops) < edges(&rings) / 4,
+        "{} of {}",
+        edges(&loops),
+        edges(&rings)
+    );
+    for _ in 0..4000 {
+        let q = [
+            rng.uniform() as f64 * 2.0 - 0.5,
+            rng.uniform() as f64 * 2.0 - 0.5,
+        ];
+        assert_eq!(winding(&loops, q), winding(&rings, q), "at {q:?}");
+    }
+}
+
+/// A fine non-convex mesh: the bunny midpoint-subdivided twice (62 976 triangles, the same
+/// surface, up to the f32 rounding of the new vertices) casts the shadow of the bunny of
+/// 3 936, so the exact light is the same at floor points in its penumbra (its union comes from thousands of faces, [`boundary_loops`]); and
+/// both agree with brute-force shadow rays.
+#[test]
+fn a_subdivided_mesh_casts_the_exact_shadow_of_the_coarse_one() {
+    let coarse = crate::scene::procedural::bunny_scene();
+    let mut fine = coarse.clone();
+    let m = &mut fine.meshes[0];
+    m.mesh = crate::scene::procedural::subdivide(&m.mesh, 2);
+    m.materials = vec![m.materials[0]; m.mesh.indices.len()];
+    assert!(m.mesh.indices.len() > 60_000);
+    let (a, b) = (
+        PreparedScene::new(&coarse, LightMode::Area),
+        PreparedScene::new(&fine, LightMode::Area),
+    );
+    let mut r = Rng::new(11);
+    let mut s = ExactScratch::default();
+    let (mut penumbra, mut mc_checked) = (0, 0);
+    for i in 0..14 {
+        for j in 0..12 {
+            // The same floor point in both scenes (the floor's triangles are the same).
+            let (x, z) = (-0.7 + 0.1 * i as f64, -1.5 + 0.11 * j as f64);
+            let (Some((sa, pa)), Some((sp, prim))) = (
+                floor_point(&a, x, 0.04, z, -Vec3::Y),
+                floor_point(&b, x, 0.04, z, -Vec3::Y),
+            ) else {
+                continue;
+            };
+            let (sp, prim) = (&sp, &prim);
+            for (k, lt) in b.lights.area_tris.iter().enumerate() {
+                let li = lt.light as usize;
+                for model in [ShadingModel::Physical, ShadingModel::Classic] {
+                    let want = light_mean(
+                        &a,
+                        &a.area_occluders[li],
+                        &sa,
+                        pa,
+                        &a.lights.area_tris[k].tri,
+                        model,
+                        &mut s,
+                    );
+                    let got =
+                        light_mean(&b, &b.area_occluders[li], sp, *prim, &lt.tri, model, &mut s);
+                    let open = match model {
+                        ShadingModel::Physical => {
+                            unoccluded_irradiance(sp.p, sp.n, &lt.tri) / area(&lt.tri)
+                        }
+                        ShadingModel::Classic => unoccluded_classic(sp.p, sp.n, &lt.tri),
+                    };
+                    assert!(
+                        (got - want).abs() <= 1e-5 * open,
+                        "{model:?} at {}: fine {got}, coarse {want} (open {open})",
+                        sp.p
+                    );
+                    if model == ShadingModel::Physical && got > 0.05 * open && got < 0.95 * open {
+                        penumbra += 1;
+                        if mc_checked < 12 {
+                            let (mc, se) = mc_occluded(&b, sp, &lt.tri, model, 20_000, &mut r);
+                            assert!(
+                                (got - mc).abs() <= 4.0 * se + 1e-6 * mc,
+                                "at {}: exact {got} MC {mc} (se {se})",
+                                sp.p
+                            );
+                            mc_checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(penumbra >= 20, "only {penumbra} penumbra cases");
+    assert_eq!(mc_checked, 12);
+}
