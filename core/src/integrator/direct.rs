@@ -340,6 +340,38 @@ impl Integrator<'_> {
             let e = crate::radiometry::lambert_edges(&scratch.silhouette_edges64, sp.n.as_dvec3());
             return lights.areas[light].radiance * e as f32;
         }
+        // A flat light in penumbra (or not classified): one visible region over its polygon,
+        // which holds its triangles' regions (one gather and one boolean, not one per
+        // triangle; the sum of their terms, as above).
+        if let Some(poly) = self.accel.area_polygons[light].as_ref() {
+            let known = match class {
+                Some(_) if scratch.poly_candidates.len() <= visibility::GATHER_CAP => {
+                    Known::Among(&scratch.poly_candidates)
+                }
+                _ => Known::Nothing,
+            };
+            let m = super::exact::light_mean_polygon(
+                self.accel,
+                occ,
+                sp,
+                self_prim,
+                poly,
+                self.shade.model,
+                known,
+                &mut scratch.exact,
+            );
+            scratch.classes |= match scratch.exact.class {
+                Some(ShadowClass::Lit) => class_bits::LIT,
+                Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
+                Some(ShadowClass::Umbra) => class_bits::UMBRA,
+                None => 0,
+            };
+            let l = &lights.areas[light];
+            return match self.shade.model {
+                ShadingModel::Physical => l.radiance * (poly.area * m) as f32,
+                ShadingModel::Classic => l.color * m as f32,
+            };
+        }
         let mut total = Vec3::ZERO;
         for lt in tris {
             if !faces(&lt.tri) {

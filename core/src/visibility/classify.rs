@@ -115,6 +115,28 @@ pub fn occluder_candidates(
     );
 }
 
+/// [`occluder_candidates`] for a flat light's convex polygon (which its triangles tile): every
+/// triangle that may block some segment from `sp` to a point of `poly`.
+pub fn polygon_occluder_candidates(
+    scene: &Bvh,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    poly: &LightPolygon,
+    out: &mut Vec<u32>,
+) {
+    gather(
+        scene,
+        occ,
+        sp,
+        self_prim,
+        &poly.outline,
+        poly.n,
+        usize::MAX,
+        out,
+    );
+}
+
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
 /// vertices all cross the occluder's interior before the light (the occluder's central projection
 /// is convex, so it then covers the whole light triangle).

@@ -13,7 +13,7 @@ mod volume;
 
 pub use classify::{
     GATHER_CAP, ShadowClass, class_of, classify, classify_polygon, covers, covers_polygon,
-    occluder_candidates,
+    occluder_candidates, polygon_occluder_candidates,
 };
 pub use fast_volume::FastVolume;
 pub use occluders::{Occluders, SHARE_MIN};

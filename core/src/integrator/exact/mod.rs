@@ -15,13 +15,16 @@
 //!   ([`crate::radiometry::classic_ring_integral`]).
 
 use crate::geometry::{ShadingPoint, Triangle};
+use crate::lights::LightPolygon;
 use crate::prepared::PreparedScene;
 use crate::radiometry::{
     classic_ring_integral, clip_to_half_space, clip_to_half_space_into, lambert,
 };
 use crate::scene::ShadingModel;
-use crate::visibility::{Occluders, ShadowClass, class_of, occluder_candidates};
-use glam::DVec3;
+use crate::visibility::{
+    Occluders, ShadowClass, class_of, occluder_candidates, polygon_occluder_candidates,
+};
+use glam::{DVec3, Vec3};
 use i_overlay::core::fill_rule::FillRule;
 use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
@@ -44,7 +47,7 @@ pub struct ExactScratch {
     clip_a: Vec<DVec3>,
     clip_b: Vec<DVec3>,
     loops: Vec<Vec<[f64; 2]>>,
-    open_edges: FxHashMap<(Key, Key), u32>,
+    open_edges: FxHashMap<(Key, Key), i32>,
     /// The shadow class [`visible`] found last (`None` where the light faces away or lies
     /// below the horizon, so no class applies).
     pub class: Option<ShadowClass>,
@@ -61,11 +64,19 @@ pub enum Visible {
     Partial(Vec<Vec<Vec<DVec3>>>),
 }
 
-/// The light triangle relative to `p` in f64, its unit normal (emitting side), and `p`'s height
-/// above its plane; `None` when `p` is on or behind the emitting side.
-fn light_frame(p: DVec3, light: &Triangle) -> Option<([DVec3; 3], DVec3, f64)> {
-    let l = light.v.map(|v| v.as_dvec3() - p);
-    let ln = (l[1] - l[0]).cross(l[2] - l[0]).normalize();
+/// The light's vertices relative to `p` in f64, its unit normal (emitting side: a triangle's
+/// winding, a polygon's `emit`), and `p`'s height above its plane; `None` when `p` is on or
+/// behind the emitting side.
+fn light_frame(p: DVec3, verts: &[Vec3], emit: Vec3) -> Option<(Vec<DVec3>, DVec3, f64)> {
+    let l: Vec<DVec3> = verts.iter().map(|v| v.as_dvec3() - p).collect();
+    let ln = if l.len() == 3 {
+        (l[1] - l[0]).cross(l[2] - l[0]).normalize()
+    } else {
+        // Newell's normal of the convex polygon, toward the emitting side.
+        let s = (0..l.len()).fold(DVec3::ZERO, |s, i| s + l[i].cross(l[(i + 1) % l.len()]));
+        let s = s.normalize();
+        if s.dot(emit.as_dvec3()) < 0.0 { -s } else { s }
+    };
     let hp = -ln.dot(l[0]);
     (hp > 0.0 && hp.is_finite()).then_some((l, ln, hp))
 }
@@ -105,10 +116,42 @@ pub fn visible_known(
     known: Known,
     scratch: &mut ExactScratch,
 ) -> Visible {
+    let gather =
+        |out: &mut Vec<u32>| occluder_candidates(&accel.bvh, occ, sp, self_prim, light, out);
+    visible_in(accel, sp, &light.v, light.n, known, gather, scratch)
+}
+
+/// [`visible_known`] for a flat light's convex polygon `poly` (which its triangles tile): one
+/// gather and one boolean for the whole light, whose region then holds every triangle's.
+pub fn visible_polygon(
+    accel: &PreparedScene,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    poly: &LightPolygon,
+    known: Known,
+    scratch: &mut ExactScratch,
+) -> Visible {
+    let gather =
+        |out: &mut Vec<u32>| polygon_occluder_candidates(&accel.bvh, occ, sp, self_prim, poly, out);
+    visible_in(accel, sp, &poly.verts, poly.n, known, gather, scratch)
+}
+
+/// The visible region of the convex light `verts` (emitting toward `emit`) from `sp`, its
+/// occluders `known` or else listed by `gather`.
+fn visible_in(
+    accel: &PreparedScene,
+    sp: &ShadingPoint,
+    verts: &[Vec3],
+    emit: Vec3,
+    known: Known,
+    gather: impl FnOnce(&mut Vec<u32>),
+    scratch: &mut ExactScratch,
+) -> Visible {
     let p = sp.p.as_dvec3();
     let n = sp.n.as_dvec3();
     scratch.class = None;
-    let Some((l, ln, hp)) = light_frame(p, light) else {
+    let Some((l, ln, hp)) = light_frame(p, verts, emit) else {
         return Visible::None;
     };
     let base = clip_to_half_space(&l, n);
@@ -125,16 +168,9 @@ pub fn visible_known(
             scratch.candidates.extend_from_slice(c);
         }
         // Every possible occluder (no gather cap): each is clipped below.
-        Known::Nothing => occluder_candidates(
-            &accel.bvh,
-            occ,
-            sp,
-            self_prim,
-            light,
-            &mut scratch.candidates,
-        ),
+        Known::Nothing => gather(&mut scratch.candidates),
     }
-    let class = class_of(&accel.bvh, sp.p, &light.v, &scratch.candidates);
+    let class = class_of(&accel.bvh, sp.p, verts, &scratch.candidates);
     scratch.class = Some(class);
     match class {
         ShadowClass::Lit => return Visible::Full(base),
@@ -149,17 +185,15 @@ pub fn visible_known(
     // slivers (seconds per point on a million-triangle mesh). Every point of the cone lies in
     // front of `p` (its projection is finite); parts outside the light's own cone, or below
     // the horizon, project outside the light's region, which the clip to it removes.
-    let c0 = (l[0] + l[1] + l[2]) / 3.0;
-    let wide = l.map(|v| c0 + (v - c0) * CONE_MARGIN);
-    let mut sides = [DVec3::ZERO; 3];
-    for (k, m) in sides.iter_mut().enumerate() {
-        let c = wide[k].cross(wide[(k + 1) % 3]);
-        *m = if c.dot(wide[(k + 2) % 3]) < 0.0 {
-            -c
-        } else {
-            c
-        };
-    }
+    let k = l.len();
+    let c0 = l.iter().sum::<DVec3>() / k as f64;
+    let wide: Vec<DVec3> = l.iter().map(|v| c0 + (*v - c0) * CONE_MARGIN).collect();
+    let sides: Vec<DVec3> = (0..k)
+        .map(|i| {
+            let c = wide[i].cross(wide[(i + 1) % k]);
+            if c.dot(c0) < 0.0 { -c } else { c }
+        })
+        .collect();
     // A frame on the light's plane for the 2D boolean.
     let e1 = (l[1] - l[0]).normalize();
     let e2 = ln.cross(e1);
@@ -173,7 +207,7 @@ pub fn visible_known(
     let mut rings = 0;
     // A closed mesh's near faces cast no shadow its far faces do not cast
     // ([`crate::prepared::ClosedShells`]).
-    let light_bounds = crate::geometry::Bounds3::of_points(light.v);
+    let light_bounds = crate::geometry::Bounds3::of_points(verts.iter().copied());
     for &c in &scratch.candidates {
         let tri = accel.bvh.triangle(c);
         if accel.shells.redundant(c, tri, p, &light_bounds) {
@@ -247,7 +281,7 @@ pub fn visible_known(
         if holes.is_empty() {
             return Visible::Full(base);
         }
-        let size = (l[1] - l[0]).length().max((l[2] - l[0]).length());
+        let size = (1..k).map(|i| (l[i] - l[0]).length()).fold(0.0, f64::max);
         if pairwise_disjoint(&holes, 1e-9 * size) {
             let mut shape = Vec::with_capacity(holes.len() + 1);
             shape.push(base);
@@ -321,28 +355,29 @@ fn pairwise_disjoint(rings: &[Vec<[f64; 2]>], eps: f64) -> bool {
 /// and the survivors' sorted list decide the loops.
 fn boundary_loops(
     rings: &[Vec<[f64; 2]>],
-    open: &mut FxHashMap<(Key, Key), u32>,
+    open: &mut FxHashMap<(Key, Key), i32>,
     out: &mut Vec<Vec<[f64; 2]>>,
 ) -> bool {
     let key = |p: &[f64; 2]| (p[0].to_bits(), p[1].to_bits());
     let point = |k: Key| [f64::from_bits(k.0), f64::from_bits(k.1)];
     open.clear();
+    open.reserve(rings.iter().map(|r| r.len()).sum());
     for r in rings {
         for i in 0..r.len() {
             let (a, b) = (key(&r[i]), key(&r[(i + 1) % r.len()]));
-            if a == b {
-                continue; // no length, no winding
-            }
-            match open.get_mut(&(b, a)) {
-                Some(n) if *n > 0 => *n -= 1,
-                _ => *open.entry((a, b)).or_insert(0) += 1,
+            // Each edge by its ends in order, counted +1 running from the lower end, -1 back.
+            match a.cmp(&b) {
+                std::cmp::Ordering::Less => *open.entry((a, b)).or_insert(0) += 1,
+                std::cmp::Ordering::Greater => *open.entry((b, a)).or_insert(0) -= 1,
+                std::cmp::Ordering::Equal => {} // no length, no winding
             }
         }
     }
     // What is left, as (from, to), sorted by `from`.
     let mut left: Vec<(Key, Key)> = Vec::new();
-    for (&e, &n) in open.iter() {
-        left.extend(std::iter::repeat_n(e, n as usize));
+    for (&(lo, hi), &n) in open.iter() {
+        let e = if n > 0 { (lo, hi) } else { (hi, lo) };
+        left.extend(std::iter::repeat_n(e, n.unsigned_abs() as usize));
     }
     left.sort_unstable();
     let mut used = vec![false; left.len()];
@@ -488,6 +523,34 @@ pub fn light_mean_known(
     match model {
         ShadingModel::Physical => irradiance(&vis, n) / area,
         ShadingModel::Classic => classic_integral(&vis, n, c.normalize()) / area,
+    }
+}
+
+/// [`light_mean_known`] for a flat light's convex polygon `poly` (which its triangles tile):
+/// the mean over the whole polygon, from one visible region ([`visible_polygon`]). Times the
+/// polygon's area it is the sum of its triangles' means times their areas.
+#[allow(clippy::too_many_arguments)]
+pub fn light_mean_polygon(
+    accel: &PreparedScene,
+    occ: &Occluders,
+    sp: &ShadingPoint,
+    self_prim: u32,
+    poly: &LightPolygon,
+    model: ShadingModel,
+    known: Known,
+    scratch: &mut ExactScratch,
+) -> f64 {
+    let vis = visible_polygon(accel, occ, sp, self_prim, poly, known, scratch);
+    if vis == Visible::None {
+        return 0.0;
+    }
+    let n = sp.n.as_dvec3();
+    match model {
+        ShadingModel::Physical => irradiance(&vis, n) / poly.area,
+        ShadingModel::Classic => {
+            let ln = light_frame(sp.p.as_dvec3(), &poly.verts, poly.n).map_or(DVec3::ZERO, |f| f.1);
+            classic_integral(&vis, n, ln) / poly.area
+        }
     }
 }
 

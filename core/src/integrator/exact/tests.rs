@@ -793,3 +793,53 @@ fn a_subdivided_mesh_casts_the_exact_shadow_of_the_coarse_one() {
     assert!(penumbra >= 20, "only {penumbra} penumbra cases");
     assert_eq!(mc_checked, 12);
 }
+
+/// A flat light's visible region taken once over its polygon equals the sum over its
+/// triangles (each triangle's mean times its area), in penumbra too: the seed scene and the
+/// bunny scene, at floor, wall and object points.
+#[test]
+fn a_flat_lights_polygon_region_sums_its_triangles() {
+    let mut r = Rng::new(21);
+    let mut s = ExactScratch::default();
+    for scene in [seed_scene(), crate::scene::procedural::bunny_scene()] {
+        let accel = PreparedScene::new(&scene, LightMode::Area);
+        let points = room_points(&accel, &mut r, [24, 20], [-1.0, 0.085, -1.7, 0.1], 200);
+        let mut penumbra = 0;
+        for (li, poly) in accel.area_polygons.iter().enumerate() {
+            let poly = poly.as_ref().expect("the seed's light is a flat square");
+            let occ = &accel.area_occluders[li];
+            for (sp, prim) in &points {
+                for model in [ShadingModel::Physical, ShadingModel::Classic] {
+                    let whole = poly.area
+                        * light_mean_polygon(
+                            &accel,
+                            occ,
+                            sp,
+                            *prim,
+                            poly,
+                            model,
+                            Known::Nothing,
+                            &mut s,
+                        );
+                    penumbra += (s.class == Some(ShadowClass::Penumbra)) as usize;
+                    let parts: f64 = accel
+                        .lights
+                        .area_tris
+                        .iter()
+                        .filter(|lt| lt.light as usize == li)
+                        .map(|lt| {
+                            area(&lt.tri)
+                                * light_mean(&accel, occ, sp, *prim, &lt.tri, model, &mut s)
+                        })
+                        .sum();
+                    assert!(
+                        (whole - parts).abs() <= 1e-7 * parts.abs().max(1e-3 * poly.area),
+                        "{model:?} at {}: polygon {whole}, triangles {parts}",
+                        sp.p
+                    );
+                }
+            }
+        }
+        assert!(penumbra >= 100, "only {penumbra} penumbra cases");
+    }
+}
