@@ -12,6 +12,16 @@ use crate::scene::ShadingModel;
 use crate::visibility::{self, ShadowClass};
 use glam::{Vec2, Vec3};
 
+/// The [`class_bits`] of the shadow class the exact integrator found (none: no bits).
+fn exact_class_bits(class: Option<ShadowClass>) -> u8 {
+    match class {
+        Some(ShadowClass::Lit) => class_bits::LIT,
+        Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
+        Some(ShadowClass::Umbra) => class_bits::UMBRA,
+        None => 0,
+    }
+}
+
 /// Whether light triangle `tri` can send light to `sp`: `sp` is on its emitting side and some
 /// vertex is above `sp`'s horizon.
 fn faces(sp: &ShadingPoint, tri: &Triangle) -> bool {
@@ -344,6 +354,8 @@ impl Integrator<'_> {
         // which holds its triangles' regions (one gather and one boolean, not one per
         // triangle; the sum of their terms, as above).
         if let Some(poly) = self.accel.area_polygons[light].as_ref() {
+            // The classification's candidates, unless its gather stopped at its cap: then the
+            // list is not complete and the polygon gathers its own, every one.
             let known = match class {
                 Some(_) if scratch.poly_candidates.len() <= visibility::GATHER_CAP => {
                     Known::Among(&scratch.poly_candidates)
@@ -360,12 +372,7 @@ impl Integrator<'_> {
                 known,
                 &mut scratch.exact,
             );
-            scratch.classes |= match scratch.exact.class {
-                Some(ShadowClass::Lit) => class_bits::LIT,
-                Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
-                Some(ShadowClass::Umbra) => class_bits::UMBRA,
-                None => 0,
-            };
+            scratch.classes |= exact_class_bits(scratch.exact.class);
             let l = &lights.areas[light];
             return match self.shade.model {
                 ShadingModel::Physical => l.radiance * (poly.area * m) as f32,
@@ -377,14 +384,11 @@ impl Integrator<'_> {
             if !faces(&lt.tri) {
                 continue;
             }
-            let known = match class {
-                Some(ShadowClass::Lit) => Known::Lit,
-                // The polygon's candidates, unless the gather stopped at its cap: then the
-                // list is not complete and each triangle gathers its own, every one.
-                Some(_) if scratch.poly_candidates.len() <= visibility::GATHER_CAP => {
-                    Known::Among(&scratch.poly_candidates)
-                }
-                _ => Known::Nothing,
+            // (Only a flat light is classified in penumbra, and it was served above.)
+            let known = if class == Some(ShadowClass::Lit) {
+                Known::Lit
+            } else {
+                Known::Nothing
             };
             let m = super::exact::light_mean_known(
                 self.accel,
@@ -397,12 +401,7 @@ impl Integrator<'_> {
                 &mut scratch.exact,
             );
             total += self.shade.area_scale(lt, &lights.areas[light]) * m as f32;
-            scratch.classes |= match scratch.exact.class {
-                Some(ShadowClass::Lit) => class_bits::LIT,
-                Some(ShadowClass::Penumbra) => class_bits::PENUMBRA,
-                Some(ShadowClass::Umbra) => class_bits::UMBRA,
-                None => 0,
-            };
+            scratch.classes |= exact_class_bits(scratch.exact.class);
         }
         total
     }

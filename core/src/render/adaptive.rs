@@ -138,7 +138,7 @@ fn ring(x: usize, y: usize, w: usize, h: usize) -> impl Iterator<Item = Option<u
 /// Per pixel of the image (row-major), whether it is discontinuous with its right and lower
 /// neighbours, kept between one job's passes by [`active_mask`]: that depends only on the two
 /// pixels' first samples ([`PixelGeo::merge`] never changes them), so once both have one the
-/// answer is final, and recomputing it every pass cost 6-9 % of an adaptive render.
+/// answer is final and is not searched for again in later passes.
 #[derive(Debug, Default)]
 pub(super) struct EdgeCache(Vec<u8>);
 

@@ -103,12 +103,13 @@ pub fn occluder_candidates(
     light: &Triangle,
     out: &mut Vec<u32>,
 ) {
+    let outline = Outline::new(&light.v);
     gather(
         scene,
         occ,
         sp,
         self_prim,
-        &Outline::new(&light.v),
+        &outline,
         light.n,
         usize::MAX,
         out,
@@ -125,16 +126,8 @@ pub fn polygon_occluder_candidates(
     poly: &LightPolygon,
     out: &mut Vec<u32>,
 ) {
-    gather(
-        scene,
-        occ,
-        sp,
-        self_prim,
-        &poly.outline,
-        poly.n,
-        usize::MAX,
-        out,
-    );
+    let outline = &poly.outline;
+    gather(scene, occ, sp, self_prim, outline, poly.n, usize::MAX, out);
 }
 
 /// Whether `occluder` hides the whole of `light` from `p`: the rays from `p` to the light's three
