@@ -15,7 +15,7 @@
 //!   ([`crate::radiometry::classic_ring_integral`]).
 
 use crate::geometry::{ShadingPoint, Triangle};
-use crate::lights::LightPolygon;
+use crate::lights::{LightPolygon, MAX_POLYGON};
 use crate::prepared::PreparedScene;
 use crate::radiometry::{
     classic_ring_integral, clip_to_half_space, clip_to_half_space_into, lambert,
@@ -64,11 +64,17 @@ pub enum Visible {
     Partial(Vec<Vec<Vec<DVec3>>>),
 }
 
-/// The light's vertices relative to `p` in f64, its unit normal (emitting side: a triangle's
+/// The light's vertices relative to `p` in f64 (the first `verts.len()`), its unit normal (emitting side: a triangle's
 /// winding, a polygon's `emit`), and `p`'s height above its plane; `None` when `p` is on or
 /// behind the emitting side.
-fn light_frame(p: DVec3, verts: &[Vec3], emit: Vec3) -> Option<(Vec<DVec3>, DVec3, f64)> {
-    let l: Vec<DVec3> = verts.iter().map(|v| v.as_dvec3() - p).collect();
+fn light_frame(p: DVec3, verts: &[Vec3], emit: Vec3) -> Option<([DVec3; MAX_POLYGON], DVec3, f64)> {
+    debug_assert!((3..=MAX_POLYGON).contains(&verts.len()));
+    // (A fixed array: this runs at every exact shading point.)
+    let mut buf = [DVec3::ZERO; MAX_POLYGON];
+    for (b, v) in buf.iter_mut().zip(verts) {
+        *b = v.as_dvec3() - p;
+    }
+    let l = &buf[..verts.len()];
     let ln = if l.len() == 3 {
         (l[1] - l[0]).cross(l[2] - l[0]).normalize()
     } else {
@@ -78,7 +84,7 @@ fn light_frame(p: DVec3, verts: &[Vec3], emit: Vec3) -> Option<(Vec<DVec3>, DVec
         if s.dot(emit.as_dvec3()) < 0.0 { -s } else { s }
     };
     let hp = -ln.dot(l[0]);
-    (hp > 0.0 && hp.is_finite()).then_some((l, ln, hp))
+    (hp > 0.0 && hp.is_finite()).then_some((buf, ln, hp))
 }
 
 /// What is already known of a light triangle's occluders at a shading point.
@@ -151,10 +157,11 @@ fn visible_in(
     let p = sp.p.as_dvec3();
     let n = sp.n.as_dvec3();
     scratch.class = None;
-    let Some((l, ln, hp)) = light_frame(p, verts, emit) else {
+    let Some((buf, ln, hp)) = light_frame(p, verts, emit) else {
         return Visible::None;
     };
-    let base = clip_to_half_space(&l, n);
+    let l = &buf[..verts.len()];
+    let base = clip_to_half_space(l, n);
     if base.len() < 3 {
         return Visible::None;
     }
@@ -181,19 +188,21 @@ fn visible_in(
     // [`CONE_MARGIN`] times about its centroid. Occluders are cut only where they leave that
     // cone, so where the light's own cone crosses a fine mesh its faces stay whole (their
     // shared edges cancel, [`boundary_loops`]) and no cut runs along the light's edges: such a
-    // cut, a polyline within rounding of the light's edge, left the boolean thousands of
-    // slivers (seconds per point on a million-triangle mesh). Every point of the cone lies in
+    // cut, a polyline within rounding of the light's edge, leaves the boolean a sliver between
+    // every cut vertex and the edge. Every point of the cone lies in
     // front of `p` (its projection is finite); parts outside the light's own cone, or below
     // the horizon, project outside the light's region, which the clip to it removes.
     let k = l.len();
     let c0 = l.iter().sum::<DVec3>() / k as f64;
-    let wide: Vec<DVec3> = l.iter().map(|v| c0 + (*v - c0) * CONE_MARGIN).collect();
-    let sides: Vec<DVec3> = (0..k)
-        .map(|i| {
-            let c = wide[i].cross(wide[(i + 1) % k]);
-            if c.dot(c0) < 0.0 { -c } else { c }
-        })
-        .collect();
+    let mut wide = [DVec3::ZERO; MAX_POLYGON];
+    for (w, v) in wide.iter_mut().zip(l) {
+        *w = c0 + (*v - c0) * CONE_MARGIN;
+    }
+    let mut sides = [DVec3::ZERO; MAX_POLYGON];
+    for (i, m) in sides[..k].iter_mut().enumerate() {
+        let c = wide[i].cross(wide[(i + 1) % k]);
+        *m = if c.dot(c0) < 0.0 { -c } else { c };
+    }
     // A frame on the light's plane for the 2D boolean.
     let e1 = (l[1] - l[0]).normalize();
     let e2 = ln.cross(e1);
@@ -215,7 +224,7 @@ fn visible_in(
         }
         a.clear();
         a.extend(tri.v.iter().map(|v| v.as_dvec3() - p));
-        for m in &sides {
+        for m in &sides[..k] {
             clip_to_half_space_into(&a, *m, &mut b);
             std::mem::swap(&mut a, &mut b);
         }
