@@ -83,7 +83,7 @@ fn estimate(model: ShadingModel, sampler: SamplerKind, x: Vec3, sets: u64, n: u3
             classify_shadows: false,
             light_integrator: Default::default(),
             russian_roulette: false,
-            signatures: false,
+            signatures: None,
             gi: Default::default(),
         },
     };

@@ -119,7 +119,7 @@ impl Setup {
                 classify_shadows: classify,
                 light_integrator: integrator,
                 russian_roulette: false,
-                signatures: false,
+                signatures: None,
                 gi: Default::default(),
             },
         };

@@ -201,12 +201,20 @@ pub fn render(a: &RenderArgs) -> Result<()> {
     );
     let npx = settings.width as u64 * settings.height as u64;
     outln!(
-        "skipped: {} shadow rays (lit or umbra), {} reflection rays (Russian roulette), {} pixel samples (adaptive; {:.2} samples per pixel taken of {})",
+        "skipped: {} shadow rays (lit or umbra), {} reflection rays (Russian roulette), {} pixel samples (adaptive; {:.2} samples per pixel taken of {}{})",
         count(rays.shadow_skipped),
         count(rays.reflection_skipped),
         count(rays.samples_skipped),
         (npx * settings.spp as u64 - rays.samples_skipped) as f64 / npx as f64,
-        settings.spp
+        settings.spp,
+        if rays.probes_dropped > 0 {
+            format!(
+                ", and {:.2} per pixel of centre probes dropped",
+                rays.probes_dropped as f64 / npx as f64
+            )
+        } else {
+            String::new()
+        }
     );
     if film.nonfinite > 0 {
         eprintln!(

@@ -17,6 +17,9 @@ pub struct RayCounts {
     pub reflection_skipped: u64,
     /// Pixel samples not taken because adaptive supersampling had stopped the pixel.
     pub samples_skipped: u64,
+    /// Probes of pixel centres traced and then dropped: their pixels were not smooth, and
+    /// took the sequence's samples instead (`render::PassPlan::probe`).
+    pub probes_dropped: u64,
 }
 
 impl RayCounts {
@@ -33,5 +36,6 @@ impl RayCounts {
         self.shadow_skipped += o.shadow_skipped;
         self.reflection_skipped += o.reflection_skipped;
         self.samples_skipped += o.samples_skipped;
+        self.probes_dropped += o.probes_dropped;
     }
 }

@@ -26,7 +26,7 @@
 //! directions they chose are drawn, each in one loop.
 
 use super::packets::PACKET_MIN;
-use super::path::{Path, SURFACE_WEIGHT, fold_surface, surface_key};
+use super::path::{Path, fold_surface, surface_key};
 use super::{Integrator, RayCounts, Scratch};
 use crate::bvh::Hit;
 use crate::geometry::lanes::reflect;
@@ -387,7 +387,11 @@ impl Integrator<'_> {
         out: &mut Round,
     ) -> Vec3 {
         let (ray, beta, v) = (&s.ray, s.beta, s.v);
-        let sign = self.settings.signatures && v.chain && v.chain_weight >= SURFACE_WEIGHT;
+        let sign = v.chain
+            && self
+                .settings
+                .signatures
+                .is_some_and(|w| v.chain_weight >= w);
         let Some(hit) = hit else {
             if sign {
                 p.surfaces = fold_surface(p.surfaces, u64::MAX);

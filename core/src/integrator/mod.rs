@@ -17,7 +17,7 @@ mod record;
 
 pub use counts::RayCounts;
 pub use gi::{GI_RR_DEPTH, cosine_hemisphere};
-pub use path::{GEO_VERTICES, GeoPoint, Path, SURFACE_WEIGHT};
+pub use path::{GEO_VERTICES, GeoPoint, Path, SURFACE_WEIGHT, surface_weight};
 pub use radiosity::{VPL_CLAMP, VPL_PATHS, Vpl, VplSets, trace_vpls};
 pub use record::{DeepLayout, MAX_SLOTTED_LIGHTS, Recorder, Term, light_factors};
 
@@ -58,9 +58,10 @@ pub struct SampleSettings {
     pub light_integrator: LightIntegrator,
     /// Russian roulette on low-weight mirror paths (see [`RR_WEIGHT`]).
     pub russian_roulette: bool,
-    /// Compute each path's surface signature ([`Path::surfaces`]); only adaptive sampling
-    /// reads it, so other renders skip the hashing (then every signature is 1).
-    pub signatures: bool,
+    /// Compute each path's surface signature ([`Path::surfaces`]), counting the surfaces met
+    /// while the path's weight is at least this ([`surface_weight`]); only adaptive sampling
+    /// reads it, so other renders skip the hashing (None: every signature is 1).
+    pub signatures: Option<f32>,
     /// Global illumination.
     pub gi: GiMode,
 }
@@ -110,7 +111,7 @@ pub struct Scratch {
     /// reaches it, or the ray hit a light or nothing).
     pub primary_class: u8,
     /// After [`Integrator::radiance`]: a hash of the surfaces the path met while its weight
-    /// was at least [`SURFACE_WEIGHT`] (never 0). Two samples with different signatures saw
+    /// was at least [`SampleSettings::signatures`] (never 0). Two samples with different signatures saw
     /// different surfaces, so an edge lies between them even where their colors agree.
     pub surfaces: u64,
     /// When present, paths record their terms for the deep framebuffer here.

@@ -40,7 +40,7 @@ impl Integrator<'_> {
         // extras (signatures, roulette, deep records; shadow classification on).
         let lanes_ok = self.accel.lights.area_tris.is_empty()
             && self.settings.classify_shadows
-            && !self.settings.signatures
+            && self.settings.signatures.is_none()
             && !self.settings.russian_roulette
             && self.settings.gi == super::GiMode::Off
             && scratch.record.is_none();

@@ -10,9 +10,19 @@ use crate::prepared::Prim;
 use crate::sampling::{PointSetKey, hash};
 use glam::Vec3;
 
-/// Path weights from which the surfaces met count in [`Scratch::surfaces`]: the first hit and
-/// mirror images that still contribute at least 4 % of it.
+/// The largest path weight below which the surfaces met stop counting in
+/// [`Scratch::surfaces`]: the first hit and mirror images that still contribute at least 1 %
+/// of it, fewer where adaptive sampling asks for less noise ([`surface_weight`]).
 pub const SURFACE_WEIGHT: f32 = 0.01;
+
+/// The path weight from which surfaces count in an adaptive render's signatures at noise
+/// threshold `tau`: an edge in a mirror image weighted `w` moves a pixel's mean by about `w`
+/// times the edge's contrast, so images weighted below the threshold cannot move it by more
+/// than the threshold asks (for contrasts up to the pixel's own level; a light seen in a
+/// mirror counts by its radiance).
+pub fn surface_weight(tau: f32) -> f32 {
+    tau.clamp(1e-6, SURFACE_WEIGHT)
+}
 
 /// Folds surface `key` into a path signature.
 #[inline]
@@ -61,11 +71,11 @@ pub struct Path {
     /// Once done: the [`class_bits`] of the first hit (0: no light reaches it, or the ray hit a
     /// light or nothing).
     pub primary_class: u8,
-    /// Once done: a hash of the surfaces met while the weight was at least [`SURFACE_WEIGHT`]
+    /// Once done: a hash of the surfaces met while the weight was at least [`SampleSettings::signatures`]
     /// (never 0), as [`Scratch::surfaces`]; 1 unless [`SampleSettings::signatures`].
     pub surfaces: u64,
     /// Once done, with signatures: the first [`GEO_VERTICES`] surface vertices met while the
-    /// weight was at least [`SURFACE_WEIGHT`] (where [`Path::surfaces`] holds only their
+    /// weight was at least [`SampleSettings::signatures`] (where [`Path::surfaces`] holds only their
     /// materials, so that a curved mesh's triangles are one surface).
     pub geo: [GeoPoint; GEO_VERTICES],
     /// Once done: whether some light term along the path came from random samples (so its
@@ -156,9 +166,11 @@ impl Integrator<'_> {
     ) {
         let p = path;
         let bvh = &self.accel.bvh;
-        let sign = self.settings.signatures;
+        // (Without signatures nothing counts: no weight reaches infinity.)
+        let min_weight = self.settings.signatures.unwrap_or(f32::INFINITY);
+        let sign = self.settings.signatures.is_some();
         let Some(hit) = hit else {
-            if sign && p.weight >= SURFACE_WEIGHT {
+            if p.weight >= min_weight {
                 p.surfaces = fold_surface(p.surfaces, u64::MAX);
             }
             return p.end();
@@ -178,7 +190,7 @@ impl Integrator<'_> {
             }
             _ => p.weight,
         };
-        if sign && seen >= SURFACE_WEIGHT {
+        if seen >= min_weight {
             let id = match prim {
                 Prim::Emitter(i) => 1 << 15 | i as u64,
                 Prim::Surface(m) => m as u64,
@@ -257,7 +269,7 @@ impl Integrator<'_> {
                     p.primary_class = scratch.classes;
                 }
                 p.noisy |= scratch.noisy;
-                if sign && p.weight >= SURFACE_WEIGHT {
+                if p.weight >= min_weight {
                     // A shadow's edge is an edge too.
                     p.surfaces = fold_surface(p.surfaces, scratch.classes as u64);
                 }

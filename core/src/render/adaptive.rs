@@ -8,11 +8,20 @@ use rayon::prelude::*;
 use std::sync::Mutex;
 
 /// Samples after which a pixel that lies inside one smooth surface with one shadow class and
-/// no sampling noise, in a neighbourhood of the same, stops: its first sample and that
-/// sample's reflection through the pixel's centre ([`PixelTake::Pair`]), whose mean is exact
-/// for an integrand linear over the pixel. Every other pixel's samples are the plain
-/// render's, so an edge pixel keeps the sequence's strata whole.
+/// no sampling noise, in a neighbourhood of the same, stops in a progressive plan (a final
+/// render's probe pass stops it at its centre sample instead, [`super::PassPlan::probe`]):
+/// its first sample and that sample's reflection through the pixel's centre
+/// ([`PixelTake::Pair`]), whose mean is exact for an integrand linear over the pixel. Every
+/// other pixel's samples are the plain render's, so an edge pixel keeps the sequence's strata
+/// whole.
 pub const SMOOTH_SPP: u32 = 2;
+
+/// How far from its pixel's mean a kept probe may be, relative to it (floored at 1e-3): the
+/// midpoint rule's error over a smooth integrand is its curvature over the pixel, about a
+/// 24th of the second differences of the neighbours' probes, at most an 8th where the
+/// integrand has a kink (a visibility event in a penumbra); a pixel whose second differences
+/// allow more takes the sequence's samples instead.
+const PROBE_TOLERANCE: f64 = 1e-4;
 
 /// Normals closer than this (cosine, about 8 degrees) belong to one smooth surface: a fine
 /// mesh's neighbouring facets do, a crease or a coarse facet's edge does not.
@@ -98,6 +107,9 @@ pub struct PixelStats {
     pub sum2: f64,
     /// What the samples saw ([`super::tile::TileResult::geo`]).
     pub geo: PixelGeo,
+    /// The pixel kept its probe ([`super::PixelTake::Kept`]) and is done: its one sample is
+    /// the midpoint rule over a smooth pixel, not a draw whose variance `n` could tell.
+    pub kept: bool,
 }
 
 impl PixelStats {
@@ -160,7 +172,7 @@ impl EdgeCache {
 ///   neighbours next to each other are discontinuous ([`PixelGeo::continuous`]: depth or
 ///   normal jumps, other materials or shadow classes, also in the mirror image), and no
 ///   neighbour's light was sampled. It completes its antithetic pair ([`PixelTake::Pair`])
-///   and stops: its integrand is smooth over the pixel. An edge through the pixel, or next to
+///   and stops: its integrand is smooth over the pixel (after a probe pass, below). An edge through the pixel, or next to
 ///   it, splits its ring of neighbours into two arcs, so it is never smooth.
 /// - otherwise it gets at least `min_spp` samples, and goes on while some neighbour's
 ///   estimated relative error ([`PixelStats::relative_error`]) exceeds the threshold
@@ -169,6 +181,11 @@ impl EdgeCache {
 ///   while a sliver of an edge between two neighbours that its samples might have missed
 ///   could cost more than the threshold.
 ///
+/// After a probe pass (`after_probe`, every pixel's one sample at its centre), a smooth pixel
+/// whose neighbours' probes bound the midpoint rule's error within [`PROBE_TOLERANCE`] keeps
+/// its probe ([`PixelTake::Kept`]) and is done; every other pixel drops it and takes the
+/// pass's samples (the caller forgets its probe's statistics but not what it saw).
+///
 /// With `pixel_center` (no antialiasing) and under global illumination (every sample noisy)
 /// the smooth rule is off and only the variance rule decides.
 pub(super) fn active_mask(
@@ -176,6 +193,7 @@ pub(super) fn active_mask(
     stats: &[Mutex<Vec<PixelStats>>],
     s: &RenderSettings,
     edges: &mut EdgeCache,
+    after_probe: bool,
 ) -> Vec<PixelTake> {
     let (w, h) = (s.width as usize, s.height as usize);
     // Each pixel's statistics where they are, in its tile's (no copy of the whole image:
@@ -210,6 +228,7 @@ pub(super) fn active_mask(
     #[derive(Clone, Copy, Default)]
     struct Px {
         n: u32,
+        kept: bool,
         mean: f64,
         unconverged: bool,
         uneven: bool,
@@ -245,8 +264,9 @@ pub(super) fn active_mask(
                 };
                 *o = Px {
                     n: p.n,
+                    kept: p.kept,
                     mean: mean(p),
-                    unconverged: p.relative_error() > tau,
+                    unconverged: !p.kept && p.relative_error() > tau,
                     uneven: p.geo.mixed || p.geo.noisy,
                     right: across(right, EdgeCache::RIGHT),
                     down: across(down, EdgeCache::DOWN),
@@ -269,6 +289,10 @@ pub(super) fn active_mask(
         for (x, o) in row.iter_mut().enumerate() {
             let i = y * w + x;
             let n = px[i].n;
+            if px[i].kept {
+                *o = PixelTake::Skip;
+                continue;
+            }
             if n == 0 {
                 *o = PixelTake::All;
                 continue;
@@ -314,7 +338,20 @@ pub(super) fn active_mask(
             // cost `delta / n`.
             let level = (level / count.max(1) as f64).abs().max(1e-3);
             let sliver = !s.pixel_center && delta / (n as f64 * level) > tau;
-            *o = if smooth {
+            *o = if after_probe {
+                // (Pixels on the image's border have no second differences: never kept.)
+                let flat = smooth && x > 0 && y > 0 && x + 1 < w && y + 1 < h && {
+                    let c = px[i].mean;
+                    let d2x = px[i - 1].mean + px[i + 1].mean - 2.0 * c;
+                    let d2y = px[i - w].mean + px[i + w].mean - 2.0 * c;
+                    (d2x.abs() + d2y.abs()) / 8.0 <= PROBE_TOLERANCE * c.abs().max(1e-3)
+                };
+                if flat {
+                    PixelTake::Kept
+                } else {
+                    PixelTake::All
+                }
+            } else if smooth {
                 if n < SMOOTH_SPP {
                     PixelTake::Pair
                 } else {

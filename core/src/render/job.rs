@@ -5,7 +5,7 @@
 
 use super::adaptive::{EdgeCache, PixelStats, active_mask};
 use super::plan::PassPlan;
-use super::tile::{RenderContext, Tile, TileResult, render_tile, tiles};
+use super::tile::{PixelTake, RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::color::luminance;
 use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
@@ -236,6 +236,13 @@ fn run(
         Vec::new()
     };
     let mut edges = EdgeCache::default();
+    // Per tile, the probe pass's result until the next pass keeps or drops it per pixel.
+    let probes: Vec<Mutex<Option<TileResult>>> = if plan.iter().any(|p| p.probe) {
+        all.iter().map(|_| Mutex::new(None)).collect()
+    } else {
+        Vec::new()
+    };
+    let slots = ctx.deep.map_or(0, |l| l.slots());
     let mut rays = RayCounts::default();
     let mut completed = true;
     for (pi, pass) in plan.iter().enumerate() {
@@ -250,10 +257,11 @@ fn run(
             &all
         };
         let adaptive = !stats.is_empty() && !pass.preview && scale == 1;
+        let after_probe = pi > 0 && plan[pi - 1].probe && !probes.is_empty();
         // Which pixels still need samples, decided from every pass before this one.
-        // (Every pixel takes the first sample.)
-        let mask = (adaptive && pass.samples.start >= 1)
-            .then(|| pool.install(|| active_mask(&all, &stats, s, &mut edges)));
+        // (Every pixel takes the first sample, or the probe.)
+        let mask = (adaptive && (pass.samples.start >= 1 || after_probe))
+            .then(|| pool.install(|| active_mask(&all, &stats, s, &mut edges, after_probe)));
         let woken = AtomicBool::new(false);
         let pass_rays = pool.install(|| {
             pass_tiles
@@ -272,11 +280,8 @@ fn run(
                     if ctx.region.is_some_and(|r| !r.meets(&shown)) {
                         return RayCounts::default();
                     }
-                    let mut tile_stats = adaptive.then(|| match stats[ti].lock() {
-                        Ok(g) => g,
-                        Err(p) => p.into_inner(),
-                    });
-                    let takes: Option<Vec<super::PixelTake>> = mask.as_ref().map(|m| {
+                    let mut tile_stats = adaptive.then(|| lock(&stats[ti]));
+                    let mut takes: Option<Vec<PixelTake>> = mask.as_ref().map(|m| {
                         let w = s.width as usize;
                         (0..tile.h as usize)
                             .flat_map(|ty| {
@@ -285,6 +290,23 @@ fn run(
                             })
                             .collect()
                     });
+                    if pass.probe && adaptive {
+                        takes = Some(vec![PixelTake::Centre; (tile.w * tile.h) as usize]);
+                    }
+                    // A dropped probe leaves no statistics (what it saw stays: the edges
+                    // found from it are kept); a kept one is the pixel's last word.
+                    if let (true, Some(st), Some(t)) = (after_probe, tile_stats.as_mut(), &takes) {
+                        for (p, take) in st.iter_mut().zip(t) {
+                            if *take == PixelTake::Kept {
+                                p.kept = true;
+                            } else {
+                                *p = PixelStats {
+                                    geo: p.geo,
+                                    ..Default::default()
+                                };
+                            }
+                        }
+                    }
                     mark(&in_flight, generation, shown, true);
                     let result = render_tile(
                         &ctx,
@@ -306,6 +328,26 @@ fn run(
                             p.geo.merge(&r.geo[k]);
                         }
                     }
+                    let result = match result {
+                        Some(r) if pass.probe && adaptive => {
+                            // Kept for the next pass, not sent: only a kept probe is part of
+                            // the estimate.
+                            let counts = r.rays;
+                            *lock(&probes[ti]) = Some(r);
+                            return counts;
+                        }
+                        Some(mut r) if after_probe => {
+                            if let (Some(p), Some(t)) = (lock(&probes[ti]).take(), &takes) {
+                                r.keep_probe(&p, slots, |k| t[k] == PixelTake::Kept);
+                                r.rays.probes_dropped += (0..t.len())
+                                    .filter(|&k| t[k] != PixelTake::Kept && p.n[k] > 0)
+                                    .count()
+                                    as u64;
+                            }
+                            Some(r)
+                        }
+                        r => r,
+                    };
                     match result {
                         Some(mut r) => {
                             r.generation = generation;
@@ -359,6 +401,14 @@ fn scaled_tile(tile: Tile, scale: u32, width: u32, height: u32) -> Tile {
         y0,
         w: (tile.w * scale).min(width.saturating_sub(x0)),
         h: (tile.h * scale).min(height.saturating_sub(y0)),
+    }
+}
+
+/// A lock whose holder never panics while holding it; if one did, its data is still whole.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    match m.lock() {
+        Ok(g) => g,
+        Err(p) => p.into_inner(),
     }
 }
 

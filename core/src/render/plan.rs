@@ -16,6 +16,13 @@ pub struct PassPlan {
     /// Resolution divisor: 1 traces every pixel; `s > 1` traces one sample per `s` x `s` block
     /// of pixels (previews only, so a change shows over the whole image at once).
     pub scale: u32,
+    /// A probe of an adaptive final render: one sample through every pixel's centre, kept by
+    /// the job and not sent. The next pass decides from them which pixels are smooth: those
+    /// keep their centre sample as their whole estimate (the midpoint rule, exact for an
+    /// integrand linear over the pixel) and it goes to the film with that pass's tile; every
+    /// other pixel's probe is dropped and it takes the sequence's samples from 0, as the plain
+    /// render does.
+    pub probe: bool,
 }
 
 impl PassPlan {
@@ -31,6 +38,7 @@ impl PassPlan {
             light_samples: settings.light_samples,
             preview: false,
             scale: 1,
+            probe: false,
         }
     }
 }
@@ -65,6 +73,7 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
             light_samples: settings.light_samples.min(4),
             preview: true,
             scale: PREVIEW_SCALE,
+            probe: false,
         });
     }
     if settings.light_samples > 8 {
@@ -73,6 +82,7 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
             light_samples: 4,
             preview: true,
             scale: 1,
+            probe: false,
         });
     }
     out.extend(progressive_passes(settings));
@@ -93,12 +103,27 @@ fn progressive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
     })
 }
 
-/// Adaptive passes of a final render, where nobody watches them: every pixel's first sample
-/// (from which smooth pixels are found: they complete their pair in the next pass and stop),
-/// then up to `min_spp` (no other pixel can stop before), then passes that grow the samples
-/// by about half each, so that a pixel stops within about a third of its samples of where its
-/// error crossed the threshold (doubling overshoots by up to half).
+/// Adaptive passes of a final render, where nobody watches them: a probe of every pixel's
+/// centre ([`PassPlan::probe`], where [`RenderSettings::probes`]; smooth pixels stop at it),
+/// else every pixel's first sample (smooth pixels complete their pair in the next pass and
+/// stop); then up to `min_spp` (no other pixel can stop before), then passes that grow the
+/// samples by about half each, so that a pixel stops within about a third of its samples of
+/// where its error crossed the threshold (doubling overshoots by up to half).
 fn adaptive_passes(settings: &RenderSettings) -> Vec<PassPlan> {
+    if settings.probes() {
+        let mut out = vec![PassPlan {
+            probe: true,
+            ..PassPlan::of(settings, 0..1)
+        }];
+        out.extend(passes(settings, |done| {
+            if done < settings.min_spp {
+                settings.min_spp
+            } else {
+                done + (done / 2).max(1)
+            }
+        }));
+        return out;
+    }
     passes(settings, |done| {
         if done == 0 {
             1

@@ -148,4 +148,15 @@ impl RenderSettings {
     pub fn adaptive(&self) -> bool {
         self.noise_threshold > 0.0 && self.min_spp < self.spp
     }
+
+    /// Whether an adaptive final render starts with a probe pass of pixel centres
+    /// ([`crate::render::PassPlan::probe`]): only where smooth pixels can stop (antialiased,
+    /// no global illumination) and pixel positions are the scrambled sequence's (a
+    /// `random_pixels` ground truth keeps its uniform positions).
+    pub fn probes(&self) -> bool {
+        self.adaptive()
+            && !self.pixel_center
+            && !self.random_pixels
+            && self.gi == crate::scene::GiMode::Off
+    }
 }

@@ -202,6 +202,55 @@ pub enum PixelTake {
     /// [`super::adaptive::SMOOTH_SPP`]). Each of the two is uniform over the pixel, so the
     /// pair is unbiased, and its mean is exact for an integrand linear over the pixel.
     Pair,
+    /// One sample through the pixel's centre (a probe pass's, [`super::PassPlan::probe`]),
+    /// with sample 0's light samples.
+    Centre,
+    /// Nothing traced: the pixel is smooth and its probe sample stands for its sample 0 (the
+    /// job adds it to the tile, [`TileResult::keep_probe`]).
+    Kept,
+}
+
+/// Where a pixel sample goes in its pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Place {
+    /// The sequence's point for its index.
+    Sequence,
+    /// Sample 0's point reflected through the centre ([`PixelTake::Pair`]).
+    Reflected,
+    /// The centre ([`PixelTake::Centre`]).
+    Centre,
+}
+
+impl TileResult {
+    /// Moves the pixels of `probe` (the same tile's probe pass) for which `kept` holds into
+    /// this result, whose own samples of them must be none: their colors, counts, classes,
+    /// what they saw and their deep terms (`slots` values per entry). (A kept pixel's probe
+    /// was finite: a pixel without samples is never kept.)
+    pub fn keep_probe(&mut self, probe: &TileResult, slots: usize, kept: impl Fn(usize) -> bool) {
+        debug_assert_eq!(self.tile, probe.tile);
+        for k in (0..self.n.len()).filter(|&k| kept(k)) {
+            debug_assert_eq!(self.n[k], 0);
+            self.sum[k] += probe.sum[k];
+            self.sum_lum2[k] += probe.sum_lum2[k];
+            self.n[k] += probe.n[k];
+            self.class[k] |= probe.class[k];
+            if let (Some(g), Some(p)) = (self.geo.get_mut(k), probe.geo.get(k)) {
+                g.merge(p);
+            }
+        }
+        if let (Some(d), Some(p)) = (self.deep.as_deref_mut(), probe.deep.as_deref()) {
+            let mut out = DeepTile::default();
+            out.offsets.push(0);
+            for k in 0..self.n.len() {
+                let src = if kept(k) { p } else { &*d };
+                let (a, b) = (src.offsets[k] as usize, src.offsets[k + 1] as usize);
+                out.keys.extend_from_slice(&src.keys[a..b]);
+                out.vals.extend_from_slice(&src.vals[a * slots..b * slots]);
+                out.offsets.push(out.keys.len() as u32);
+            }
+            *d = out;
+        }
+    }
 }
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
@@ -269,7 +318,9 @@ fn render_tile_with<I: Intersector>(
             classify_shadows: s.classify_shadows,
             light_integrator: s.light_integrator,
             russian_roulette: s.russian_roulette && s.light_integrator == LightIntegrator::Sampled,
-            signatures: s.adaptive(),
+            signatures: s
+                .adaptive()
+                .then(|| crate::integrator::surface_weight(s.noise_threshold)),
             // GI is defined for the physical model only (the classic model stays the seed's).
             gi: if s.model == crate::scene::ShadingModel::Physical {
                 s.gi
@@ -365,9 +416,9 @@ fn render_tile_with<I: Intersector>(
     };
     // Pixel samples wait here in fours for their positions, which are computed four at a time
     // (`pixel_samples4`); paths are pushed in the same order as one at a time.
-    let mut pending: Vec<(u32, u64, u64, [f32; 4], bool)> = Vec::with_capacity(4);
+    let mut pending: Vec<(u32, u64, u64, [f32; 4], Place)> = Vec::with_capacity(4);
     type Flush<'f> = dyn FnMut(&mut Vec<Path>, &mut Vec<u32>, &mut TileResult) + 'f;
-    let push_pending = |pending: &mut Vec<(u32, u64, u64, [f32; 4], bool)>,
+    let push_pending = |pending: &mut Vec<(u32, u64, u64, [f32; 4], Place)>,
                         paths: &mut Vec<Path>,
                         owner: &mut Vec<u32>,
                         out: &mut TileResult,
@@ -390,17 +441,19 @@ fn render_tile_with<I: Intersector>(
         } else {
             // A pair's second sample is the reflection of sample 0.
             let lane = |l: usize| {
-                pending
-                    .get(l)
-                    .map_or((0, 0), |p| (p.1, if p.4 { 0 } else { p.2 }))
+                pending.get(l).map_or((0, 0), |p| {
+                    (p.1, if p.4 == Place::Reflected { 0 } else { p.2 })
+                })
             };
             let mut offs = pixel_samples4(
                 std::array::from_fn(|l| lane(l).0),
                 std::array::from_fn(|l| lane(l).1),
             );
             for (o, p) in offs.iter_mut().zip(pending.iter()) {
-                if p.4 {
-                    *o = glam::Vec2::ONE - *o;
+                match p.4 {
+                    Place::Sequence => {}
+                    Place::Reflected => *o = glam::Vec2::ONE - *o,
+                    Place::Centre => *o = glam::Vec2::splat(0.5),
                 }
             }
             offs
@@ -436,15 +489,25 @@ fn render_tile_with<I: Intersector>(
             let k = (ty * tile.w + tx) as usize;
             let take = takes.map_or(PixelTake::All, |a| a[k]);
             let mine = match take {
-                PixelTake::Skip => 0..0,
+                PixelTake::Skip | PixelTake::Kept => 0..0,
                 PixelTake::All => samples.clone(),
                 PixelTake::Pair => samples.start.max(1)..samples.end.min(2),
+                PixelTake::Centre => 0..1,
             };
-            out.rays.samples_skipped += (samples.len() - mine.len()) as u64;
-            let pair = take == PixelTake::Pair && !s.pixel_center && !s.random_pixels;
+            // A probe is not a sample of the sequence; a kept probe is the pixel's sample 0.
+            if take != PixelTake::Centre {
+                let probed = take == PixelTake::Kept && samples.contains(&0);
+                out.rays.samples_skipped += (samples.len() - mine.len() - probed as usize) as u64;
+            }
+            let place = match take {
+                _ if s.pixel_center || s.random_pixels => Place::Sequence,
+                PixelTake::Pair => Place::Reflected,
+                PixelTake::Centre => Place::Centre,
+                _ => Place::Sequence,
+            };
             for sample in mine {
                 let block = [bx as f32, by as f32, bw, bh];
-                pending.push((k as u32, pixel, sample as u64, block, pair));
+                pending.push((k as u32, pixel, sample as u64, block, place));
                 if pending.len() == 4 {
                     push_pending(&mut pending, &mut paths, &mut owner, &mut out, &mut flush);
                 }

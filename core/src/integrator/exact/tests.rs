@@ -332,7 +332,7 @@ fn sampled_error(
             max_depth: 0,
             light_integrator: li,
             russian_roulette: false,
-            signatures: false,
+            signatures: None,
             gi: Default::default(),
             // Trace every shadow ray: this measures the samplers themselves.
             classify_shadows: false,
@@ -521,7 +521,7 @@ triangles = [
             max_depth: 0,
             light_integrator: LightIntegrator::Exact,
             russian_roulette: false,
-            signatures: false,
+            signatures: None,
             gi: Default::default(),
             classify_shadows: classify,
         },

@@ -184,9 +184,11 @@ fn many_lights_reshade_materials_and_refuse_light_colors() {
 fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
     let scene = seed_scene();
     let mut s = settings(&scene, LightMode::Area, ShadingModel::Classic, 3);
+    // (Pixels small enough for some to keep their probe.)
+    (s.width, s.height) = (160, 120);
     s.spp = 12;
-    // (The second pass, samples 1 and 2, tells a pixel that took the pass from one that
-    // completed its pair.)
+    // (The pass after the probe, samples 0 to 2, tells a pixel that took the pass from one
+    // that kept its probe.)
     s.min_spp = 3;
     s.noise_threshold = 0.05;
     let ctx = RenderContext::new(&scene, &s)
@@ -197,9 +199,10 @@ fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
     let mut took: Vec<(u32, crate::render::Tile, Vec<PixelTake>)> = Vec::new();
     let (mut film, _) = run_to_film(Arc::new(ctx), plan.clone(), 2, |ev| {
         if let crate::render::RenderEvent::Tile(t) = ev {
-            // What each pixel took: nothing, the pass, or (one sample of a longer pass) the
-            // second of its antithetic pair.
+            // What each pixel took: nothing, the pass, or (one sample of a longer pass) its
+            // probe, kept, right after the probe pass, else the second of its antithetic pair.
             let len = plan[t.pass as usize].samples.len() as u32;
+            let after_probe = t.pass > 0 && plan[t.pass as usize - 1].probe;
             took.push((
                 t.pass,
                 t.tile,
@@ -207,6 +210,7 @@ fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
                     .map(|&n| match n {
                         0 => PixelTake::Skip,
                         n if n == len => PixelTake::All,
+                        1 if after_probe => PixelTake::Centre,
                         _ => PixelTake::Pair,
                     })
                     .collect::<Vec<_>>(),
@@ -218,6 +222,7 @@ fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
         .map(|(x, y)| film.samples(x, y))
         .collect();
     assert!(counts.iter().any(|&n| n < s.spp) && counts.contains(&s.spp));
+    assert!(counts.contains(&1), "no pixel kept its probe");
     let by_samples = |scene: &Scene| {
         let ctx = RenderContext::new(scene, &s);
         let mut want = Film::new(s.width, s.height);

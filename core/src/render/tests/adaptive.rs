@@ -1,9 +1,9 @@
 //! Adaptive supersampling: where samples go, and that the image converges.
 
 use super::*;
-use crate::render::PixelTake::{self, All, Pair, Skip};
+use crate::render::PixelGeo;
+use crate::render::PixelTake::{self, All, Kept, Pair, Skip};
 use crate::render::adaptive::active_mask;
-use crate::render::{PixelGeo, SMOOTH_SPP};
 
 /// A signature the edge test marks as a row of mixed pixels.
 const MIXED: u64 = u64::MAX;
@@ -13,8 +13,9 @@ use crate::scene::{SamplerKind, ShadingModel, seed_scene};
 fn adaptive_sampling_never_starves_a_pixel_and_spends_where_the_noise_is() {
     let scene = seed_scene();
     let mut s = small(&scene);
-    s.width = 64;
-    s.height = 48;
+    // (Big enough pixels curve too much for the midpoint rule: few would keep their probe.)
+    s.width = 192;
+    s.height = 144;
     s.spp = 32;
     s.min_spp = 4;
     s.noise_threshold = 0.02;
@@ -25,12 +26,12 @@ fn adaptive_sampling_never_starves_a_pixel_and_spends_where_the_noise_is() {
             n.push(film.samples(x, y));
         }
     }
-    // Smooth pixels stop after their antithetic pair, the others after `min_spp` at least.
+    // Smooth pixels stop at their probe, the others after `min_spp` at least.
     assert!(
-        n.iter().all(|&k| k == SMOOTH_SPP || (4..=32).contains(&k)),
+        n.iter().all(|&k| k == 1 || (4..=32).contains(&k)),
         "a pixel outside [min, max]"
     );
-    let smooth = n.iter().filter(|&&k| k == SMOOTH_SPP).count();
+    let smooth = n.iter().filter(|&&k| k == 1).count();
     let at_max = n.iter().filter(|&&k| k == 32).count();
     assert!(
         smooth > n.len() / 4,
@@ -42,10 +43,10 @@ fn adaptive_sampling_never_starves_a_pixel_and_spends_where_the_noise_is() {
 }
 
 /// Ambient light only: no noise anywhere and one color per surface. Pixels inside a wall stop
-/// after their pair, pixels along the room's creases after `min_spp` (their neighbours'
+/// at their probe, pixels along the room's creases after `min_spp` (their neighbours'
 /// means agree across the crease, so no sliver can matter).
 #[test]
-fn a_uniform_scene_stops_at_the_pilot_inside_surfaces_and_at_the_minimum_on_creases() {
+fn a_uniform_scene_stops_at_the_probe_inside_surfaces_and_at_the_minimum_on_creases() {
     let mut scene = seed_scene();
     scene.point_lights.clear();
     scene.area_lights.clear();
@@ -62,20 +63,20 @@ fn a_uniform_scene_stops_at_the_pilot_inside_surfaces_and_at_the_minimum_on_crea
     s.noise_threshold = 1e-3;
     let (film, rays) = render_counted(&scene, &s);
     let mut taken = 0u64;
-    let (mut two, mut three) = (0, 0);
+    let (mut one, mut three) = (0, 0);
     for y in 0..s.height {
         for x in 0..s.width {
             let k = film.samples(x, y);
-            assert!(k == 2 || k == 3, "pixel ({x}, {y}): {k} samples");
-            (two, three) = if k == 2 {
-                (two + 1, three)
+            assert!(k == 1 || k == 3, "pixel ({x}, {y}): {k} samples");
+            (one, three) = if k == 1 {
+                (one + 1, three)
             } else {
-                (two, three + 1)
+                (one, three + 1)
             };
             taken += k as u64;
         }
     }
-    assert!(two > 4 * three, "{two} smooth pixels, {three} on creases");
+    assert!(one > 4 * three, "{one} smooth pixels, {three} on creases");
     assert!(three > 0, "no crease found");
     assert_eq!(
         rays.samples_skipped,
@@ -163,6 +164,7 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
                                 mixed: sig(y) == MIXED,
                                 ..Default::default()
                             },
+                            kept: false,
                         });
                     }
                 }
@@ -175,7 +177,13 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     // Sides of 0.5 and 0.3: a missed sliver could be 0.2 / n, above 1 % of the 0.3 side for
     // n < 67.
     let color = |y: u32| if y < 20 { 0.5 } else { 0.3 };
-    let mask = active_mask(&all, &make(&two, &color, 4), &s, &mut Default::default());
+    let mask = active_mask(
+        &all,
+        &make(&two, &color, 4),
+        &s,
+        &mut Default::default(),
+        false,
+    );
     for (i, a) in mask.iter().enumerate() {
         let y = i / w;
         let want = if (19..=20).contains(&y) { All } else { Skip };
@@ -184,33 +192,84 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     // After the first sample the rows along the edge go on, the others complete their pairs;
     // after the pairs those stop.
     for (n, smooth) in [(1, Pair), (2, Skip)] {
-        let mask = active_mask(&all, &make(&two, &|_| 0.5, n), &s, &mut Default::default());
+        let mask = active_mask(
+            &all,
+            &make(&two, &|_| 0.5, n),
+            &s,
+            &mut Default::default(),
+            false,
+        );
         for (i, a) in mask.iter().enumerate() {
             let y = i / w;
             let want = if (19..=20).contains(&y) { All } else { smooth };
             assert_eq!(*a, want, "{n} samples: pixel {} row {y}", i % w);
         }
     }
+    // After a probe pass the smooth rows keep their probe and the rows along the edge start
+    // over; in later masks a kept pixel takes nothing, and its one sample, whose variance is
+    // unknown, does not keep its neighbours going.
+    let probed = make(&two, &|_| 0.5, 1);
+    let mask = active_mask(&all, &probed, &s, &mut Default::default(), true);
+    for (i, a) in mask.iter().enumerate() {
+        let (x, y) = (i % w, i / w);
+        // (The image's border has no second differences to bound the midpoint rule by.)
+        let border = x == 0 || y == 0 || x + 1 == w || y as u32 + 1 == s.height;
+        let want = if (19..=20).contains(&y) || border {
+            All
+        } else {
+            Kept
+        };
+        assert_eq!(*a, want, "after the probe: pixel {x} row {y}");
+    }
+    // A curved integrand (the means grow as the square of the row): kept only where the
+    // second difference bounds the midpoint rule's error within its tolerance, 1e-4.
+    for (c, keep) in [(1e-7, true), (1e-3, false)] {
+        let curved = make(&|_| 7, &|y| 0.5 + c * (y as f64).powi(2), 1);
+        let mask = active_mask(&all, &curved, &s, &mut Default::default(), true);
+        let inner = s.width as usize + 1;
+        assert_eq!(mask[inner], if keep { Kept } else { All }, "curvature {c}");
+    }
+    let later = make(&two, &|_| 0.5, 80);
+    for (t, st) in all.iter().zip(&later) {
+        let mut st = st.lock().unwrap();
+        for (k, p) in st.iter_mut().enumerate() {
+            let y = t.y0 + k as u32 / t.w;
+            if !(19..=20).contains(&y) {
+                *p = PixelStats {
+                    n: 1,
+                    sum: 0.5,
+                    sum2: 0.25,
+                    kept: true,
+                    ..*p
+                };
+            }
+        }
+    }
+    let mask = active_mask(&all, &later, &s, &mut Default::default(), false);
+    assert!(mask.iter().all(|a| *a == Skip), "kept pixels sampled again");
     let none = |mask: Vec<PixelTake>| mask.iter().all(|a| *a == Skip);
     // Enough samples that a missed sliver is below the threshold.
     assert!(none(active_mask(
         &all,
         &make(&two, &color, 80),
         &s,
-        &mut Default::default()
+        &mut Default::default(),
+        false
     )));
     // One surface; two surfaces of one color.
     assert!(none(active_mask(
         &all,
         &make(&|_| 7, &color, 4),
         &s,
-        &mut Default::default()
+        &mut Default::default(),
+        false
     )));
     assert!(none(active_mask(
         &all,
         &make(&two, &|_| 0.5, 4),
         &s,
-        &mut Default::default()
+        &mut Default::default(),
+        false
     )));
     // A row whose own samples differ is left to its neighbours' variance: none here.
     let mixed = |y: u32| if y == 20 { MIXED } else { 7 };
@@ -218,7 +277,8 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
         &all,
         &make(&mixed, &color, 4),
         &s,
-        &mut Default::default()
+        &mut Default::default(),
+        false
     )));
     // The edges a job's first mask found are kept for its later ones, where the means and
     // counts have changed but the first samples have not: the same masks as found afresh. A
@@ -230,18 +290,21 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
         .position(|t| t.y0 <= 20 && 20 < t.y0 + t.h)
         .unwrap();
     first[late] = std::sync::Mutex::new(Vec::new());
-    let cold = active_mask(&all, &first, &s, &mut kept);
-    assert_eq!(cold, active_mask(&all, &first, &s, &mut Default::default()));
+    let cold = active_mask(&all, &first, &s, &mut kept, false);
+    assert_eq!(
+        cold,
+        active_mask(&all, &first, &s, &mut Default::default(), false)
+    );
     for (n, value) in [
         (1, &color as &dyn Fn(u32) -> f64),
         (4, &color),
         (80, &|_| 0.5),
     ] {
         let later = make(&two, value, n);
-        let warm = active_mask(&all, &later, &s, &mut kept);
+        let warm = active_mask(&all, &later, &s, &mut kept, false);
         assert_eq!(
             warm,
-            active_mask(&all, &later, &s, &mut Default::default()),
+            active_mask(&all, &later, &s, &mut Default::default(), false),
             "{n}"
         );
     }
@@ -251,7 +314,8 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
         &all,
         &make(&two, &color, 4),
         &s,
-        &mut Default::default()
+        &mut Default::default(),
+        false
     )));
 }
 
@@ -276,7 +340,8 @@ fn exact_room(w: u32, h: u32) -> (Scene, RenderSettings) {
 #[test]
 fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
     use crate::integrator::*;
-    let (scene, mut s) = exact_room(64, 48);
+    // (At a real pixel size: bigger pixels curve too much for the midpoint rule.)
+    let (scene, mut s) = exact_room(640, 480);
     s.spp = 16;
     s.min_spp = 4;
     s.noise_threshold = 0.01;
@@ -292,63 +357,76 @@ fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
             classify_shadows: true,
             light_integrator: LightIntegrator::Exact,
             russian_roulette: false,
-            signatures: false,
+            signatures: None,
             gi: Default::default(),
         },
     };
     let (w, h) = (s.width as usize, s.height as usize);
     let mut scratch = Scratch::default();
     let mut counts = RayCounts::default();
-    let keys: Vec<Vec<(u32, u32, u32, u8)>> = (0..w * h)
-        .map(|i| {
-            let (x, y) = ((i % w) as f32, (i / w) as f32);
-            (0..16)
-                .map(|k| {
-                    let (u, v) = ((k % 4) as f32 + 0.5, (k / 4) as f32 + 0.5);
-                    let ray = ctx
-                        .camera
-                        .ray((x + u / 4.0) / w as f32, (y + v / 4.0) / h as f32);
-                    let hit = ctx
-                        .accel
-                        .bvh
-                        .closest::<crate::geometry::WatertightIntersector>(&ray, f32::INFINITY);
-                    integ.radiance::<crate::geometry::WatertightIntersector>(
-                        ray,
-                        1,
-                        0,
-                        &mut counts,
-                        &mut scratch,
-                    );
-                    hit.map_or((u32::MAX, 0, 0, 0), |hit| {
-                        let t = ctx.accel.bvh.triangle(hit.prim);
-                        let n = t.n + Vec3::ZERO;
-                        let m = match ctx.accel.prims[hit.prim as usize] {
-                            crate::prepared::Prim::Surface(m) => m,
-                            crate::prepared::Prim::Emitter(e) => 1000 + e,
-                        };
-                        let plane = (n.x + 2.0 * n.y + 4.0 * n.z).to_bits() ^ t.plane_d.to_bits();
-                        (m, plane, 0, scratch.primary_class)
-                    })
+    type Key = (u32, u32, u32, u8);
+    // What a 4 x 4 grid of points in pixel `i` sees: material, plane and shadow class.
+    let mut memo: Vec<Option<Vec<Key>>> = vec![None; w * h];
+    let mut keys = |i: usize| -> Vec<Key> {
+        if let Some(k) = &memo[i] {
+            return k.clone();
+        }
+        let (x, y) = ((i % w) as f32, (i / w) as f32);
+        let k: Vec<Key> = (0..16)
+            .map(|k| {
+                let (u, v) = ((k % 4) as f32 + 0.5, (k / 4) as f32 + 0.5);
+                let ray = ctx
+                    .camera
+                    .ray((x + u / 4.0) / w as f32, (y + v / 4.0) / h as f32);
+                let hit = ctx
+                    .accel
+                    .bvh
+                    .closest::<crate::geometry::WatertightIntersector>(&ray, f32::INFINITY);
+                integ.radiance::<crate::geometry::WatertightIntersector>(
+                    ray,
+                    1,
+                    0,
+                    &mut counts,
+                    &mut scratch,
+                );
+                hit.map_or((u32::MAX, 0, 0, 0), |hit| {
+                    let t = ctx.accel.bvh.triangle(hit.prim);
+                    let n = t.n + Vec3::ZERO;
+                    let m = match ctx.accel.prims[hit.prim as usize] {
+                        crate::prepared::Prim::Surface(m) => m,
+                        crate::prepared::Prim::Emitter(e) => 1000 + e,
+                    };
+                    let plane = (n.x + 2.0 * n.y + 4.0 * n.z).to_bits() ^ t.plane_d.to_bits();
+                    (m, plane, 0, scratch.primary_class)
                 })
-                .collect()
-        })
-        .collect();
-    let uniform = |i: usize| keys[i].iter().all(|k| *k == keys[i][0]);
-    let (mut inside, mut inside_pair, mut edges, mut edges_many) = (0, 0, 0, 0);
+            })
+            .collect();
+        memo[i] = Some(k.clone());
+        k
+    };
+    let (mut inside, mut inside_flat, mut flat_kept, mut edges, mut edges_many) = (0, 0, 0, 0, 0);
     let (mut inside_spp, mut edge_spp) = (0u64, 0u64);
-    for y in 1..h - 1 {
-        for x in 1..w - 1 {
+    // Every sixth pixel in both directions, with its neighbours.
+    for y in (1..h - 1).step_by(6) {
+        for x in (1..w - 1).step_by(6) {
             let i = y * w + x;
             let k = film.samples(x as u32, y as u32);
+            let mine = keys(i);
+            let uniform = |k: &[Key]| k.iter().all(|a| *a == k[0]);
             let block = (0..9).all(|b| {
                 let j = (y + b / 3 - 1) * w + x + b % 3 - 1;
-                uniform(j) && keys[j][0] == keys[i][0]
+                let theirs = keys(j);
+                uniform(&theirs) && theirs[0] == mine[0]
             });
             if block {
                 inside += 1;
-                inside_pair += (k == SMOOTH_SPP) as u32;
                 inside_spp += k as u64;
-            } else if !uniform(i) {
+                // Lit or in umbra: the light term is smooth there (Lambert's law, or 0).
+                if mine[0].3 & class_bits::PENUMBRA == 0 {
+                    inside_flat += 1;
+                    flat_kept += (k == 1) as u32;
+                }
+            } else if !uniform(&mine) {
                 edges += 1;
                 edges_many += (k >= s.min_spp) as u32;
                 edge_spp += k as u64;
@@ -356,12 +434,12 @@ fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
         }
     }
     assert!(
-        inside > 1000 && edges > 100,
-        "{inside} inside, {edges} edges"
+        inside_flat > 2000 && edges > 100,
+        "{inside} inside ({inside_flat} lit or in umbra), {edges} edges"
     );
     assert!(
-        inside_pair as f64 >= 0.97 * inside as f64,
-        "{inside_pair} of {inside} smooth pixels stopped at their pair"
+        flat_kept as f64 >= 0.97 * inside_flat as f64,
+        "{flat_kept} of {inside_flat} smooth pixels, lit or in umbra, stopped at their probe"
     );
     assert!(
         edges_many as f64 >= 0.95 * edges as f64,
@@ -376,8 +454,10 @@ fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
 }
 
 /// Adaptive sampling's mean image equals brute-force uniform sampling's, within their
-/// standard errors: the stopping rule does not bias the pixels (exact light, so only where
-/// the samples land varies; 16 seeds of each).
+/// standard errors, at every pixel that took samples of the sequence: the stopping rule does
+/// not bias them (exact light, so only where the samples land varies; 16 seeds of each). A
+/// pixel that kept its centre probe is a midpoint rule instead, biased by its integrand's
+/// curvature within a tolerance (tested on its own below, at a real pixel size).
 #[test]
 fn adaptive_sampling_is_unbiased_against_uniform_random_pixel_sampling() {
     let (scene, mut s) = exact_room(24, 18);
@@ -386,6 +466,7 @@ fn adaptive_sampling_is_unbiased_against_uniform_random_pixel_sampling() {
         let n = (s.width * s.height) as usize;
         let (mut sum, mut sum2) = (vec![0.0f64; n], vec![0.0f64; n]);
         let mut spp = 0.0;
+        let mut counts = vec![0u32; n];
         for seed in 0..runs {
             let mut s = s.clone();
             s.seed = 1000 + seed;
@@ -395,6 +476,7 @@ fn adaptive_sampling_is_unbiased_against_uniform_random_pixel_sampling() {
                 let l = crate::color::luminance(*c) as f64;
                 sum[i] += l;
                 sum2[i] += l * l;
+                counts[i] = counts[i].max(film.samples(i as u32 % s.width, i as u32 / s.width));
             }
         }
         let k = runs as f64;
@@ -402,28 +484,117 @@ fn adaptive_sampling_is_unbiased_against_uniform_random_pixel_sampling() {
         let var: Vec<f64> = (0..n)
             .map(|i| ((sum2[i] - k * mean[i] * mean[i]) / (k - 1.0)).max(0.0) / k)
             .collect();
-        (mean, var, spp / k)
+        (mean, var, spp / k, counts)
     };
     s.spp = 16;
     s.min_spp = 4;
     s.noise_threshold = 0.005;
-    let (a, va, spp) = stats(&s);
+    let (a, va, spp, counts) = stats(&s);
     let mut b = s.clone();
     b.noise_threshold = 0.0;
     b.random_pixels = true;
     b.spp = 32;
-    let (u, vu, _) = stats(&b);
+    let (u, vu, _, _) = stats(&b);
     let level = u.iter().sum::<f64>() / u.len() as f64;
+    // (A probe is deterministic: a pixel keeps it under every seed or under none.)
+    let sampled: Vec<usize> = (0..a.len()).filter(|&i| counts[i] > 1).collect();
+    assert!(
+        sampled.len() > a.len() / 4,
+        "{} of {} pixels sampled",
+        sampled.len(),
+        a.len()
+    );
     // z-scores, with a floor on the variance for pixels both sample alike everywhere.
-    let z2: Vec<f64> = (0..a.len())
-        .map(|i| (a[i] - u[i]).powi(2) / (va[i] + vu[i] + (1e-5 * level).powi(2)))
+    let z2: Vec<f64> = sampled
+        .iter()
+        .map(|&i| (a[i] - u[i]).powi(2) / (va[i] + vu[i] + (1e-5 * level).powi(2)))
         .collect();
     let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
     assert!(mean_z2 < 1.5, "mean squared z-score {mean_z2}");
-    // The whole image's mean, where a bias of every edge pixel toward one side would add up.
-    let diff: f64 = (0..a.len()).map(|i| a[i] - u[i]).sum::<f64>();
-    let se = (0..a.len()).map(|i| va[i] + vu[i]).sum::<f64>().sqrt();
+    // Their mean, where a bias of every edge pixel toward one side would add up.
+    let diff: f64 = sampled.iter().map(|&i| a[i] - u[i]).sum::<f64>();
+    let se = sampled.iter().map(|&i| va[i] + vu[i]).sum::<f64>().sqrt();
     assert!(diff.abs() < 4.0 * se, "image mean off by {diff} (se {se})");
     // (A small image is mostly edges.)
     assert!(spp < 13.0, "adaptive took {spp} samples per pixel");
+}
+
+/// A pixel that stops at its centre probe is the midpoint rule over a smooth integrand: at a
+/// real image's pixel size (the seed room at 640 x 480) it gives the pixel's mean to 1e-4,
+/// against an 8 x 8 grid of the same exact integrand over the pixel; and no pixel that a
+/// surface's edge or a shadow's boundary crosses keeps its probe.
+#[test]
+fn a_kept_probe_gives_a_smooth_pixels_mean_to_1e_4() {
+    use crate::geometry::WatertightIntersector;
+    use crate::integrator::*;
+    let (scene, mut s) = exact_room(640, 480);
+    s.spp = 16;
+    s.min_spp = 4;
+    s.noise_threshold = 0.005;
+    let (film, _) = render_counted(&scene, &s);
+    let ctx = RenderContext::new(&scene, &s);
+    let integ = Integrator {
+        accel: &ctx.accel,
+        shade: &ctx.shade,
+        settings: SampleSettings {
+            light_samples: 1,
+            sampler: SamplerKind::Sobol,
+            max_depth: 0,
+            classify_shadows: true,
+            light_integrator: LightIntegrator::Exact,
+            russian_roulette: false,
+            signatures: None,
+            gi: Default::default(),
+        },
+    };
+    let (w, h) = (s.width, s.height);
+    let mut scratch = Scratch::default();
+    let mut rays = RayCounts::default();
+    let mut at = |x: f32, y: f32| {
+        let ray = ctx.camera.ray(x / w as f32, y / h as f32);
+        let c = integ.radiance::<WatertightIntersector>(ray, 1, 0, &mut rays, &mut scratch);
+        let class = scratch.primary_class;
+        (crate::color::luminance(c) as f64, class)
+    };
+    let level = film
+        .mean()
+        .iter()
+        .map(|c| crate::color::luminance(*c) as f64)
+        .sum::<f64>()
+        / (w * h) as f64;
+    let (mut checked, mut worst) = (0, 0.0f64);
+    // Every 13th pixel in both directions: some 1 500, spread over the image.
+    for y in (3..h).step_by(13) {
+        for x in (3..w).step_by(13) {
+            if film.samples(x, y) != 1 {
+                continue;
+            }
+            let mut sum = 0.0;
+            let mut classes = Vec::new();
+            for k in 0..64 {
+                let (u, v) = ((k % 8) as f32 + 0.5, (k / 8) as f32 + 0.5);
+                let (l, class) = at(x as f32 + u / 8.0, y as f32 + v / 8.0);
+                sum += l;
+                if !classes.contains(&class) {
+                    classes.push(class);
+                }
+            }
+            assert_eq!(
+                classes.len(),
+                1,
+                "pixel ({x}, {y}) kept its probe across a boundary"
+            );
+            let want = sum / 64.0;
+            let got = crate::color::luminance(film.pixel(x, y)) as f64;
+            let err = (got - want).abs() / want.max(level);
+            worst = worst.max(err);
+            assert!(
+                err <= 1e-4,
+                "pixel ({x}, {y}): {got} against {want} ({err:.2e})"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 800, "only {checked} kept pixels checked");
+    eprintln!("{checked} kept pixels, worst relative error {worst:.2e}");
 }

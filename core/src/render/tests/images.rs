@@ -313,7 +313,7 @@ fn packet_paths_equal_paths_traced_alone() {
                 classify_shadows: true,
                 light_integrator: Default::default(),
                 russian_roulette: false,
-                signatures,
+                signatures: signatures.then_some(SURFACE_WEIGHT),
                 gi,
             },
         };

@@ -41,7 +41,7 @@ pub(super) fn trace(scene: &Scene, o: glam::DVec3, d: Vec3) -> (Vec3, u64) {
             classify_shadows: true,
             light_integrator: Default::default(),
             russian_roulette: false,
-            signatures: true,
+            signatures: Some(crate::integrator::SURFACE_WEIGHT),
             gi: Default::default(),
         },
     };

@@ -41,6 +41,7 @@ fn a_reduced_pass_traces_one_ray_through_the_centre_of_each_block() {
         light_samples: 1,
         preview: true,
         scale: 2,
+        probe: false,
     }];
     let (tiles, _) = run_plan(&scene, &s, plan);
     let mut half = s.clone();
@@ -76,6 +77,7 @@ fn a_reduced_pass_traces_one_ray_through_the_centre_of_each_block() {
         light_samples: 1,
         preview: true,
         scale: 4,
+        probe: false,
     }];
     let (tiles, _) = run_plan(&scene, &s, plan);
     let mut hits = vec![0u32; (s.width * s.height) as usize];
@@ -116,13 +118,24 @@ fn adaptive_plan_stops_a_pass_at_the_minimum() {
             plan.iter().any(|p| p.samples.end == min),
             "{spp}/{min}: {plan:?}"
         );
+        // A probe of pixel centres first (not samples of the sequence), then every sample once.
+        assert!(plan[0].probe && plan[0].samples == (0..1), "{plan:?}");
         let mut next = 0;
-        for p in &plan {
-            assert!(!p.preview);
+        for p in &plan[1..] {
+            assert!(!p.preview && !p.probe);
             assert_eq!(p.samples.start, next);
             next = p.samples.end;
         }
         assert_eq!(next, spp);
+    }
+    // Where smooth pixels cannot stop, or positions must stay uniform random, no probe.
+    for f in [
+        |s: &mut RenderSettings| s.pixel_center = true,
+        |s: &mut RenderSettings| s.random_pixels = true,
+    ] {
+        let mut t = s.clone();
+        f(&mut t);
+        assert!(final_plan(&t).iter().all(|p| !p.probe));
     }
     // Off: one pass with everything.
     s.noise_threshold = 0.0;
