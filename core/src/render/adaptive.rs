@@ -225,17 +225,30 @@ pub(super) fn active_mask(
     // First, per pixel: what its ring's tests read, and whether it is discontinuous with its
     // right and lower neighbours (a ring's consecutive neighbours are always side by side or
     // one above the other), with the difference of the means across.
-    #[derive(Clone, Copy, Default)]
+    // (Kept small: one per pixel, written every mask. The steps across are f32, NaN where
+    // no edge lies between: the sliver rule compares them to a threshold of 1e-3 or more.)
+    #[derive(Clone, Copy)]
     struct Px {
         n: u32,
+        mean: f32,
+        right: f32,
+        down: f32,
         kept: bool,
-        mean: f64,
         unconverged: bool,
         uneven: bool,
-        right: Option<f64>,
-        down: Option<f64>,
     }
-    let mut px = vec![Px::default(); w * h];
+    let mut px = vec![
+        Px {
+            n: 0,
+            mean: 0.0,
+            right: f32::NAN,
+            down: f32::NAN,
+            kept: false,
+            unconverged: false,
+            uneven: false,
+        };
+        w * h
+    ];
     if edges.0.len() != w * h {
         edges.0 = vec![0; w * h];
     }
@@ -260,12 +273,12 @@ pub(super) fn active_mask(
                 }
                 let across = |q: Option<&PixelStats>, bit: u8| {
                     q.filter(|_| *e & bit != 0)
-                        .map(|q| (mean(p) - mean(q)).abs())
+                        .map_or(f32::NAN, |q| (mean(p) - mean(q)).abs() as f32)
                 };
                 *o = Px {
                     n: p.n,
                     kept: p.kept,
-                    mean: mean(p),
+                    mean: mean(p) as f32,
                     unconverged: !p.kept && p.relative_error() > tau,
                     uneven: p.geo.mixed || p.geo.noisy,
                     right: across(right, EdgeCache::RIGHT),
@@ -278,11 +291,12 @@ pub(super) fn active_mask(
     // the other): the difference of means if they are discontinuous.
     let step = |a: usize, b: usize| -> Option<f64> {
         let (lo, hi) = (a.min(b), a.max(b));
-        if hi == lo + 1 {
+        let d = if hi == lo + 1 {
             px[lo].right
         } else {
             px[lo].down
-        }
+        };
+        (!d.is_nan()).then_some(d as f64)
     };
     let mut out = vec![PixelTake::Skip; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -317,7 +331,7 @@ pub(super) fn active_mask(
                     smooth = false;
                     delta = delta.max(d);
                 }
-                level += px[j].mean;
+                level += px[j].mean as f64;
                 count += 1;
                 first.get_or_insert(j);
                 prev = Some(j);
@@ -341,9 +355,10 @@ pub(super) fn active_mask(
             *o = if after_probe {
                 // (Pixels on the image's border have no second differences: never kept.)
                 let flat = smooth && x > 0 && y > 0 && x + 1 < w && y + 1 < h && {
-                    let c = px[i].mean;
-                    let d2x = px[i - 1].mean + px[i + 1].mean - 2.0 * c;
-                    let d2y = px[i - w].mean + px[i + w].mean - 2.0 * c;
+                    let m = |k: usize| px[k].mean as f64;
+                    let c = m(i);
+                    let d2x = m(i - 1) + m(i + 1) - 2.0 * c;
+                    let d2y = m(i - w) + m(i + w) - 2.0 * c;
                     (d2x.abs() + d2y.abs()) / 8.0 <= PROBE_TOLERANCE * c.abs().max(1e-3)
                 };
                 if flat {

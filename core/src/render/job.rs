@@ -307,6 +307,16 @@ fn run(
                             }
                         }
                     }
+                    // A tile all of whose pixels have stopped takes nothing: no result to
+                    // send (the film and the statistics would not change).
+                    if let (false, Some(t)) = (after_probe, &takes)
+                        && t.iter().all(|&k| k == PixelTake::Skip)
+                    {
+                        return RayCounts {
+                            samples_skipped: t.len() as u64 * pass.samples.len() as u64,
+                            ..Default::default()
+                        };
+                    }
                     mark(&in_flight, generation, shown, true);
                     let result = render_tile(
                         &ctx,
