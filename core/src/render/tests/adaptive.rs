@@ -319,6 +319,25 @@ fn adaptive_keeps_sampling_both_sides_of_an_edge_no_pixel_has_seen() {
     )));
 }
 
+/// The integrator of an [`exact_room`] render, for single rays through it.
+fn exact_integrator(ctx: &RenderContext) -> crate::integrator::Integrator<'_> {
+    use crate::integrator::*;
+    Integrator {
+        accel: &ctx.accel,
+        shade: &ctx.shade,
+        settings: SampleSettings {
+            light_samples: 1,
+            sampler: SamplerKind::Sobol,
+            max_depth: 0,
+            classify_shadows: true,
+            light_integrator: LightIntegrator::Exact,
+            russian_roulette: false,
+            signatures: None,
+            gi: Default::default(),
+        },
+    }
+}
+
 /// The physical seed room, direct light only, by the exact light integrator: no sampling noise,
 /// so a pixel's samples differ only by where they land in it.
 fn exact_room(w: u32, h: u32) -> (Scene, RenderSettings) {
@@ -335,7 +354,7 @@ fn exact_room(w: u32, h: u32) -> (Scene, RenderSettings) {
 /// Where the samples go, against a brute-force map of each pixel: a 4 x 4 grid of camera rays
 /// per pixel, each keyed by the plane and material it hits and the shadow class there. A pixel
 /// whose 3 x 3 block of grids sees one key lies inside one smooth surface with one shadow
-/// class: it stops after its antithetic pair. A pixel whose own grid sees two keys holds an
+/// class: lit or in umbra, it keeps its centre probe. A pixel whose own grid sees two keys holds an
 /// edge (a silhouette, a crease, a shadow's boundary): it gets many more.
 #[test]
 fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
@@ -347,20 +366,7 @@ fn samples_go_to_edges_and_shadow_boundaries_and_not_to_smooth_pixels() {
     s.noise_threshold = 0.01;
     let (film, _) = render_counted(&scene, &s);
     let ctx = RenderContext::new(&scene, &s);
-    let integ = Integrator {
-        accel: &ctx.accel,
-        shade: &ctx.shade,
-        settings: SampleSettings {
-            light_samples: 1,
-            sampler: SamplerKind::Sobol,
-            max_depth: 0,
-            classify_shadows: true,
-            light_integrator: LightIntegrator::Exact,
-            russian_roulette: false,
-            signatures: None,
-            gi: Default::default(),
-        },
-    };
+    let integ = exact_integrator(&ctx);
     let (w, h) = (s.width as usize, s.height as usize);
     let mut scratch = Scratch::default();
     let mut counts = RayCounts::default();
@@ -533,20 +539,7 @@ fn a_kept_probe_gives_a_smooth_pixels_mean_to_1e_4() {
     s.noise_threshold = 0.005;
     let (film, _) = render_counted(&scene, &s);
     let ctx = RenderContext::new(&scene, &s);
-    let integ = Integrator {
-        accel: &ctx.accel,
-        shade: &ctx.shade,
-        settings: SampleSettings {
-            light_samples: 1,
-            sampler: SamplerKind::Sobol,
-            max_depth: 0,
-            classify_shadows: true,
-            light_integrator: LightIntegrator::Exact,
-            russian_roulette: false,
-            signatures: None,
-            gi: Default::default(),
-        },
-    };
+    let integ = exact_integrator(&ctx);
     let (w, h) = (s.width, s.height);
     let mut scratch = Scratch::default();
     let mut rays = RayCounts::default();
