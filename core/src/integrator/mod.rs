@@ -111,8 +111,9 @@ pub struct Scratch {
     /// reaches it, or the ray hit a light or nothing).
     pub primary_class: u8,
     /// After [`Integrator::radiance`]: a hash of the surfaces the path met while its weight
-    /// was at least [`SampleSettings::signatures`] (never 0). Two samples with different signatures saw
-    /// different surfaces, so an edge lies between them even where their colors agree.
+    /// was at least [`SampleSettings::signatures`] (never 0). Two samples with different
+    /// signatures saw different surfaces, so an edge lies between them even where their
+    /// colors agree.
     pub surfaces: u64,
     /// When present, paths record their terms for the deep framebuffer here.
     pub record: Option<Recorder>,

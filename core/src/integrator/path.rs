@@ -10,9 +10,9 @@ use crate::prepared::Prim;
 use crate::sampling::{PointSetKey, hash};
 use glam::Vec3;
 
-/// The largest path weight below which the surfaces met stop counting in
-/// [`Scratch::surfaces`]: the first hit and mirror images that still contribute at least 1 %
-/// of it, fewer where adaptive sampling asks for less noise ([`surface_weight`]).
+/// The highest path weight from which the surfaces met count in [`Scratch::surfaces`]: the
+/// first hit and mirror images that still contribute 1 % of it count; adaptive sampling
+/// lowers it to its noise threshold ([`surface_weight`]).
 pub const SURFACE_WEIGHT: f32 = 0.01;
 
 /// The path weight from which surfaces count in an adaptive render's signatures at noise
@@ -71,12 +71,13 @@ pub struct Path {
     /// Once done: the [`class_bits`] of the first hit (0: no light reaches it, or the ray hit a
     /// light or nothing).
     pub primary_class: u8,
-    /// Once done: a hash of the surfaces met while the weight was at least [`SampleSettings::signatures`]
-    /// (never 0), as [`Scratch::surfaces`]; 1 unless [`SampleSettings::signatures`].
+    /// Once done: a hash of the surfaces met while the weight was at least
+    /// [`super::SampleSettings::signatures`] (never 0), as [`Scratch::surfaces`]; 1 without
+    /// signatures.
     pub surfaces: u64,
     /// Once done, with signatures: the first [`GEO_VERTICES`] surface vertices met while the
-    /// weight was at least [`SampleSettings::signatures`] (where [`Path::surfaces`] holds only their
-    /// materials, so that a curved mesh's triangles are one surface).
+    /// weight was at least [`super::SampleSettings::signatures`] (where [`Path::surfaces`]
+    /// holds only their materials, so that a curved mesh's triangles are one surface).
     pub geo: [GeoPoint; GEO_VERTICES],
     /// Once done: whether some light term along the path came from random samples (so its
     /// pixel's mean carries sampling noise besides the pixel footprint's).

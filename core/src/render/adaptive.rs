@@ -40,7 +40,7 @@ pub struct PixelGeo {
     pub surfaces: u64,
     /// The first sample's vertices ([`Path::geo`]).
     pub geo: [GeoPoint; GEO_VERTICES],
-    /// Some sample was discontinuous with the first ([`continuous`]).
+    /// Some sample was discontinuous with the first ([`PixelGeo::continuous`]).
     pub mixed: bool,
     /// Some sample's light came from random samples ([`Path::noisy`]).
     pub noisy: bool,
@@ -172,8 +172,9 @@ impl EdgeCache {
 ///   neighbours next to each other are discontinuous ([`PixelGeo::continuous`]: depth or
 ///   normal jumps, other materials or shadow classes, also in the mirror image), and no
 ///   neighbour's light was sampled. It completes its antithetic pair ([`PixelTake::Pair`])
-///   and stops: its integrand is smooth over the pixel (after a probe pass, below). An edge through the pixel, or next to
-///   it, splits its ring of neighbours into two arcs, so it is never smooth.
+///   and stops (after a probe pass, see below): its integrand is smooth over the pixel. An
+///   edge through the pixel, or next to it, splits its ring of neighbours into two arcs, so
+///   it is never smooth.
 /// - otherwise it gets at least `min_spp` samples, and goes on while some neighbour's
 ///   estimated relative error ([`PixelStats::relative_error`]) exceeds the threshold
 ///   (Cycles' filtered convergence without the pixel itself: the neighbours' errors pool
@@ -225,8 +226,8 @@ pub(super) fn active_mask(
     // First, per pixel: what its ring's tests read, and whether it is discontinuous with its
     // right and lower neighbours (a ring's consecutive neighbours are always side by side or
     // one above the other), with the difference of the means across.
-    // (Kept small: one per pixel, written every mask. The steps across are f32, NaN where
-    // no edge lies between: the sliver rule compares them to a threshold of 1e-3 or more.)
+    // (Kept small: one per pixel, written every mask. The steps across are NaN where no edge
+    // lies between; f32 holds means and steps to 1e-7, far below any threshold.)
     #[derive(Clone, Copy)]
     struct Px {
         n: u32,
