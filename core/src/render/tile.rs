@@ -223,9 +223,10 @@ enum Place {
 
 impl TileResult {
     /// Moves the pixels of `probe` (the same tile's probe pass) for which `kept` holds into
-    /// this result, whose own samples of them must be none: their colors, counts, classes,
-    /// what they saw and their deep terms (`slots` values per entry). (A kept pixel's probe
-    /// was finite: a pixel without samples is never kept.)
+    /// this result, whose own samples of them must be none: their colors, counts, classes and
+    /// deep terms (`slots` values per entry), what the film takes. (What they saw is the job's,
+    /// which took it from the probe pass. A kept pixel's probe was finite: a pixel without
+    /// samples is never kept.)
     pub fn keep_probe(&mut self, probe: &TileResult, slots: usize, kept: impl Fn(usize) -> bool) {
         debug_assert_eq!(self.tile, probe.tile);
         for k in (0..self.n.len()).filter(|&k| kept(k)) {
@@ -234,9 +235,6 @@ impl TileResult {
             self.sum_lum2[k] += probe.sum_lum2[k];
             self.n[k] += probe.n[k];
             self.class[k] |= probe.class[k];
-            if let (Some(g), Some(p)) = (self.geo.get_mut(k), probe.geo.get(k)) {
-                g.merge(p);
-            }
         }
         if let (Some(d), Some(p)) = (self.deep.as_deref_mut(), probe.deep.as_deref()) {
             let mut out = DeepTile::default();

@@ -64,9 +64,9 @@ pub enum Visible {
     Partial(Vec<Vec<Vec<DVec3>>>),
 }
 
-/// The light's vertices relative to `p` in f64 (the first `verts.len()`), its unit normal (emitting side: a triangle's
-/// winding, a polygon's `emit`), and `p`'s height above its plane; `None` when `p` is on or
-/// behind the emitting side.
+/// The light's vertices relative to `p` in f64 (the first `verts.len()`), its unit normal
+/// (emitting side: a triangle's winding, a polygon's `emit`), and `p`'s height above its
+/// plane; `None` when `p` is on or behind the emitting side.
 fn light_frame(p: DVec3, verts: &[Vec3], emit: Vec3) -> Option<([DVec3; MAX_POLYGON], DVec3, f64)> {
     debug_assert!((3..=MAX_POLYGON).contains(&verts.len()));
     // (A fixed array: this runs at every exact shading point.)
@@ -189,9 +189,9 @@ fn visible_in(
     // cone, so where the light's own cone crosses a fine mesh its faces stay whole (their
     // shared edges cancel, [`boundary_loops`]) and no cut runs along the light's edges: such a
     // cut, a polyline within rounding of the light's edge, leaves the boolean a sliver between
-    // every cut vertex and the edge. Every point of the cone lies in
-    // front of `p` (its projection is finite); parts outside the light's own cone, or below
-    // the horizon, project outside the light's region, which the clip to it removes.
+    // every cut vertex and the edge. Every point of the cone lies in front of `p` (its
+    // projection is finite); parts outside the light's own cone, or below the horizon,
+    // project outside the light's region, which the clip to it removes.
     let k = l.len();
     let c0 = l.iter().sum::<DVec3>() / k as f64;
     let mut wide = [DVec3::ZERO; MAX_POLYGON];
