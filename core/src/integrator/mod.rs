@@ -80,7 +80,8 @@ const PACKET_CANDIDATES: usize = 4;
 
 /// Up to this many occluder candidates, penumbra shadow rays (which share their origin) go to
 /// the [`Fan`]: three dot products per candidate and ray, in vector lanes across the rays.
-const FAN_CANDIDATES: usize = 64;
+/// The gather's cap: a list longer than that is incomplete (cap + 1), so never the fan's.
+const FAN_CANDIDATES: usize = crate::visibility::GATHER_CAP;
 
 /// Traces radiance for one scene, shading parameters and sampling settings.
 pub struct Integrator<'a> {

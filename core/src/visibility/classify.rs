@@ -32,10 +32,12 @@ pub enum ShadowClass {
 /// Most candidates a classification gathers before it stops looking (the cost model that keeps
 /// classification cheaper than the shadow rays it may save, by counts, not time): a point
 /// that sees more possible occluders than this is in penumbra or umbra, never lit, and its
-/// shadow rays are traced through the light's whole occluder set (more than
-/// [`crate::integrator`]'s packet and fan limits, so no consumer relies on the list being
-/// complete). Only the exact integrator, which clips every candidate, gathers them all.
-pub const GATHER_CAP: usize = 128;
+/// shadow rays are traced through the light's whole occluder set. Consumers take the list as
+/// complete only up to this length ([`crate::integrator`]'s fan limit is this cap). Only the
+/// exact integrator, which clips every candidate, then gathers them all. Past a few dozen
+/// candidates a point is in penumbra or umbra either way, and the sampled answer is the same
+/// (an umbra's rays all blocked), so a small cap only saves the search (README, Skipping).
+pub const GATHER_CAP: usize = 16;
 
 /// Collects into `out` (cleared first) the scene indices of the occluders that may block some
 /// segment from `sp` to a point of the convex polygon `verts` (emitting toward `ln`), skipping

@@ -461,11 +461,10 @@ fn exact_image_has_no_noise_and_matches_many_samples() {
     assert!(m.rel_rmse < 0.01, "rel rmse {}", m.rel_rmse);
 }
 
-/// Where a flat light's polygon has more possible occluders than the classification gathers
-/// ([`crate::visibility::GATHER_CAP`]), its incomplete list must not stand for every occluder:
-/// the exact term equals the one computed without classification (every occluder clipped).
-#[test]
-fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+/// A floor lit by a square light at height 2 through a sieve of 30 x 30 small triangles (900)
+/// at half height: each blocks part of the light, and a floor point's volume toward the light
+/// holds some 300 of them, far more than [`crate::visibility::GATHER_CAP`].
+fn sieve_scene() -> crate::scene::Scene {
     let mut text = String::from(
         r#"
 [camera]
@@ -491,8 +490,6 @@ triangles = [
 ]
 "#,
     );
-    // A sieve of 30 x 30 small triangles (900) at half height: each blocks part of the light,
-    // and a floor point's volume toward the light holds some 300 of them.
     let k = 30;
     for i in 0..k {
         for j in 0..k {
@@ -508,8 +505,15 @@ triangles = [
             ));
         }
     }
-    assert!(k * k > crate::visibility::GATHER_CAP);
-    let scene = parse_scene(&text, "sieve.toml").expect("the test scene parses");
+    parse_scene(&text, "sieve.toml").expect("the test scene parses")
+}
+
+/// Where a flat light's polygon has more possible occluders than the classification gathers
+/// ([`crate::visibility::GATHER_CAP`]), its incomplete list must not stand for every occluder:
+/// the exact term equals the one computed without classification (every occluder clipped).
+#[test]
+fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+    let scene = sieve_scene();
     let accel = PreparedScene::new(&scene, LightMode::Area);
     let shade = ShadeParams::from_scene(&scene, ShadingModel::Physical);
     let mk = |classify| Integrator {
@@ -556,6 +560,75 @@ triangles = [
         assert!(
             (a - b).abs() <= 1e-5 * b,
             "at ({x}, {z}): {a} classified vs {b}"
+        );
+    }
+}
+
+/// The sampled integrator past the gather's cap: a floor point behind the sieve has more
+/// possible occluders than the classification keeps, so its shadow rays go through the light's
+/// whole occluder set, and they must meet every occluder that rays through the whole scene
+/// (`--naive`, the same light points) meet.
+#[test]
+fn sampled_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+    let scene = sieve_scene();
+    let accel = PreparedScene::new(&scene, LightMode::Area);
+    let shade = ShadeParams::from_scene(&scene, ShadingModel::Physical);
+    let n = 256;
+    let mk = |classify| Integrator {
+        accel: &accel,
+        shade: &shade,
+        settings: SampleSettings {
+            light_samples: n,
+            sampler: SamplerKind::Sobol,
+            max_depth: 0,
+            light_integrator: LightIntegrator::Sampled,
+            russian_roulette: false,
+            signatures: None,
+            gi: Default::default(),
+            classify_shadows: classify,
+        },
+    };
+    let (classified, every) = (mk(true), mk(false));
+    let mut scratch = Scratch::default();
+    let mut c = RayCounts::default();
+    let key = PointSetKey {
+        pixel: 0,
+        sample: 0,
+        stream: 0,
+    };
+    let o = accel.to_local(glam::DVec3::ZERO);
+    let full = 5.0
+        * (unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[0].tri)
+            + unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[1].tri));
+    let poly = accel.area_polygons[0]
+        .as_ref()
+        .expect("the square light is one polygon");
+    for (x, z) in [(0.0, 0.0), (0.013, -0.21), (-0.3, 0.17)] {
+        let (sp, prim) = floor_point(&accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
+        // The case under test: the gather stops at its cap.
+        let mut candidates = Vec::new();
+        let class = crate::visibility::classify_polygon(
+            &accel.bvh,
+            &accel.area_occluders[0],
+            &sp,
+            prim,
+            poly,
+            &mut candidates,
+        );
+        assert!(candidates.len() > crate::visibility::GATHER_CAP);
+        assert_ne!(class, crate::visibility::ShadowClass::Lit);
+        let a = classified
+            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
+            .x as f64;
+        let b = every
+            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
+            .x as f64;
+        assert!(b < 0.9 * full, "{b} of {full}");
+        // The two set their rays up apart (each watertight): a ray grazing a sieve
+        // triangle's edge may go either way, one sample in `n` of the light's term each.
+        assert!(
+            (a - b).abs() <= 3.0 / n as f64 * full,
+            "at ({x}, {z}): {a} classified vs {b} naive"
         );
     }
 }
