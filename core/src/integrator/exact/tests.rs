@@ -508,22 +508,25 @@ triangles = [
     parse_scene(&text, "sieve.toml").expect("the test scene parses")
 }
 
-/// Where a flat light's polygon has more possible occluders than the classification gathers
-/// ([`crate::visibility::GATHER_CAP`]), its incomplete list must not stand for every occluder:
-/// the exact term equals the one computed without classification (every occluder clipped).
-#[test]
-fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+/// The light term at floor points `(x, z)` below the sieve, with the shadow classification
+/// and without it (`--naive`), by `integrator` with `light_samples` Sobol light samples; and
+/// the unblocked light's term at the floor's centre, for scale.
+fn sieve_terms(
+    accel: &PreparedScene,
+    integrator: LightIntegrator,
+    light_samples: u32,
+    at: &[(f64, f64)],
+) -> (Vec<(f64, f64)>, f64) {
     let scene = sieve_scene();
-    let accel = PreparedScene::new(&scene, LightMode::Area);
     let shade = ShadeParams::from_scene(&scene, ShadingModel::Physical);
     let mk = |classify| Integrator {
-        accel: &accel,
+        accel,
         shade: &shade,
         settings: SampleSettings {
-            light_samples: 1,
-            sampler: SamplerKind::Halton,
+            light_samples,
+            sampler: SamplerKind::Sobol,
             max_depth: 0,
-            light_integrator: LightIntegrator::Exact,
+            light_integrator: integrator,
             russian_roulette: false,
             signatures: None,
             gi: Default::default(),
@@ -538,25 +541,37 @@ fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
         sample: 0,
         stream: 0,
     };
-    let unblocked = unoccluded_irradiance(
-        accel.to_local(glam::DVec3::ZERO),
-        Vec3::Y,
-        &accel.lights.area_tris[0].tri,
-    ) + unoccluded_irradiance(
-        accel.to_local(glam::DVec3::ZERO),
-        Vec3::Y,
-        &accel.lights.area_tris[1].tri,
-    );
-    for (x, z) in [(0.0, 0.0), (0.013, -0.21), (-0.3, 0.17)] {
-        let (sp, prim) = floor_point(&accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
-        let a = classified
-            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
-            .x as f64;
-        let b = every
-            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
-            .x as f64;
+    let terms = at
+        .iter()
+        .map(|&(x, z)| {
+            let (sp, prim) = floor_point(accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
+            let mut term = |i: &Integrator| {
+                i.direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
+                    .x as f64
+            };
+            (term(&classified), term(&every))
+        })
+        .collect();
+    let o = accel.to_local(glam::DVec3::ZERO);
+    let full = 5.0
+        * (unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[0].tri)
+            + unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[1].tri));
+    (terms, full)
+}
+
+/// Floor points below the sieve, off its grid's symmetries.
+const SIEVE_POINTS: [(f64, f64); 3] = [(0.0, 0.0), (0.013, -0.21), (-0.3, 0.17)];
+
+/// Where a flat light's polygon has more possible occluders than the classification gathers
+/// ([`crate::visibility::GATHER_CAP`]), its incomplete list must not stand for every occluder:
+/// the exact term equals the one computed without classification (every occluder clipped).
+#[test]
+fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
+    let accel = PreparedScene::new(&sieve_scene(), LightMode::Area);
+    let (terms, full) = sieve_terms(&accel, LightIntegrator::Exact, 1, &SIEVE_POINTS);
+    for (&(x, z), &(a, b)) in SIEVE_POINTS.iter().zip(&terms) {
         // The sieve hides a good part of the light: a wrong candidate list shows.
-        assert!(b < 0.9 * 5.0 * unblocked, "{b} of {}", 5.0 * unblocked);
+        assert!(b < 0.9 * full, "{b} of {full}");
         assert!(
             (a - b).abs() <= 1e-5 * b,
             "at ({x}, {z}): {a} classified vs {b}"
@@ -570,42 +585,13 @@ fn exact_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
 /// (`--naive`, the same light points) meet.
 #[test]
 fn sampled_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
-    let scene = sieve_scene();
-    let accel = PreparedScene::new(&scene, LightMode::Area);
-    let shade = ShadeParams::from_scene(&scene, ShadingModel::Physical);
-    let n = 256;
-    let mk = |classify| Integrator {
-        accel: &accel,
-        shade: &shade,
-        settings: SampleSettings {
-            light_samples: n,
-            sampler: SamplerKind::Sobol,
-            max_depth: 0,
-            light_integrator: LightIntegrator::Sampled,
-            russian_roulette: false,
-            signatures: None,
-            gi: Default::default(),
-            classify_shadows: classify,
-        },
-    };
-    let (classified, every) = (mk(true), mk(false));
-    let mut scratch = Scratch::default();
-    let mut c = RayCounts::default();
-    let key = PointSetKey {
-        pixel: 0,
-        sample: 0,
-        stream: 0,
-    };
-    let o = accel.to_local(glam::DVec3::ZERO);
-    let full = 5.0
-        * (unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[0].tri)
-            + unoccluded_irradiance(o, Vec3::Y, &accel.lights.area_tris[1].tri));
+    let accel = PreparedScene::new(&sieve_scene(), LightMode::Area);
     let poly = accel.area_polygons[0]
         .as_ref()
         .expect("the square light is one polygon");
-    for (x, z) in [(0.0, 0.0), (0.013, -0.21), (-0.3, 0.17)] {
-        let (sp, prim) = floor_point(&accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
+    for &(x, z) in &SIEVE_POINTS {
         // The case under test: the gather stops at its cap.
+        let (sp, prim) = floor_point(&accel, x, 0.5, z, -Vec3::Y).expect("the floor is below");
         let mut candidates = Vec::new();
         let class = crate::visibility::classify_polygon(
             &accel.bvh,
@@ -617,17 +603,15 @@ fn sampled_light_behind_more_occluders_than_the_gather_cap_sees_them_all() {
         );
         assert!(candidates.len() > crate::visibility::GATHER_CAP);
         assert_ne!(class, crate::visibility::ShadowClass::Lit);
-        let a = classified
-            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
-            .x as f64;
-        let b = every
-            .direct::<WatertightIntersector>(&sp, prim, key, &mut c, &mut scratch)
-            .x as f64;
+    }
+    let n = 256;
+    let (terms, full) = sieve_terms(&accel, LightIntegrator::Sampled, n, &SIEVE_POINTS);
+    for (&(x, z), &(a, b)) in SIEVE_POINTS.iter().zip(&terms) {
         assert!(b < 0.9 * full, "{b} of {full}");
         // The two set their rays up apart (each watertight): a ray grazing a sieve
         // triangle's edge may go either way, one sample in `n` of the light's term each.
         assert!(
-            (a - b).abs() <= 3.0 / n as f64 * full,
+            (a - b).abs() <= 3.0 / f64::from(n) * full,
             "at ({x}, {z}): {a} classified vs {b} naive"
         );
     }
