@@ -36,7 +36,7 @@ pub enum ShadowClass {
 /// complete only up to this length ([`crate::integrator`]'s fan limit is this cap). Only the
 /// exact integrator, which clips every candidate, then gathers them all. Past a few dozen
 /// candidates a point is in penumbra or umbra either way, and the sampled answer is the same
-/// (an umbra's rays all blocked), so a small cap only saves the search (README, Skipping).
+/// (an umbra's rays all blocked), so a small cap only saves the search (README, Models and large scenes).
 pub const GATHER_CAP: usize = 16;
 
 /// Collects into `out` (cleared first) the scene indices of the occluders that may block some
