@@ -62,8 +62,9 @@ pub const PREVIEW_SCALE: u32 = 4;
 /// The progressive schedule: on an image of more than a few tiles, a blocky preview (one sample
 /// per [`PREVIEW_SCALE`]-square block, at most 4 light samples: a sixteenth of a pass, so a
 /// color change shows over the whole image almost at once); a full-resolution preview (1
-/// sample, 4 light samples) when it is much cheaper than the first real pass; then the passes
-/// of [`final_plan`].
+/// sample, 4 light samples) when it is much cheaper than the first real pass (more than 8
+/// light samples, or the exact integrator, whose previews sample shadow rays: `render::job`);
+/// then the passes of [`final_plan`].
 pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
     let mut out = Vec::new();
     let big = settings.width as u64 * settings.height as u64 > 4 * (TILE_SIZE as u64).pow(2);
@@ -76,7 +77,9 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
             probe: false,
         });
     }
-    if settings.light_samples > 8 {
+    if settings.light_samples > 8
+        || settings.light_integrator == crate::integrator::LightIntegrator::Exact
+    {
         out.push(PassPlan {
             samples: 0..1,
             light_samples: 4,

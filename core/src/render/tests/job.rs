@@ -190,3 +190,45 @@ fn a_region_renders_its_pixels_exactly_as_the_full_image_does() {
         assert!(outside > 0, "tiles away from the region are not traced");
     }
 }
+
+/// With the exact integrator the previewer's previews (thrown away) sample shadow rays at
+/// their light samples, as the sampled integrator does, tile for tile the same; the passes
+/// that count stay exact (no shadow ray). And the plan gives such a render its
+/// full-resolution preview, a fraction of an exact pass.
+#[test]
+fn exact_renders_preview_with_sampled_shadow_rays() {
+    let scene = seed_scene();
+    let mut s = small(&scene);
+    (s.width, s.height) = (160, 120);
+    s.light = crate::scene::LightMode::Area;
+    s.spp = 2;
+    s.light_samples = 4;
+    s.light_integrator = crate::integrator::LightIntegrator::Exact;
+    let plan = pass_plan(&s);
+    let previews = plan.iter().filter(|p| p.preview).count();
+    assert!(
+        plan.iter().any(|p| p.preview && p.scale == 1),
+        "a full-resolution preview: {plan:?}"
+    );
+    let (exact, _) = run_plan(&scene, &s, plan.clone());
+    let mut sampled_settings = s.clone();
+    sampled_settings.light_integrator = crate::integrator::LightIntegrator::Sampled;
+    let (sampled, _) = run_plan(&scene, &sampled_settings, plan[..previews].to_vec());
+    let key = |t: &crate::render::TileResult| (t.pass, t.tile.x0, t.tile.y0);
+    let (mut seen, mut preview_rays) = (0, 0);
+    for t in &exact {
+        if plan[t.pass as usize].preview {
+            let twin = sampled
+                .iter()
+                .find(|u| key(u) == key(t))
+                .expect("the same preview tile");
+            assert_eq!(t.sum, twin.sum, "preview tile {:?}", key(t));
+            preview_rays += t.rays.shadow;
+            seen += 1;
+        } else {
+            assert_eq!(t.rays.shadow, 0, "an exact pass traces no shadow ray");
+        }
+    }
+    assert_eq!(seen, sampled.len());
+    assert!(preview_rays > 0, "the previews sample the soft shadow");
+}
