@@ -206,6 +206,7 @@ fn exact_renders_preview_with_sampled_shadow_rays() {
     s.light_integrator = crate::integrator::LightIntegrator::Exact;
     let plan = pass_plan(&s);
     let previews = plan.iter().filter(|p| p.preview).count();
+    assert!(plan[..previews].iter().all(|p| p.preview), "previews first");
     assert!(
         plan.iter().any(|p| p.preview && p.scale == 1),
         "a full-resolution preview: {plan:?}"
