@@ -443,7 +443,7 @@ fn exact_soft_shadows_toggle_renders_the_exact_image() {
     let mut h = harness(PenumbraApp::new(small_seed(), None, 1));
     settle(&mut h);
     let g0 = h.state().bridge.generation();
-    let sampled_rays = h.state().bridge.stats.rays;
+    let sampled = h.state().bridge.stats.counts;
     h.get_by_label("Exact soft shadows").click();
     h.step();
     h.step();
@@ -456,11 +456,12 @@ fn exact_soft_shadows_toggle_renders_the_exact_image() {
         Some(penumbra_core::integrator::LightIntegrator::Exact)
     );
     settle(&mut h);
-    // The exact integrator traces no shadow ray: only camera and mirror rays are counted.
-    let exact_rays = h.state().bridge.stats.rays;
+    // The exact integrator traces no shadow ray in the passes that count; only its previews
+    // (thrown away) sample them, at 4 light samples and one sample per pixel at most.
+    let exact = &h.state().bridge.stats.counts;
     assert!(
-        exact_rays > 0 && exact_rays < sampled_rays,
-        "{exact_rays} vs {sampled_rays}"
+        exact.total() > 0 && exact.shadow < sampled.shadow,
+        "{exact:?} vs {sampled:?}"
     );
 }
 
