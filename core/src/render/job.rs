@@ -3,12 +3,11 @@
 //! starting or cancelling bumps the counter; a worker whose generation is stale stops within one
 //! tile row, and receivers drop results tagged with an old generation.
 
-use super::RenderSettings;
 use super::adaptive::{EdgeCache, PixelStats, active_mask};
 use super::plan::PassPlan;
 use super::tile::{PixelTake, RenderContext, Tile, TileResult, render_tile, tiles};
 use crate::color::luminance;
-use crate::integrator::{LightIntegrator, RayCounts};
+use crate::integrator::RayCounts;
 use crossbeam_channel::Sender;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -244,22 +243,6 @@ fn run(
         Vec::new()
     };
     let slots = ctx.deep.map_or(0, |l| l.slots());
-    // Previews are thrown away, so with the exact integrator they take shadow-ray sampling at
-    // their light samples instead: on a million-triangle mesh an exact pass costs ~240 sampled
-    // ones (README, Models and large scenes), and a preview must show at once.
-    let preview_ctx = (s.light_integrator == LightIntegrator::Exact
-        && plan.iter().any(|p| p.preview))
-    .then(|| RenderContext {
-        accel: ctx.accel.clone(),
-        shade: ctx.shade.clone(),
-        settings: RenderSettings {
-            light_integrator: LightIntegrator::Sampled,
-            ..s.clone()
-        },
-        camera: ctx.camera,
-        deep: None,
-        region: ctx.region,
-    });
     let mut rays = RayCounts::default();
     let mut completed = true;
     for (pi, pass) in plan.iter().enumerate() {
@@ -335,15 +318,12 @@ fn run(
                         };
                     }
                     mark(&in_flight, generation, shown, true);
-                    let tile_ctx = match &preview_ctx {
-                        Some(c) if pass.preview => c,
-                        _ => &*ctx,
-                    };
                     let result = render_tile(
-                        tile_ctx,
+                        &ctx,
                         tile,
                         pass.samples.clone(),
                         pass.light_samples,
+                        pass.light_integrator,
                         scale,
                         takes.as_deref(),
                         !pass.preview,

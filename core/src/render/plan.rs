@@ -3,6 +3,7 @@
 
 use super::RenderSettings;
 use super::tile::TILE_SIZE;
+use crate::integrator::LightIntegrator;
 
 /// One pass over the image.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -11,6 +12,11 @@ pub struct PassPlan {
     pub samples: std::ops::Range<u32>,
     /// Shadow samples per light triangle in this pass.
     pub light_samples: u32,
+    /// How this pass integrates area lights: the render's, except in a preview of an exact
+    /// render, which samples shadow rays (a preview is thrown away and must show at once; on
+    /// a million-triangle mesh an exact pass costs ~240 sampled ones, README, Models and
+    /// large scenes).
+    pub light_integrator: LightIntegrator,
     /// Whether the pass is a throw-away preview (its samples are not part of the estimate).
     pub preview: bool,
     /// Resolution divisor: 1 traces every pixel; `s > 1` traces one sample per `s` x `s` block
@@ -36,6 +42,7 @@ impl PassPlan {
         PassPlan {
             samples,
             light_samples: settings.light_samples,
+            light_integrator: settings.light_integrator,
             preview: false,
             scale: 1,
             probe: false,
@@ -63,7 +70,7 @@ pub const PREVIEW_SCALE: u32 = 4;
 /// per [`PREVIEW_SCALE`]-square block, at most 4 light samples: a sixteenth of a pass, so a
 /// color change shows over the whole image almost at once); a full-resolution preview (1
 /// sample, 4 light samples) when it is much cheaper than the first real pass (more than 8
-/// light samples, or the exact integrator, whose previews sample shadow rays: `render::job`);
+/// light samples, or the exact integrator, whose previews sample shadow rays);
 /// then the passes of [`final_plan`].
 pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
     let mut out = Vec::new();
@@ -72,17 +79,17 @@ pub fn pass_plan(settings: &RenderSettings) -> Vec<PassPlan> {
         out.push(PassPlan {
             samples: 0..1,
             light_samples: settings.light_samples.min(4),
+            light_integrator: LightIntegrator::Sampled,
             preview: true,
             scale: PREVIEW_SCALE,
             probe: false,
         });
     }
-    if settings.light_samples > 8
-        || settings.light_integrator == crate::integrator::LightIntegrator::Exact
-    {
+    if settings.light_samples > 8 || settings.light_integrator == LightIntegrator::Exact {
         out.push(PassPlan {
             samples: 0..1,
             light_samples: 4,
+            light_integrator: LightIntegrator::Sampled,
             preview: true,
             scale: 1,
             probe: false,

@@ -252,7 +252,8 @@ impl TileResult {
 }
 
 /// Renders pixel samples `samples` of `tile` with `light_samples` shadow samples per light
-/// triangle; with `takes` (one per pixel of the tile, row-major) only what each pixel takes.
+/// triangle and area lights integrated by `light_integrator` (a pass's, [`super::PassPlan`]);
+/// with `takes` (one per pixel of the tile, row-major) only what each pixel takes.
 /// At `scale` > 1 the tile is one of the image reduced by `scale` (rounded up): each of its
 /// pixels is one `scale`-square block of the image, sampled over the block.
 /// `cancelled` is polled once per row; a cancelled tile returns `None`. With `record` (and
@@ -263,6 +264,7 @@ pub fn render_tile(
     tile: Tile,
     samples: std::ops::Range<u32>,
     light_samples: u32,
+    light_integrator: LightIntegrator,
     scale: u32,
     takes: Option<&[PixelTake]>,
     record: bool,
@@ -270,7 +272,15 @@ pub fn render_tile(
 ) -> Option<TileResult> {
     let scale = scale.max(1);
     let record = ctx.deep.filter(|_| record && scale == 1);
-    let args = (tile, samples, light_samples, scale, takes, record);
+    let args = (
+        tile,
+        samples,
+        light_samples,
+        light_integrator,
+        scale,
+        takes,
+        record,
+    );
     match ctx.settings.intersector {
         IntersectorKind::Projected => {
             render_tile_with::<ProjectedIntersector>(ctx, args, cancelled)
@@ -295,6 +305,7 @@ type TileArgs<'a> = (
     Tile,
     std::ops::Range<u32>,
     u32,
+    LightIntegrator,
     u32,
     Option<&'a [PixelTake]>,
     Option<DeepLayout>,
@@ -302,7 +313,7 @@ type TileArgs<'a> = (
 
 fn render_tile_with<I: Intersector>(
     ctx: &RenderContext,
-    (tile, samples, light_samples, scale, takes, record): TileArgs,
+    (tile, samples, light_samples, light_integrator, scale, takes, record): TileArgs,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<TileResult> {
     let s = &ctx.settings;
@@ -314,8 +325,8 @@ fn render_tile_with<I: Intersector>(
             sampler: s.sampler,
             max_depth: s.max_depth,
             classify_shadows: s.classify_shadows,
-            light_integrator: s.light_integrator,
-            russian_roulette: s.russian_roulette && s.light_integrator == LightIntegrator::Sampled,
+            light_integrator,
+            russian_roulette: s.russian_roulette && light_integrator == LightIntegrator::Sampled,
             signatures: s
                 .adaptive()
                 .then(|| crate::integrator::surface_weight(s.noise_threshold)),

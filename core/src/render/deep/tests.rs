@@ -233,6 +233,7 @@ fn adaptive_reshade_equals_a_render_of_the_same_per_pixel_samples() {
                 *tile,
                 p.samples.clone(),
                 p.light_samples,
+                p.light_integrator,
                 1,
                 Some(active),
                 false,
@@ -260,7 +261,18 @@ fn tiles_after_a_reshade_are_reshaded() {
     let mut film = ctx.film();
     let (first, rest) = all.split_at(all.len() / 2);
     let tile = |t: &crate::render::Tile, k: u32| {
-        render_tile(&ctx, *t, k..k + 1, 3, 1, None, true, &|| false).expect("tile")
+        render_tile(
+            &ctx,
+            *t,
+            k..k + 1,
+            3,
+            s.light_integrator,
+            1,
+            None,
+            true,
+            &|| false,
+        )
+        .expect("tile")
     };
     for t in first {
         film.merge_owned(Box::new(tile(t, 0)));

@@ -384,8 +384,18 @@ fn batches_of_paths_trace_every_sample_once() {
         h: 12,
     };
     let never = || false;
-    let one =
-        render_tile(&ctx, tile, 0..40, s.light_samples, 1, None, false, &never).expect("tile");
+    let one = render_tile(
+        &ctx,
+        tile,
+        0..40,
+        s.light_samples,
+        s.light_integrator,
+        1,
+        None,
+        false,
+        &never,
+    )
+    .expect("tile");
     let parts: Vec<_> = (0..5)
         .map(|i| {
             render_tile(
@@ -393,6 +403,7 @@ fn batches_of_paths_trace_every_sample_once() {
                 tile,
                 i * 8..i * 8 + 8,
                 s.light_samples,
+                s.light_integrator,
                 1,
                 None,
                 false,

@@ -39,6 +39,7 @@ fn a_reduced_pass_traces_one_ray_through_the_centre_of_each_block() {
     let plan = vec![PassPlan {
         samples: 0..1,
         light_samples: 1,
+        light_integrator: s.light_integrator,
         preview: true,
         scale: 2,
         probe: false,
@@ -75,6 +76,7 @@ fn a_reduced_pass_traces_one_ray_through_the_centre_of_each_block() {
     let plan = vec![PassPlan {
         samples: 0..1,
         light_samples: 1,
+        light_integrator: s.light_integrator,
         preview: true,
         scale: 4,
         probe: false,
