@@ -13,9 +13,9 @@ pub struct PassPlan {
     /// Shadow samples per light triangle in this pass.
     pub light_samples: u32,
     /// How this pass integrates area lights: the render's, except in a preview of an exact
-    /// render, which samples shadow rays (a preview is thrown away and must show at once; on
-    /// a million-triangle mesh an exact pass costs ~240 sampled ones, README, Models and
-    /// large scenes).
+    /// render, which samples shadow rays (a preview is thrown away and must show at once,
+    /// and on a big mesh an exact pass costs many sampled ones: README, Models and large
+    /// scenes).
     pub light_integrator: LightIntegrator,
     /// Whether the pass is a throw-away preview (its samples are not part of the estimate).
     pub preview: bool,
